@@ -1,0 +1,33 @@
+"""gentlegrasp_min — learning gentle grasping from human-free force-control demonstrations.
+
+A small, tested package behind a JupyterLab course that rebuilds, in simulation and from first
+principles, the method of Li, Zhang, Li and Jiang, "Learning Gentle Grasping from Human-Free Force
+Control Demonstration".  The pipeline, one module per stage (each taught by one notebook):
+
+    markers -> fem -> contact -> control -> sim -> demos -> model -> evaluate
+
+Conventions (see ``shared/DESIGN.md``): SI units everywhere; the sensor frame has its origin at the
+centre of the undeformed pad, z along the outward normal; marker fields have shape
+``(..., rows, cols, 3)``; every random draw takes a ``seed``; bad input raises a ValueError/TypeError
+that names the parameter.
+"""
+
+from __future__ import annotations
+
+import os
+
+__version__ = "0.1.0"
+
+#: Environment variable that switches the course into its fast mode (small sizes, used by CI).
+FAST_ENV = "GENTLEGRASP_FAST"
+
+
+def fast_mode() -> bool:
+    """True when the course runs in fast mode (``GENTLEGRASP_FAST=1``), as in the test suite.
+
+    Notebooks use it to shrink sizes, e.g. ``n = 50 if fast_mode() else 5000``.
+    """
+    return os.environ.get(FAST_ENV, "").strip().lower() in {"1", "true", "yes", "on"}
+
+
+__all__ = ["__version__", "fast_mode", "FAST_ENV"]

@@ -1,0 +1,198 @@
+"""Exercise checks: the same assertions grade a student's work and test the reference solution.
+
+Each exercise of the course has an id (``"<notebook>.<name>"``, e.g. ``"02.hex8_stiffness"``), a
+title, the dotted path of the package's reference implementation, and a list of checks.  A check is a
+plain function that takes the student's object and raises ``AssertionError`` with a readable message
+when something is wrong.  Exercises are registered in the chapter modules of this sub-package
+(``ch01_markers``, ``ch02_fem``, …), imported lazily by :func:`get_exercise`.
+
+In a notebook, after the student's cell::
+
+    from gentlegrasp_min.exercises import check
+    check("02.hex8_stiffness", hex8_stiffness)
+
+prints one line per check (pass, fail with the reason, or "not attempted yet" while the function
+still raises ``NotImplementedError``).  In CI, ``tests/test_exercises.py`` runs every check against the
+reference implementation.  When the environment variable ``GENTLEGRASP_CHECK_REPORT`` names a file,
+each :func:`check` call also appends its result there as one JSON line; this is how
+``python -m gentlegrasp_min check NOTEBOOK`` and ``pytest --notebook NOTEBOOK`` grade a notebook from
+the shell (see :mod:`gentlegrasp_min.notebooks`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import pkgutil
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+REPORT_ENV = "GENTLEGRASP_CHECK_REPORT"
+
+PASS, FAIL, ERROR, TODO = "pass", "fail", "error", "not attempted"
+
+
+@dataclass
+class Exercise:
+    """One exercise: its id, title, reference implementation and checks."""
+
+    id: str
+    title: str
+    reference: str  # "module:attribute" of the package's reference implementation
+    checks: list[tuple[str, Callable[[Any], None]]] = field(default_factory=list)
+
+    def check(self, description: str):
+        """Decorator that adds a check, a function ``f(student_object)`` raising AssertionError."""
+
+        def deco(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+            self.checks.append((description, fn))
+            return fn
+
+        return deco
+
+    def reference_object(self) -> Any:
+        """Import and return the package's reference implementation."""
+        module, _, attr = self.reference.partition(":")
+        obj: Any = importlib.import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+        return obj
+
+
+_REGISTRY: dict[str, Exercise] = {}
+
+
+def exercise(id: str, title: str, reference: str) -> Exercise:
+    """Create and register an exercise (chapter modules call this at import)."""
+    if id in _REGISTRY:
+        raise ValueError(f"exercise id {id!r} is registered twice")
+    ex = Exercise(id, title, reference)
+    _REGISTRY[id] = ex
+    return ex
+
+
+def _load_chapters() -> None:
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("ch"):
+            importlib.import_module(f"{__name__}.{info.name}")
+
+
+def all_exercises() -> dict[str, Exercise]:
+    """Every registered exercise, by id (loads all chapter modules)."""
+    _load_chapters()
+    return dict(sorted(_REGISTRY.items()))
+
+
+def get_exercise(id: str) -> Exercise:
+    """The exercise with this id; ``KeyError`` naming the known ids otherwise."""
+    exercises = all_exercises()
+    if id not in exercises:
+        raise KeyError(f"unknown exercise {id!r}; known: {', '.join(exercises)}")
+    return exercises[id]
+
+
+@dataclass
+class CheckResult:
+    description: str
+    status: str  # PASS, FAIL, ERROR or TODO
+    message: str = ""
+
+
+@dataclass
+class CheckReport:
+    """What :func:`check` found; ``passed`` is true when every check passed."""
+
+    exercise_id: str
+    title: str
+    results: list[CheckResult]
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.results) and all(r.status == PASS for r in self.results)
+
+    @property
+    def attempted(self) -> bool:
+        return not any(r.status == TODO for r in self.results)
+
+    def summary(self) -> str:
+        n_ok = sum(r.status == PASS for r in self.results)
+        return f"{self.exercise_id}: {n_ok}/{len(self.results)} checks passed"
+
+    def lines(self) -> list[str]:
+        mark = {PASS: "PASS", FAIL: "FAIL", ERROR: "ERROR", TODO: "TODO"}
+        out = [f"Exercise {self.exercise_id} — {self.title}"]
+        for r in self.results:
+            line = f"  [{mark[r.status]:>5}] {r.description}"
+            if r.message:
+                line += f"\n          {r.message}"
+            out.append(line)
+        if self.passed:
+            out.append("  All checks passed. Well done!")
+        elif not self.attempted:
+            out.append("  Not attempted yet: replace `raise NotImplementedError()` with your code.")
+        return out
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
+
+    def __repr__(self) -> str:
+        return f"<CheckReport {self.summary()}>"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"exercise": self.exercise_id, "title": self.title, "passed": self.passed,
+                "attempted": self.attempted,
+                "results": [r.__dict__ for r in self.results]}
+
+
+def run_checks(ex: Exercise, obj: Any) -> CheckReport:
+    """Run every check of ``ex`` on ``obj`` and collect the results (never raises)."""
+    results = []
+    for description, fn in ex.checks:
+        try:
+            fn(obj)
+        except NotImplementedError:
+            results.append(CheckResult(description, TODO, "raises NotImplementedError"))
+        except AssertionError as exc:
+            results.append(CheckResult(description, FAIL, str(exc) or "assertion failed"))
+        except Exception as exc:  # the student's code crashed: show where, briefly
+            tb = traceback.extract_tb(exc.__traceback__)
+            where = f" (line {tb[-1].lineno} of {tb[-1].name})" if tb else ""
+            results.append(CheckResult(description, ERROR, f"{type(exc).__name__}: {exc}{where}"))
+        else:
+            results.append(CheckResult(description, PASS))
+    return CheckReport(ex.id, ex.title, results)
+
+
+def check(exercise_id: str, obj: Any, *, quiet: bool = False) -> CheckReport:
+    """Check a student's object against the exercise's assertions and print a readable report.
+
+    Returns the :class:`CheckReport`.  Never raises for a wrong answer, so a notebook keeps running;
+    the report tells what to fix.  Also appends the result to ``$GENTLEGRASP_CHECK_REPORT`` if set.
+    """
+    report = run_checks(get_exercise(exercise_id), obj)
+    if not quiet:
+        print(report)
+    path = os.environ.get(REPORT_ENV)
+    if path:
+        with open(path, "a", encoding="utf-8") as fh:
+            fh.write(json.dumps(report.to_json()) + "\n")
+    return report
+
+
+def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, atol: float = 0.0) -> None:
+    """``AssertionError`` with a readable message unless ``actual`` ≈ ``expected`` (numpy allclose)."""
+    import numpy as np
+
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    if a.shape != e.shape:
+        raise AssertionError(f"{what}: expected shape {e.shape}, got {a.shape}")
+    if not np.allclose(a, e, rtol=rtol, atol=atol):
+        err = np.max(np.abs(a - e))
+        raise AssertionError(f"{what}: largest difference {err:.3g} (expected within rtol={rtol:g}, atol={atol:g})")
+
+
+__all__ = ["Exercise", "CheckReport", "CheckResult", "check", "exercise", "get_exercise",
+           "all_exercises", "run_checks", "assert_close", "REPORT_ENV"]
