@@ -123,6 +123,10 @@ class CheckReport:
     def lines(self) -> list[str]:
         mark = {PASS: "PASS", FAIL: "FAIL", ERROR: "ERROR", TODO: "TODO"}
         out = [f"Exercise {self.exercise_id} — {self.title}"]
+        if self.results and all(r.status == TODO for r in self.results):
+            out.append("  Not attempted yet: replace `raise NotImplementedError()` with your code, "
+                       "then run this cell again.")
+            return out
         for r in self.results:
             line = f"  [{mark[r.status]:>5}] {r.description}"
             if r.message:
@@ -131,7 +135,7 @@ class CheckReport:
         if self.passed:
             out.append("  All checks passed. Well done!")
         elif not self.attempted:
-            out.append("  Not attempted yet: replace `raise NotImplementedError()` with your code.")
+            out.append("  Some parts still raise NotImplementedError.")
         return out
 
     def __str__(self) -> str:

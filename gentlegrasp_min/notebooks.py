@@ -1,0 +1,424 @@
+"""The course's notebook machinery: clean, generate student versions, execute, grade.
+
+One mechanism serves the whole course (STYLE.md: manipulation, nmaci, nbgrader):
+
+* **Solution notebooks** live in ``notebooks/NN_<topic>.ipynb``, committed with no outputs.  Reference
+  solutions sit between ``### BEGIN SOLUTION`` and ``### END SOLUTION`` lines.
+* :func:`make_student_version` replaces every such block with ``# YOUR CODE HERE`` and
+  ``raise NotImplementedError()`` (same indentation), strips outputs, and keeps cell ids, so the
+  student copy is a deterministic function of the solution notebook.  It is generated, never edited.
+* :func:`run_notebook` executes a notebook top to bottom on a real Jupyter kernel with matplotlib on
+  Agg, in fast mode unless told otherwise (``GENTLEGRASP_FAST=1``, see :func:`gentlegrasp_min.fast_mode`).
+* :func:`grade_notebook` runs a (student's) notebook and collects what every
+  :func:`gentlegrasp_min.exercises.check` call in it reported.
+
+Command line (also reachable as ``python -m gentlegrasp_min student|check|notebooks``)::
+
+    python -m gentlegrasp_min.notebooks run NOTEBOOK [--full]      # execute, fail on any error
+    python -m gentlegrasp_min.notebooks student [--out DIR]        # write every student version
+    python -m gentlegrasp_min.notebooks student-run NOTEBOOK       # generate one and run it
+    python -m gentlegrasp_min.notebooks check NOTEBOOK             # grade a notebook's exercises
+    python -m gentlegrasp_min.notebooks strip NOTEBOOK...          # remove outputs in place
+    python -m gentlegrasp_min.notebooks from-percent SRC.py OUT.ipynb
+    python -m gentlegrasp_min.notebooks to-percent NB.ipynb OUT.py
+
+The percent format (``# %%`` code cells, ``# %% [markdown]`` cells whose lines start with ``# ``) is an
+authoring aid for maintainers who prefer to edit notebooks as text; the ``.ipynb`` stays the source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import nbformat
+
+from . import FAST_ENV
+from .exercises import REPORT_ENV
+
+BEGIN = "### BEGIN SOLUTION"
+END = "### END SOLUTION"
+CODE_STUB = ("# YOUR CODE HERE", "raise NotImplementedError()")
+MARKDOWN_STUB = "YOUR ANSWER HERE"
+NB_VERSION = 4
+
+_NOTEBOOK_NAME = re.compile(r"^\d\d_[a-z0-9_]+\.ipynb$")
+
+
+def repo_root() -> Path:
+    """The checkout that holds the package (for an editable install, the course's folder)."""
+    return Path(__file__).resolve().parent.parent
+
+
+def notebook_dir() -> Path:
+    """``notebooks/`` of the course."""
+    return repo_root() / "notebooks"
+
+
+def course_notebooks(directory: str | os.PathLike | None = None) -> list[Path]:
+    """The numbered solution notebooks ``NN_<topic>.ipynb``, in order."""
+    directory = Path(directory) if directory is not None else notebook_dir()
+    return sorted(p for p in directory.glob("*.ipynb") if _NOTEBOOK_NAME.match(p.name))
+
+
+# --------------------------------------------------------------------------------------------------
+# reading, writing, cleaning
+
+
+def read(path: str | os.PathLike) -> nbformat.NotebookNode:
+    return nbformat.read(os.fspath(path), as_version=NB_VERSION)
+
+
+def write(nb: nbformat.NotebookNode, path: str | os.PathLike) -> Path:
+    """Write a notebook atomically, in nbformat's canonical JSON (stable diffs)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = nbformat.writes(nb)
+    if not text.endswith("\n"):
+        text += "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+    return path
+
+
+_VOLATILE_CELL_METADATA = ("execution", "collapsed", "scrolled", "jupyter", "ExecuteTime")
+
+
+def clean(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    """Strip outputs, execution counts and volatile metadata (in place; returns ``nb``)."""
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            cell.outputs = []
+            cell.execution_count = None
+        for key in _VOLATILE_CELL_METADATA:
+            cell.metadata.pop(key, None)
+        if "attachments" in cell and not cell.attachments:
+            del cell["attachments"]
+    nb.metadata.pop("widgets", None)
+    nb.metadata.pop("execution", None)
+    return nb
+
+
+def output_problems(nb: nbformat.NotebookNode) -> list[str]:
+    """Why a committed notebook is not clean (outputs, execution counts, widget state); [] if clean."""
+    problems = []
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            if cell.get("outputs"):
+                problems.append(f"cell {i} has outputs")
+            if cell.get("execution_count") is not None:
+                problems.append(f"cell {i} has an execution count")
+    if "widgets" in nb.metadata:
+        problems.append("notebook metadata holds widget state")
+    return problems
+
+
+# --------------------------------------------------------------------------------------------------
+# student versions
+
+
+def _strip_solutions(source: str, stub: tuple[str, ...], where: str) -> tuple[str, int]:
+    out: list[str] = []
+    inside = False
+    n_blocks = 0
+    for lineno, line in enumerate(source.splitlines(), 1):
+        marker = line.strip()
+        if marker.startswith(BEGIN):
+            if inside:
+                raise ValueError(f"{where}, line {lineno}: nested {BEGIN!r}")
+            inside = True
+            n_blocks += 1
+            indent = line[: len(line) - len(line.lstrip())]
+            out.extend(indent + s for s in stub)
+        elif marker.startswith(END):
+            if not inside:
+                raise ValueError(f"{where}, line {lineno}: {END!r} without {BEGIN!r}")
+            inside = False
+        elif not inside:
+            out.append(line)
+    if inside:
+        raise ValueError(f"{where}: {BEGIN!r} is never closed by {END!r}")
+    return "\n".join(out), n_blocks
+
+
+def make_student_version(nb: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
+    """A student copy of a solution notebook: solutions replaced by stubs, outputs stripped.
+
+    Deterministic: the same solution notebook always gives byte-identical student JSON.
+    """
+    student = clean(nbformat.from_dict(json.loads(json.dumps(nb))))
+    for i, cell in enumerate(student.cells):
+        if cell.cell_type == "code":
+            cell.source, _ = _strip_solutions(cell.source, CODE_STUB, f"{name} cell {i}")
+        elif cell.cell_type == "markdown":
+            cell.source, _ = _strip_solutions(cell.source, (MARKDOWN_STUB,), f"{name} cell {i}")
+    student.metadata["gentlegrasp_min"] = {"student_version": True, "generated_from": name}
+    return student
+
+
+def solution_lines(nb: nbformat.NotebookNode) -> list[str]:
+    """The stripped lines inside solution blocks that appear nowhere outside them (what must not leak)."""
+    inside_lines: set[str] = set()
+    outside_lines: set[str] = set()
+    for cell in nb.cells:
+        inside = False
+        for line in cell.source.splitlines():
+            marker = line.strip()
+            if marker.startswith(BEGIN):
+                inside = True
+            elif marker.startswith(END):
+                inside = False
+            elif marker:
+                (inside_lines if inside else outside_lines).add(marker)
+    return sorted(inside_lines - outside_lines)
+
+
+def generate_student_notebooks(out_dir: str | os.PathLike | None = None,
+                               sources: Iterable[str | os.PathLike] | None = None) -> list[Path]:
+    """Write the student version of every course notebook into ``out_dir`` (``notebooks/student``)."""
+    out = Path(out_dir) if out_dir is not None else notebook_dir() / "student"
+    written = []
+    for src in (sources if sources is not None else course_notebooks()):
+        src = Path(src)
+        written.append(write(make_student_version(read(src), name=src.name), out / src.name))
+    return written
+
+
+# --------------------------------------------------------------------------------------------------
+# execution
+
+
+@contextlib.contextmanager
+def _environ(**values: str | None) -> Iterator[None]:
+    saved = {k: os.environ.get(k) for k in values}
+    try:
+        for k, v in values.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@dataclass
+class CellError:
+    """An error a cell raised while the notebook ran with ``allow_errors=True``."""
+
+    cell_index: int
+    ename: str
+    evalue: str
+    source: str
+
+
+def run_notebook(path: str | os.PathLike | nbformat.NotebookNode, *, fast: bool = True,
+                 timeout: int = 600, allow_errors: bool = False, cwd: str | os.PathLike | None = None,
+                 report_path: str | os.PathLike | None = None) -> nbformat.NotebookNode:
+    """Execute a notebook top to bottom on a fresh ``python3`` kernel and return it with outputs.
+
+    ``fast`` sets ``GENTLEGRASP_FAST=1`` for the kernel; matplotlib runs on Agg.  With
+    ``allow_errors=False`` the first failing cell raises ``nbclient.exceptions.CellExecutionError``
+    naming the cell.  ``cwd`` defaults to the notebook's folder (or ``notebooks/``).
+    """
+    from nbclient import NotebookClient
+
+    if isinstance(path, nbformat.NotebookNode):
+        nb, folder = path, Path(cwd) if cwd else notebook_dir()
+    else:
+        nb, folder = read(path), Path(cwd) if cwd else Path(path).resolve().parent
+    env = {FAST_ENV: "1" if fast else None, "MPLBACKEND": "Agg",
+           REPORT_ENV: os.fspath(report_path) if report_path else None,
+           "PYDEVD_DISABLE_FILE_VALIDATION": "1", "TQDM_DISABLE": "1" if fast else None}
+    with _environ(**env):
+        client = NotebookClient(nb, timeout=timeout, kernel_name="python3", allow_errors=allow_errors,
+                                resources={"metadata": {"path": os.fspath(folder)}})
+        client.execute()
+    return nb
+
+
+def cell_errors(nb: nbformat.NotebookNode) -> list[CellError]:
+    """Every error output in an executed notebook."""
+    errors = []
+    for i, cell in enumerate(nb.cells):
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "error":
+                errors.append(CellError(i, out.get("ename", ""), out.get("evalue", ""), cell.source))
+    return errors
+
+
+def grade_notebook(path: str | os.PathLike, *, fast: bool = True, timeout: int = 600) -> dict:
+    """Run a notebook (errors allowed) and collect its exercise checks.
+
+    Returns ``{"notebook", "reports": [CheckReport.to_json() ...], "errors": [CellError ...]}``.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "checks.jsonl"
+        report.touch()
+        nb = run_notebook(path, fast=fast, timeout=timeout, allow_errors=True, report_path=report)
+        reports = [json.loads(line) for line in report.read_text().splitlines() if line.strip()]
+    return {"notebook": os.fspath(path), "reports": reports, "errors": cell_errors(nb)}
+
+
+def format_grade(result: dict) -> str:
+    lines = [f"Checks in {result['notebook']}:"]
+    for r in result["reports"]:
+        status = "PASS" if r["passed"] else ("TODO" if not r["attempted"] else "FAIL")
+        n_ok = sum(x["status"] == "pass" for x in r["results"])
+        lines.append(f"  [{status}] {r['exercise']} — {r['title']} ({n_ok}/{len(r['results'])})")
+        for x in r["results"]:
+            if x["status"] != "pass":
+                lines.append(f"        {x['status']}: {x['description']}: {x['message']}")
+    for e in result["errors"]:
+        lines.append(f"  cell {e.cell_index} raised {e.ename}: {e.evalue}")
+    if not result["reports"]:
+        lines.append("  (no exercise checks ran)")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------------
+# percent format (authoring aid)
+
+_CELL_MARK = re.compile(r"^# %%(?P<rest>.*)$")
+
+
+def from_percent(text: str) -> nbformat.NotebookNode:
+    """Build a clean notebook from percent-format text (``# %%`` / ``# %% [markdown]`` cells)."""
+    cells: list[tuple[str, list[str]]] = []
+    kind, buf = None, []
+    for line in text.splitlines():
+        m = _CELL_MARK.match(line)
+        if m:
+            if kind is not None:
+                cells.append((kind, buf))
+            kind = "markdown" if "[markdown]" in m.group("rest") else "code"
+            buf = []
+        elif kind is not None:
+            buf.append(line)
+    if kind is not None:
+        cells.append((kind, buf))
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+                   "language_info": {"name": "python"}}
+    for i, (kind, lines) in enumerate(cells):
+        while lines and not lines[-1].strip():
+            lines.pop()
+        while lines and not lines[0].strip():
+            lines.pop(0)
+        if kind == "markdown":
+            src = "\n".join(l[2:] if l.startswith("# ") else l.lstrip("#") for l in lines)
+            cell = nbformat.v4.new_markdown_cell(src)
+        else:
+            cell = nbformat.v4.new_code_cell("\n".join(lines))
+        cell.id = f"cell-{i:03d}"  # stable ids: deterministic diffs and student copies
+        nb.cells.append(cell)
+    return nb
+
+
+def to_percent(nb: nbformat.NotebookNode) -> str:
+    """The inverse of :func:`from_percent` (outputs are dropped)."""
+    parts = []
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            body = "\n".join(("# " + l) if l else "#" for l in cell.source.splitlines())
+            parts.append("# %% [markdown]\n" + body)
+        elif cell.cell_type == "code":
+            parts.append("# %%\n" + cell.source)
+    return "\n\n".join(parts) + "\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# command line
+
+
+def _student_run(path: Path, fast: bool) -> int:
+    student = make_student_version(read(path), name=path.name)
+    nb = run_notebook(student, fast=fast, allow_errors=True, cwd=path.resolve().parent)
+    bad = [e for e in cell_errors(nb) if e.ename != "NotImplementedError"]
+    for e in cell_errors(nb):
+        print(f"cell {e.cell_index}: {e.ename}: {e.evalue}")
+    print(f"student version of {path.name}: {len(bad)} unexpected error(s)")
+    return 1 if bad else 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register the notebook sub-commands on a parser (shared with the package CLI)."""
+    p = sub.add_parser("run", help="execute notebooks top to bottom on a real kernel (fast mode)")
+    p.add_argument("notebooks", nargs="*", type=Path, help="default: every course notebook")
+    p.add_argument("--full", action="store_true", help="full size instead of fast mode")
+    p = sub.add_parser("student", help="generate the student versions (solutions removed)")
+    p.add_argument("--out", type=Path, default=None, help="default: notebooks/student")
+    p = sub.add_parser("student-run", help="generate one student version and run it")
+    p.add_argument("notebook", type=Path)
+    p.add_argument("--full", action="store_true")
+    p = sub.add_parser("check", help="run a notebook and report its exercise checks")
+    p.add_argument("notebook", type=Path)
+    p.add_argument("--full", action="store_true")
+    p = sub.add_parser("strip", help="remove outputs and execution counts in place")
+    p.add_argument("notebooks", nargs="+", type=Path)
+    p = sub.add_parser("from-percent", help="convert a percent-format script to a clean notebook")
+    p.add_argument("source", type=Path)
+    p.add_argument("target", type=Path)
+    p = sub.add_parser("to-percent", help="convert a notebook to percent format")
+    p.add_argument("source", type=Path)
+    p.add_argument("target", type=Path)
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """Run a notebook sub-command parsed by :func:`add_commands`; returns the exit code."""
+    cmd = args.command
+    if cmd == "run":
+        paths = args.notebooks or course_notebooks()
+        for p in paths:
+            print(f"running {p} ({'full size' if args.full else 'fast mode'}) ...", flush=True)
+            run_notebook(p, fast=not args.full)
+        print(f"{len(paths)} notebook(s) ran top to bottom")
+        return 0
+    if cmd == "student":
+        for p in generate_student_notebooks(args.out):
+            print(p)
+        return 0
+    if cmd == "student-run":
+        return _student_run(args.notebook, fast=not args.full)
+    if cmd == "check":
+        result = grade_notebook(args.notebook, fast=not args.full)
+        print(format_grade(result))
+        ok = result["reports"] and all(r["passed"] for r in result["reports"])
+        return 0 if ok else 1
+    if cmd == "strip":
+        for p in args.notebooks:
+            write(clean(read(p)), p)
+        return 0
+    if cmd == "from-percent":
+        write(from_percent(args.source.read_text()), args.target)
+        return 0
+    if cmd == "to-percent":
+        args.target.write_text(to_percent(read(args.source)))
+        return 0
+    raise ValueError(f"unknown command {cmd!r}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m gentlegrasp_min.notebooks",
+                                     description="The course's notebook tools.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    return dispatch(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

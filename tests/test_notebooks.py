@@ -1,0 +1,18 @@
+"""Every course notebook runs top to bottom on a real Jupyter kernel, in fast mode (one line each)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gentlegrasp_min.notebooks import notebook_dir, run_notebook
+
+pytestmark = pytest.mark.notebook
+
+
+@pytest.fixture
+def run(request):
+    full = request.config.getoption("--full")
+    return lambda name: run_notebook(notebook_dir() / name, fast=not full)
+
+
+def test_00_overview(run): run("00_overview.ipynb")
