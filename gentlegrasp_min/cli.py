@@ -1,0 +1,104 @@
+"""Command line of the course: ``python -m gentlegrasp_min <command>`` (``--help`` lists them).
+
+Commands grow with the pipeline; each one calls package functions that the tests exercise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+
+
+def _cmd_forcemap(args: argparse.Namespace) -> int:
+    from . import fem
+
+    t0 = time.perf_counter()
+    fm = fem.build_force_map(fem.GelPad(), cache=not args.no_cache)
+    print(fem.describe(fm))
+    print(f"ready in {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+def _cmd_prepare(args: argparse.Namespace) -> int:
+    """What an instructor runs before a lab: cache the force map and write the student notebooks."""
+    from . import notebooks
+
+    status = _cmd_forcemap(argparse.Namespace(no_cache=False))
+    written = notebooks.generate_student_notebooks(args.out)
+    print(f"wrote {len(written)} student notebook(s) to {written[0].parent if written else args.out}")
+    return status
+
+
+def _cmd_student(args: argparse.Namespace) -> int:
+    from . import notebooks
+
+    for path in notebooks.generate_student_notebooks(args.out):
+        print(path)
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from . import notebooks
+
+    result = notebooks.grade_notebook(args.notebook, fast=not args.full)
+    print(notebooks.format_grade(result))
+    return 0 if result["reports"] and all(r["passed"] for r in result["reports"]) else 1
+
+
+def _cmd_notebooks(args: argparse.Namespace) -> int:
+    from . import notebooks
+
+    paths = args.notebooks or notebooks.course_notebooks()
+    for path in paths:
+        t0 = time.perf_counter()
+        print(f"running {path} ({'full size' if args.full else 'fast mode'}) ...", flush=True)
+        notebooks.run_notebook(path, fast=not args.full)
+        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
+    print(f"{len(paths)} notebook(s) ran top to bottom")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m gentlegrasp_min",
+        description="gentlegrasp_min: learning gentle grasping from human-free force-control "
+                    "demonstrations — course tools and pipeline stages.")
+    parser.add_argument("--version", action="version", version=f"gentlegrasp_min {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("prepare", help="prepare a lab: build and cache the force map, write student notebooks")
+    p.add_argument("--out", type=Path, default=None, help="student notebook folder (default notebooks/student)")
+    p.set_defaults(func=_cmd_prepare)
+
+    p = sub.add_parser("forcemap", help="build (or load from cache) the default 3D FEM force map and "
+                                        "print its validation summary")
+    p.add_argument("--no-cache", action="store_true", help="build from scratch, ignore the cache")
+    p.set_defaults(func=_cmd_forcemap)
+
+    p = sub.add_parser("student", help="generate the student notebooks (solutions removed)")
+    p.add_argument("--out", type=Path, default=None, help="default: notebooks/student")
+    p.set_defaults(func=_cmd_student)
+
+    p = sub.add_parser("check", help="run a (student's) notebook and report every exercise check")
+    p.add_argument("notebook", type=Path)
+    p.add_argument("--full", action="store_true", help="full size instead of fast mode")
+    p.set_defaults(func=_cmd_check)
+
+    p = sub.add_parser("notebooks", help="run course notebooks top to bottom on a real kernel")
+    p.add_argument("notebooks", nargs="*", type=Path, help="default: every course notebook")
+    p.add_argument("--full", action="store_true", help="full size instead of fast mode")
+    p.set_defaults(func=_cmd_notebooks)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

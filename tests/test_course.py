@@ -1,0 +1,56 @@
+"""The course map, the README and the CLI agree with what is on disk."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from gentlegrasp_min import course, notebooks as nbt
+from gentlegrasp_min.cli import build_parser
+
+README = nbt.repo_root() / "README.md"
+
+
+def test_every_notebook_on_disk_is_in_the_course_map_and_the_readme():
+    listed = {name for name, _ in course.NOTEBOOKS}
+    readme = README.read_text()
+    for path in nbt.course_notebooks():
+        assert path.name in listed, f"{path.name} is missing from course.NOTEBOOKS"
+        assert path.name in readme, f"{path.name} is missing from README.md"
+
+
+def test_stage_modules_that_exist_import():
+    import importlib
+
+    for key in course.available_stages():
+        stage = next(s for s in course.STAGES if s.key == key)
+        importlib.import_module(stage.module)
+
+
+def test_pipeline_figure_draws():
+    ax = course.plot_pipeline(available={"markers"})
+    assert len(ax.patches) == len(course.STAGES)
+
+
+def test_cli_lists_its_commands():
+    out = subprocess.run([sys.executable, "-m", "gentlegrasp_min", "--help"], capture_output=True,
+                         text=True, check=True).stdout
+    for cmd in ("prepare", "forcemap", "student", "check", "notebooks"):
+        assert cmd in out
+
+
+def test_cli_writes_student_notebooks(tmp_path):
+    parser = build_parser()
+    args = parser.parse_args(["student", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    written = sorted(p.name for p in tmp_path.glob("*.ipynb"))
+    assert written == [p.name for p in nbt.course_notebooks()]
+
+
+def test_ci_runs_exactly_the_readme_commands():
+    readme = README.read_text()
+    ci = (nbt.repo_root() / ".ci" / "run").read_text()
+    setup, test = "python -m pip install -r environment.txt", "python -m pytest"
+    assert f"```bash\n{setup}\n{test}\n```" in readme
+    ci_commands = [line.strip() for line in ci.splitlines() if line.strip().startswith("python -m")]
+    assert ci_commands == [setup, test]
