@@ -1,0 +1,82 @@
+"""``gentlegrasp_min.fem`` — the linear elastic FEM force map of the gel pad (notebook 02).
+
+Tac3D maps the measured 3D marker displacements to 3D nodal forces with a finite-element model of the
+gel (paper, Section II-A, ref. [28]).  This sub-package builds that map from first principles:
+
+* :mod:`.bar` — 1D bar elements (warm-up), :mod:`.plane` — 2D plane-strain quad4,
+* :mod:`.hex8` — 3D trilinear hex8 elements, 2 x 2 x 2 Gauss points (optional selective reduced
+  integration against locking),
+* :mod:`.assembly` — sparse assembly, constrained solves, static condensation,
+* :mod:`.forcemap` — :class:`GelPad`, its mesh, :func:`build_force_map` → :class:`ForceMap` (cached),
+* :mod:`.noise` — noise amplification and the paper's contact-region mask,
+* :mod:`.validation` — patch tests, bonded-layer analytic answers, convergence.
+
+``python -m gentlegrasp_min.fem`` (or :func:`main`) builds the default map and prints a summary.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .assembly import assemble, condense, element_dofs, solve_linear
+from .bar import bar_mesh, bar_stiffness, bar_tip_displacement
+from .forcemap import (CACHE_KIND, ELEMENTS, FEM_MODEL_VERSION, ForceMap, GelPad, PadMesh, PadSolution,
+                       build_force_map, cache_key, cache_path, clear_memo, element_matrix, pad_mesh,
+                       pad_stiffness, plot_section, solve, surface_loads)
+from .hex8 import (HEX8_GAUSS, HEX8_NODES, box_coords, elasticity_matrix, hex8_B, hex8_shape,
+                   hex8_stiffness, hex8_stress, lame, rigid_body_modes, volumetric_split)
+from .noise import (DEFAULT_FORCE_THRESHOLD, PAPER_THRESHOLD_DISPLACEMENT, NoiseAmplification,
+                    condition_number, contact_mask, mask_forces, noise_amplification, normal_force_threshold,
+                    plot_force_field, stiffness_spectrum)
+from .plane import (QUAD4_GAUSS, QUAD4_NODES, plane_strain_matrix, plot_quad_mesh, quad4_B, quad4_mesh,
+                    quad4_shape, quad4_stiffness, quad4_stress)
+from .validation import (bump_pressure, convergence_rate, load_weighted_deflection, oedometric_deflection,
+                         patch_test_hex8, patch_test_quad4, shear_deflection)
+
+
+def describe(force_map: ForceMap) -> str:
+    """A short human-readable summary of a force map: mesh, build time, cache, conditioning, checks."""
+    pad = force_map.pad
+    mesh = pad_mesh(pad)
+    patch = patch_test_hex8(selective=pad.element == "hex8_sri")
+    lines = [
+        f"FEM force map ({FEM_MODEL_VERSION}) of GelPad({pad.rows} x {pad.cols} markers, pitch "
+        f"{pad.pitch * 1e3:g} mm, thickness {pad.thickness * 1e3:g} mm, E = {pad.E / 1e6:g} MPa, "
+        f"nu = {pad.nu:g}, {pad.element}, layers = {pad.layers}, refine = {pad.refine})",
+        f"  mesh: {len(mesh.elements)} elements, {mesh.n_nodes} nodes, {3 * mesh.n_nodes} DOFs "
+        f"-> condensed onto {3 * pad.n_markers} marker DOFs",
+        f"  obtained from: {force_map.source} in {force_map.build_time:.3f} s",
+        f"  cache file: {force_map.cache_path if force_map.cache_path else '(not cached)'}",
+        f"  condition number of K: {condition_number(force_map):.3g}",
+        f"  hex8 patch test (distorted 3x3x3 patch): displacement error {patch['displacement_error']:.1e}, "
+        f"stress error {patch['stress_error']:.1e}",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Build (or load) the default force map and print :func:`describe`.  Returns 0."""
+    t0 = time.perf_counter()
+    fm = build_force_map(GelPad())
+    print(describe(fm))
+    print(f"  total time: {time.perf_counter() - t0:.2f} s")
+    return 0
+
+
+__all__ = [
+    "GelPad", "PadMesh", "PadSolution", "ForceMap", "build_force_map", "cache_key", "cache_path", "clear_memo",
+    "pad_mesh", "pad_stiffness", "element_matrix", "solve", "surface_loads", "plot_section",
+    "FEM_MODEL_VERSION", "CACHE_KIND", "ELEMENTS",
+    "bar_stiffness", "bar_mesh", "bar_tip_displacement",
+    "plane_strain_matrix", "quad4_shape", "quad4_B", "quad4_stiffness", "quad4_stress", "quad4_mesh",
+    "plot_quad_mesh", "QUAD4_NODES", "QUAD4_GAUSS",
+    "elasticity_matrix", "lame", "volumetric_split", "hex8_shape", "hex8_B", "hex8_stiffness", "hex8_stress",
+    "box_coords", "rigid_body_modes", "HEX8_NODES", "HEX8_GAUSS",
+    "assemble", "condense", "solve_linear", "element_dofs",
+    "noise_amplification", "NoiseAmplification", "contact_mask", "mask_forces", "normal_force_threshold",
+    "DEFAULT_FORCE_THRESHOLD", "PAPER_THRESHOLD_DISPLACEMENT", "stiffness_spectrum", "condition_number",
+    "plot_force_field",
+    "patch_test_hex8", "patch_test_quad4", "oedometric_deflection", "shear_deflection", "bump_pressure",
+    "load_weighted_deflection", "convergence_rate",
+    "describe", "main",
+]

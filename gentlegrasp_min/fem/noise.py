@@ -1,0 +1,139 @@
+"""Noise amplification from displacement to force, and the contact-region mask (notebook 02).
+
+The force map ``f = K u`` is a *stiffness*: it amplifies short-wavelength patterns most (its largest
+eigenvalues belong to fields that alternate from marker to marker).  Independent Gaussian measurement
+noise of std ``sigma`` (m) on every displacement component gives force noise with covariance
+``sigma^2 K K^T``, so the force std at DOF i is ``sigma * ||K_i,:||`` — far larger, relative to the
+signal, than the displacement noise, while the *resultant* force (a sum, which cancels alternating
+patterns) stays small.
+
+The paper (Section III-B) therefore keeps only the **contact region**, "where the normal force exceeds
+the threshold value (set to 0.01 mm)", and suppresses the force outside it.  A force threshold cannot
+be in mm; we read the paper's number as a normal *displacement* of 0.01 mm = 1e-5 m and convert it to
+the normal nodal force of one marker of a uniformly indented, laterally confined pad:
+
+    f_threshold = M * (1e-5 m / h) * pitch^2,   M = E (1 - nu) / ((1 + nu)(1 - 2 nu)),
+
+about 5.7e-3 N for the default :class:`~.forcemap.GelPad`.  :func:`contact_mask` thresholds
+``|f_z|`` (the pad normal) against it; :func:`mask_forces` zeroes the forces outside.  This is our
+documented interpretation, not the paper's code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import field, integer, non_negative, positive, rng
+from .forcemap import ForceMap, GelPad
+
+#: The paper's contact threshold read as a normal displacement (m).
+PAPER_THRESHOLD_DISPLACEMENT = 1.0e-5
+
+
+def normal_force_threshold(pad: GelPad | None = None,
+                           normal_displacement: float = PAPER_THRESHOLD_DISPLACEMENT) -> float:
+    """Per-marker normal force (N) that corresponds to a uniform normal displacement (m) of the pad
+    (oedometric estimate ``M * u / h * pitch^2``); the default contact-mask threshold."""
+    pad = GelPad() if pad is None else pad
+    u = positive("normal_displacement", normal_displacement)
+    return pad.oedometric_modulus * u / pad.thickness * pad.pitch ** 2
+
+
+#: Default contact-mask threshold in N (the default pad, 0.01 mm), about 5.7e-3 N.
+DEFAULT_FORCE_THRESHOLD = normal_force_threshold()
+
+
+def contact_mask(forces, threshold: float | None = None) -> np.ndarray:
+    """Boolean contact region (..., rows, cols): markers whose normal force ``|f_z|`` (N) exceeds
+    ``threshold`` (N, default :data:`DEFAULT_FORCE_THRESHOLD`).  Paper, Section III-B."""
+    f = field("forces", forces)
+    t = DEFAULT_FORCE_THRESHOLD if threshold is None else non_negative("threshold", threshold)
+    return np.abs(f[..., 2]) > t
+
+
+def mask_forces(forces, threshold: float | None = None) -> np.ndarray:
+    """The force field (..., rows, cols, 3) with every marker outside :func:`contact_mask` set to 0."""
+    f = field("forces", forces)
+    return np.where(contact_mask(f, threshold)[..., None], f, 0.0)
+
+
+@dataclass(frozen=True)
+class NoiseAmplification:
+    """Force noise from Gaussian displacement noise of std ``sigma`` (m) on every component.
+
+    ``force_std`` (rows, cols, 3) N, analytic ``sigma * ||K_i,:||``; ``mc_std`` the seeded Monte-Carlo
+    estimate from ``n_samples`` noisy fields; ``resultant_std`` (3,) N, std of the summed force;
+    ``gain`` (rows, cols, 3) N/m = force_std / sigma.
+    """
+
+    sigma: float
+    force_std: np.ndarray
+    mc_std: np.ndarray
+    resultant_std: np.ndarray
+    mc_resultant_std: np.ndarray
+    n_samples: int
+
+    @property
+    def gain(self) -> np.ndarray:
+        return self.force_std / self.sigma
+
+
+def noise_amplification(force_map: ForceMap, sigma: float, *, n_samples: int = 2000,
+                        seed=0) -> NoiseAmplification:
+    """How displacement noise of std ``sigma`` (m) becomes force noise through ``force_map``."""
+    if not isinstance(force_map, ForceMap):
+        raise TypeError(f"force_map must be a ForceMap, got {type(force_map).__name__}")
+    sigma = positive("sigma", sigma)
+    n = integer("n_samples", n_samples, minimum=2)
+    pad, K = force_map.pad, force_map.stiffness
+    std = sigma * np.sqrt((K ** 2).sum(axis=1)).reshape(pad.rows, pad.cols, 3)
+    col = K.reshape(pad.n_markers, 3, -1).sum(axis=0)          # (3, 3M): rows of 1^T K per axis
+    res_std = sigma * np.sqrt((col ** 2).sum(axis=1))
+    noise = rng(seed).normal(0.0, sigma, (n, pad.rows, pad.cols, 3))
+    f = force_map.forces(noise)
+    return NoiseAmplification(sigma, std, f.std(axis=0, ddof=1), res_std,
+                              f.sum(axis=(1, 2)).std(axis=0, ddof=1), n)
+
+
+def stiffness_spectrum(force_map: ForceMap) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (3M,) in N/m, ascending, and eigen-fields (3M, rows, cols, 3) of the stiffness."""
+    if not isinstance(force_map, ForceMap):
+        raise TypeError(f"force_map must be a ForceMap, got {type(force_map).__name__}")
+    w, V = np.linalg.eigh(force_map.stiffness)
+    pad = force_map.pad
+    return w, V.T.reshape(-1, pad.rows, pad.cols, 3)
+
+
+def condition_number(force_map: ForceMap) -> float:
+    """Spectral condition number of the (symmetric positive definite) force-map stiffness."""
+    w = np.linalg.eigvalsh(force_map.stiffness)
+    return float(w[-1] / w[0])
+
+
+def plot_force_field(forces, pad: GelPad | None = None, *, ax=None, title: str | None = None,
+                     cmap: str = "viridis", quiver: bool = True):
+    """Heat map of the pressing normal force ``-f_z`` (N) with arrows of the tangential force; axes in
+    mm.  ``forces`` (rows, cols, 3).  Returns the axes."""
+    import matplotlib.pyplot as plt
+
+    f = field("forces", forces)
+    if f.ndim != 3:
+        raise ValueError(f"forces must be one field (rows, cols, 3), got {f.shape}")
+    rows, cols = f.shape[:2]
+    pad = GelPad(rows=rows, cols=cols) if pad is None else pad
+    if ax is None:
+        _, ax = plt.subplots()
+    P = pad.marker_positions() * 1e3
+    ext = [P[0, 0, 0] - pad.pitch * 5e2, P[0, -1, 0] + pad.pitch * 5e2,
+           P[0, 0, 1] - pad.pitch * 5e2, P[-1, 0, 1] + pad.pitch * 5e2]
+    im = ax.imshow(-f[..., 2], origin="lower", extent=ext, cmap=cmap)
+    ax.figure.colorbar(im, ax=ax, label="-f_z (N)")
+    if quiver:
+        ax.quiver(P[..., 0], P[..., 1], f[..., 0], f[..., 1], color="w", angles="xy")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    if title:
+        ax.set_title(title)
+    return ax
