@@ -1,0 +1,454 @@
+"""Analytic contact on the marker grid: Hertz pressure and Cattaneo-Mindlin partial-slip traction.
+
+Taught in ``notebooks/03_contact_factor.ipynb``; used by the tactile sensor model of the simulator.
+
+A contact of normal load ``P`` (N), tangential load ``Q`` (N) along an in-plane unit ``direction``,
+friction ``mu`` and centre ``center`` (m, anywhere on the pad) is turned into
+
+* a pressure ``p(x, y)`` (Pa): Hertz for a ``"sphere"`` (circular contact of radius ``a``) and a
+  ``"cylinder"`` (line contact of half-width ``b`` and length ``L``), a smooth-edged flat pressure for a
+  ``"block"``;
+* a tangential traction ``q(x, y) = mu [p(x, y) - p*(x, y)] · direction`` (Pa), the Ciavarella-Jäger
+  form of the Cattaneo-Mindlin partial-slip solution: ``p*`` is the pressure the same shape would have
+  under the smaller load whose contact zone is the stick zone.  In the slip zone ``p* = 0`` and
+  ``|q| = mu p`` (every element at its friction limit); in the stick zone ``|q| < mu p``.
+
+Per shape:
+
+* sphere (Mindlin): ``a = (3PR/(4E*))^(1/3)``, ``p = p0 sqrt(1 - r²/a²)``, ``p0 = 3P/(2πa²)``; stick
+  radius ``c/a = (1 - Q/(mu P))^(1/3)``, ``p* = p0 (c/a) sqrt(1 - r²/c²)``;
+* cylinder (Cattaneo line contact, axis along the object's local y): ``P' = P/L``,
+  ``b = sqrt(4P'R/(πE*))``, ``p = (2P'/(πb)) sqrt(1 - s²/b²)`` for ``|along| <= L/2``; stick half-width
+  ``c/b = sqrt(1 - Q/(mu P))``.  The line law is exact for ``Q`` across the axis; for other directions it
+  is used as the (uncoupled) approximation;
+* block (a law chosen for this course): a flat face of side lengths ``size`` with raised-cosine edges
+  of width ``edge``, ``p = p_c g(x') g(y')``.  The stick zone is the footprint shrunk by
+  ``s = (1 - Q/(mu P))^(1/3)`` about the centre, with ``p* = s p(x'/s, y'/s)`` (the stick-zone pressure
+  scales with its size, as in Hertz): slip grows inward from the edges as ``Q/(mu P)`` grows, the slip
+  zone carries ``mu p``, the stick zone the rest, and ``∫q = mu P (1 - s³) = Q``.
+
+For ``Q >= mu P`` the contact is in **macro slip**: ``macro_slip`` is True, nothing sticks and the
+traction saturates at ``mu p`` (the tangential nodal forces sum to ``mu P``, not ``Q``).
+
+Hertz needs the effective modulus ``1/E* = (1 - nu_gel²)/E_gel + (1 - nu_object²)/E_object``; the
+defaults are the gel (``E = 0.3 MPa``, ``nu = 0.45``, as ``fem.GelPad``) and a stiff plastic object
+(``E = 3 GPa``, ``nu = 0.35``).  The half-space formulas ignore the gel's finite thickness — a model,
+good to a few ten per cent in contact size, which is what the course needs.
+
+Sign: nodal forces are exerted **by the object on the gel**: ``f_z = -p dA < 0`` (pressing) and the
+tangential part points along ``direction`` (the object drags the gel's surface along the load).  Nodal
+forces integrate the traction over each marker's tributary cell (pitch × pitch, centred on the marker)
+with ``n_sub × n_sub`` sub-samples, so ``Σ f_z = -P`` and ``Σ f_xy = Q · direction`` within about
+0.5 % for the default ``n_sub = 8`` when the contact lies on the pad (traction beyond the pad's edge is
+not sensed and is lost).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field as dc_field
+
+import numpy as np
+
+from .._checks import finite_array, integer, non_negative, positive, real
+from ..markers import marker_grid
+
+__all__ = ["ContactResult", "analytic_contact", "effective_modulus", "hertz_sphere", "hertz_cylinder",
+           "mindlin_stick_ratio", "hertz_sphere_deflection", "default_grid", "plot_contact",
+           "SHAPES", "E_GEL", "NU_GEL", "E_OBJECT", "NU_OBJECT"]
+
+SHAPES = ("sphere", "cylinder", "block")
+E_GEL, NU_GEL = 0.3e6, 0.45          # Pa, -  (same as fem.GelPad's defaults)
+E_OBJECT, NU_OBJECT = 3.0e9, 0.35     # a rigid-ish plastic object
+
+
+def default_grid(rows: int = 20, cols: int = 20, pitch: float = 1.0e-3) -> np.ndarray:
+    """Reference marker positions ``(rows, cols, 3)`` (m) of the flat pad, centred on the origin
+    (:func:`gentlegrasp_min.markers.marker_grid`)."""
+    return marker_grid(rows=rows, cols=cols, pitch=pitch)
+
+
+def _grid_geometry(grid) -> tuple[np.ndarray, float, float]:
+    g = finite_array("grid", grid, ndim=3, shape_tail=(None, None, 3))
+    if g.shape[0] < 2 or g.shape[1] < 2:
+        raise ValueError(f"grid needs at least 2 rows and 2 cols, got shape {g.shape}")
+    dx = g[0, 1, 0] - g[0, 0, 0]
+    dy = g[1, 0, 1] - g[0, 0, 1]
+    if dx <= 0 or dy <= 0:
+        raise ValueError("grid must have x increasing along cols and y increasing along rows")
+    rows, cols = g.shape[:2]
+    x0, y0 = g[0, 0, 0], g[0, 0, 1]
+    ex = x0 + np.arange(cols) * dx
+    ey = y0 + np.arange(rows) * dy
+    tol = 1e-6 * min(dx, dy)
+    if (np.max(np.abs(g[..., 0] - ex[None, :])) > tol or np.max(np.abs(g[..., 1] - ey[:, None])) > tol):
+        raise ValueError("grid must be a regular rectangular marker grid (reference positions)")
+    return g, float(dx), float(dy)
+
+
+def effective_modulus(E_gel: float = E_GEL, nu_gel: float = NU_GEL, E_object: float = E_OBJECT,
+                      nu_object: float = NU_OBJECT) -> float:
+    """Hertz effective modulus ``E* = 1 / ((1 - nu_gel²)/E_gel + (1 - nu_object²)/E_object)`` (Pa)."""
+    E_gel = positive("E_gel", E_gel)
+    E_object = positive("E_object", E_object)
+    nu_gel = real("nu_gel", nu_gel)
+    nu_object = real("nu_object", nu_object)
+    for name, nu in (("nu_gel", nu_gel), ("nu_object", nu_object)):
+        if not -1.0 < nu < 0.5:
+            raise ValueError(f"{name} must lie in (-1, 0.5), got {nu}")
+    return 1.0 / ((1 - nu_gel ** 2) / E_gel + (1 - nu_object ** 2) / E_object)
+
+
+def hertz_sphere(P: float, R: float, E_star: float) -> tuple[float, float]:
+    """Hertz sphere on a flat: contact radius ``a = (3PR/(4E*))^(1/3)`` (m) and peak pressure
+    ``p0 = 3P/(2πa²)`` (Pa) for normal load ``P`` (N), radius ``R`` (m) and effective modulus ``E*``."""
+    P, R, E_star = positive("P", P), positive("R", R), positive("E_star", E_star)
+    a = (3.0 * P * R / (4.0 * E_star)) ** (1.0 / 3.0)
+    return a, 3.0 * P / (2.0 * math.pi * a * a)
+
+
+def hertz_cylinder(P: float, L: float, R: float, E_star: float) -> tuple[float, float]:
+    """Hertz line contact of a cylinder (radius ``R``, length ``L``) on a flat: half-width
+    ``b = sqrt(4P'R/(πE*))`` (m) with ``P' = P/L``, and peak pressure ``p0 = 2P'/(πb)`` (Pa)."""
+    P, L, R, E_star = positive("P", P), positive("L", L), positive("R", R), positive("E_star", E_star)
+    Pl = P / L
+    b = math.sqrt(4.0 * Pl * R / (math.pi * E_star))
+    return b, 2.0 * Pl / (math.pi * b)
+
+
+def mindlin_stick_ratio(P: float, Q: float, mu: float, shape: str = "sphere") -> float:
+    """Stick size over contact size under partial slip: ``c/a = (1 - Q/(mu P))^(1/3)`` for the sphere
+    (and the course's block law), ``c/b = sqrt(1 - Q/(mu P))`` for the cylinder; 0 in macro slip."""
+    P, Q, mu = positive("P", P), non_negative("Q", Q), positive("mu", mu)
+    if shape not in SHAPES:
+        raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
+    x = max(0.0, 1.0 - Q / (mu * P))
+    return math.sqrt(x) if shape == "cylinder" else x ** (1.0 / 3.0)
+
+
+@dataclass(frozen=True)
+class ContactResult:
+    """An analytic contact sampled on the marker grid (see :func:`analytic_contact`).
+
+    Attributes
+    ----------
+    forces : ``(rows, cols, 3)`` nodal forces by the object on the gel, N.
+    pressure : ``(rows, cols)`` pressure at the markers, Pa.
+    traction : ``(rows, cols, 2)`` tangential traction (x, y) at the markers, Pa.
+    contact, stick : ``(rows, cols)`` bool — marker inside the contact zone / inside the stick zone.
+    stick_ratio : stick area / contact area of the analytic zones (``(c/a)²`` sphere, ``c/b``
+        cylinder, ``s²`` block; 0 in macro slip).
+    contact_radius : ``a`` (sphere), ``b`` (cylinder half-width), half the smaller side (block), m.
+    stick_radius : ``c``, the same measure of the stick zone, m.
+    macro_slip : True when ``Q >= mu P``.
+    """
+
+    shape: str
+    P: float
+    Q: float
+    mu: float
+    center: np.ndarray
+    direction: np.ndarray
+    grid: np.ndarray
+    forces: np.ndarray
+    pressure: np.ndarray
+    traction: np.ndarray
+    contact: np.ndarray
+    stick: np.ndarray
+    stick_ratio: float
+    contact_radius: float
+    stick_radius: float
+    macro_slip: bool
+    params: dict = dc_field(default_factory=dict)
+
+    @property
+    def slip(self) -> np.ndarray:
+        """``(rows, cols)`` bool — markers in the contact zone that slip."""
+        return self.contact & ~self.stick
+
+    @property
+    def marker_stick_ratio(self) -> float:
+        """Stick markers / contact markers on the grid (0 without contact markers)."""
+        n = int(self.contact.sum())
+        return float(self.stick.sum()) / n if n else 0.0
+
+
+class _Shape:
+    """Local-frame pressure ``p`` and stick pressure ``p*`` of one contact (internal)."""
+
+    half_u: float  # half-extents of a rectangle in the object frame (u, v) that contains the contact
+    half_v: float
+
+    def p(self, u, v):
+        raise NotImplementedError
+
+    def p_star(self, u, v):
+        raise NotImplementedError
+
+    def in_contact(self, u, v):
+        raise NotImplementedError
+
+    def in_stick(self, u, v):
+        raise NotImplementedError
+
+
+def _sqrt_cap(x):
+    return np.sqrt(np.clip(x, 0.0, None))
+
+
+class _Sphere(_Shape):
+    def __init__(self, a, p0, c):
+        self.a, self.p0, self.c = a, p0, c
+        self.half_u = self.half_v = a
+
+    def p(self, u, v):
+        return self.p0 * _sqrt_cap(1.0 - (u * u + v * v) / self.a ** 2)
+
+    def p_star(self, u, v):
+        if self.c <= 0:
+            return np.zeros_like(u)
+        return self.p0 * (self.c / self.a) * _sqrt_cap(1.0 - (u * u + v * v) / self.c ** 2)
+
+    def in_contact(self, u, v):
+        return u * u + v * v < self.a ** 2
+
+    def in_stick(self, u, v):
+        return u * u + v * v < self.c ** 2
+
+
+class _Cylinder(_Shape):
+    # local u across the axis (contact width), v along the axis
+    def __init__(self, b, p0, c, L):
+        self.b, self.p0, self.c, self.half_L = b, p0, c, L / 2.0
+        self.half_u, self.half_v = b, L / 2.0
+
+    def _along(self, v):
+        return np.abs(v) <= self.half_L
+
+    def p(self, u, v):
+        return self.p0 * _sqrt_cap(1.0 - u * u / self.b ** 2) * self._along(v)
+
+    def p_star(self, u, v):
+        if self.c <= 0:
+            return np.zeros_like(u)
+        return self.p0 * (self.c / self.b) * _sqrt_cap(1.0 - u * u / self.c ** 2) * self._along(v)
+
+    def in_contact(self, u, v):
+        return (np.abs(u) < self.b) & self._along(v)
+
+    def in_stick(self, u, v):
+        return (np.abs(u) < self.c) & self._along(v)
+
+
+def _raised_cosine(s, h, w):
+    """1 for |s| <= h - w, raised-cosine fall to 0 at |s| = h (integral over s: 2h - w)."""
+    return 0.5 * (1.0 + np.cos(np.pi * np.clip((np.abs(s) - (h - w)) / w, 0.0, 1.0)))
+
+
+class _Block(_Shape):
+    def __init__(self, P, hx, hy, w, s):
+        self.hx, self.hy, self.w, self.s = hx, hy, w, s
+        self.pc = P / ((2 * hx - w) * (2 * hy - w))
+        self.half_u, self.half_v = hx, hy
+
+    def p(self, u, v):
+        return self.pc * _raised_cosine(u, self.hx, self.w) * _raised_cosine(v, self.hy, self.w)
+
+    def p_star(self, u, v):
+        s = self.s
+        if s <= 0:
+            return np.zeros_like(u)
+        return s * self.pc * _raised_cosine(u / s, self.hx, self.w) * _raised_cosine(v / s, self.hy, self.w)
+
+    def in_contact(self, u, v):
+        return (np.abs(u) < self.hx) & (np.abs(v) < self.hy)
+
+    def in_stick(self, u, v):
+        return (np.abs(u) < self.s * self.hx) & (np.abs(v) < self.s * self.hy)
+
+
+def _unit2(name, value) -> np.ndarray:
+    d = finite_array(name, value, ndim=1)
+    if d.shape != (2,):
+        raise ValueError(f"{name} must be an in-plane 2-vector (x, y), got shape {d.shape}")
+    n = np.linalg.norm(d)
+    if n == 0:
+        raise ValueError(f"{name} must be a non-zero vector")
+    return d / n
+
+
+def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, grid=None,
+                     center=(0.0, 0.0), direction=(1.0, 0.0), radius: float | None = None,
+                     length: float = 0.012, size=(0.010, 0.010), edge: float = 0.0015,
+                     orientation: float = 0.0, E_gel: float = E_GEL, nu_gel: float = NU_GEL,
+                     E_object: float = E_OBJECT, nu_object: float = NU_OBJECT,
+                     n_sub: int = 8) -> ContactResult:
+    """Nodal forces, stick/slip map and stick ratio of an analytic contact on the marker grid.
+
+    Parameters
+    ----------
+    shape : ``"sphere"``, ``"cylinder"`` or ``"block"`` (see the module docstring for each law).
+    P : normal load, N (> 0).
+    Q : tangential load, N (>= 0), along ``direction``.
+    mu : friction coefficient between object and gel (> 0).
+    grid : ``(rows, cols, 3)`` reference marker positions (a regular grid, m); default 20 x 20 at 1 mm.
+    center : ``(x, y)`` of the contact centre in the sensor frame, m.
+    direction : in-plane ``(x, y)`` direction of the tangential load (normalised here).
+    radius : curvature radius of the object, m (sphere default 0.02, cylinder default 0.015).
+    length : cylinder length in contact, m.
+    size, edge : block side lengths ``(along x', along y')`` and raised-cosine edge width, m.
+    orientation : rotation (rad) of the object's footprint about z: the cylinder's axis lies along
+        ``(-sin, cos)`` (the y axis for 0), the block's sides along ``(cos, sin)`` and ``(-sin, cos)``.
+    E_gel, nu_gel, E_object, nu_object : elastic constants for ``E*`` (Pa, -).
+    n_sub : sub-samples per cell and axis for the nodal-force quadrature.
+
+    Returns
+    -------
+    ContactResult
+    """
+    if shape not in SHAPES:
+        raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
+    P = positive("P", P)
+    Q = non_negative("Q", Q)
+    mu = positive("mu", mu)
+    n_sub = integer("n_sub", n_sub, 1, 64)
+    orientation = real("orientation", orientation)
+    c_xy = finite_array("center", center, ndim=1)
+    if c_xy.shape != (2,):
+        raise ValueError(f"center must be an in-plane point (x, y), got shape {c_xy.shape}")
+    d = _unit2("direction", direction)
+    g, dx, dy = _grid_geometry(default_grid() if grid is None else grid)
+    E_star = effective_modulus(E_gel, nu_gel, E_object, nu_object)
+    ratio = Q / (mu * P)
+    macro = ratio >= 1.0
+    params = dict(E_star=E_star, n_sub=n_sub, orientation=orientation)
+
+    if shape == "sphere":
+        R = positive("radius", 0.02 if radius is None else radius)
+        a, p0 = hertz_sphere(P, R, E_star)
+        c = 0.0 if macro else a * (1.0 - ratio) ** (1.0 / 3.0)
+        model: _Shape = _Sphere(a, p0, c)
+        contact_radius, stick_radius = a, c
+        stick_ratio = (c / a) ** 2
+        params.update(radius=R, p0=p0)
+    elif shape == "cylinder":
+        R = positive("radius", 0.015 if radius is None else radius)
+        L = positive("length", length)
+        b, p0 = hertz_cylinder(P, L, R, E_star)
+        c = 0.0 if macro else b * math.sqrt(1.0 - ratio)
+        model = _Cylinder(b, p0, c, L)
+        contact_radius, stick_radius = b, c
+        stick_ratio = c / b
+        params.update(radius=R, length=L, p0=p0)
+    else:
+        sz = finite_array("size", size, ndim=1)
+        if sz.shape != (2,) or np.any(sz <= 0):
+            raise ValueError(f"size must be two positive side lengths (m), got {size!r}")
+        hx, hy = float(sz[0]) / 2, float(sz[1]) / 2
+        w = positive("edge", edge)
+        if w > min(hx, hy):
+            raise ValueError(f"edge must be <= half the smaller side ({min(hx, hy)} m), got {w}")
+        s = 0.0 if macro else (1.0 - ratio) ** (1.0 / 3.0)
+        model = _Block(P, hx, hy, w, s)
+        contact_radius, stick_radius = min(hx, hy), s * min(hx, hy)
+        stick_ratio = s * s
+        params.update(size=(2 * hx, 2 * hy), edge=w, p_c=model.pc)
+
+    cos_o, sin_o = math.cos(orientation), math.sin(orientation)
+
+    def local(x, y):  # sensor-frame (x, y) -> object frame (u along (cos, sin), v along (-sin, cos))
+        X, Y = x - c_xy[0], y - c_xy[1]
+        return X * cos_o + Y * sin_o, -X * sin_o + Y * cos_o
+
+    rows, cols = g.shape[:2]
+    xm, ym = g[..., 0], g[..., 1]
+    um, vm = local(xm, ym)
+    pressure = model.p(um, vm)
+    pstar_m = np.zeros_like(pressure) if macro else model.p_star(um, vm)
+    traction = (mu * (pressure - pstar_m))[..., None] * d
+    contact = model.in_contact(um, vm)
+    stick = np.zeros_like(contact) if macro else (model.in_stick(um, vm) & contact)
+
+    # nodal forces: sub-sample the cells that can touch the contact zone
+    forces = np.zeros((rows, cols, 3))
+    x0, y0 = g[0, 0, 0], g[0, 0, 1]
+    rx = abs(model.half_u * cos_o) + abs(model.half_v * sin_o)  # bounding box of the contact zone
+    ry = abs(model.half_u * sin_o) + abs(model.half_v * cos_o)
+    j0 = max(0, int(math.floor((c_xy[0] - rx - x0) / dx + 0.5)) - 1)
+    j1 = min(cols, int(math.floor((c_xy[0] + rx - x0) / dx + 0.5)) + 2)
+    i0 = max(0, int(math.floor((c_xy[1] - ry - y0) / dy + 0.5)) - 1)
+    i1 = min(rows, int(math.floor((c_xy[1] + ry - y0) / dy + 0.5)) + 2)
+    if i1 > i0 and j1 > j0:
+        off = (np.arange(n_sub) + 0.5) / n_sub - 0.5
+        xs = xm[i0:i1, j0:j1, None, None] + off[None, None, None, :] * dx
+        ys = ym[i0:i1, j0:j1, None, None] + off[None, None, :, None] * dy
+        us, vs = local(xs, ys)
+        ps = model.p(us, vs)
+        pst = np.zeros_like(ps) if macro else model.p_star(us, vs)
+        dA = dx * dy / n_sub ** 2
+        fz = -ps.sum(axis=(-2, -1)) * dA
+        ft = mu * (ps - pst).sum(axis=(-2, -1)) * dA
+        forces[i0:i1, j0:j1, 2] = fz
+        forces[i0:i1, j0:j1, :2] = ft[..., None] * d
+    return ContactResult(shape=shape, P=P, Q=Q, mu=mu, center=c_xy, direction=d, grid=g, forces=forces,
+                         pressure=pressure, traction=traction, contact=contact, stick=stick,
+                         stick_ratio=float(stick_ratio), contact_radius=float(contact_radius),
+                         stick_radius=float(stick_radius), macro_slip=bool(macro), params=params)
+
+
+def hertz_sphere_deflection(points_xy, P: float, R: float = 0.02, center=(0.0, 0.0),
+                            E_star: float | None = None) -> np.ndarray:
+    """Normal surface displacement ``u_z`` (m, negative = pressed in) of the gel under a Hertz sphere.
+
+    Half-space solution (Johnson, *Contact Mechanics*, §3.4): ``u_z = -(2a² - r²)/(2R)`` inside the
+    contact (the gel takes the sphere's shape) and ``u_z = -[(2a² - r²) asin(a/r) + a sqrt(r² - a²)] /
+    (πR)`` outside.  Used to draw a curved, deformed marker surface without the FEM (notebook 03).
+
+    Parameters
+    ----------
+    points_xy : array ``(..., 2)`` or ``(..., 3)`` of in-plane positions, m (z ignored).
+    P, R : normal load (N) and sphere radius (m); ``E_star`` defaults to :func:`effective_modulus`.
+
+    Returns an array of shape ``points_xy.shape[:-1]``.
+    """
+    pts = finite_array("points_xy", points_xy)
+    if pts.ndim < 1 or pts.shape[-1] not in (2, 3):
+        raise ValueError(f"points_xy must have shape (..., 2) or (..., 3), got {pts.shape}")
+    c_xy = finite_array("center", center, ndim=1)
+    if c_xy.shape != (2,):
+        raise ValueError(f"center must be (x, y), got shape {c_xy.shape}")
+    a, _ = hertz_sphere(P, R, effective_modulus() if E_star is None else E_star)
+    r = np.hypot(pts[..., 0] - c_xy[0], pts[..., 1] - c_xy[1])
+    inside = -(2 * a * a - r * r) / (2 * R)
+    rr = np.maximum(r, a)
+    outside = -((2 * a * a - rr * rr) * np.arcsin(a / rr) + a * np.sqrt(rr * rr - a * a)) / (math.pi * R)
+    return np.where(r <= a, inside, outside)
+
+
+def plot_contact(result: ContactResult, ax=None, *, arrows: bool = True, title: str | None = None):
+    """Draw the marker grid with contact, stick and slip markers and the tangential nodal forces.
+
+    Returns the matplotlib axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.2, 4.2))
+    g = result.grid * 1e3
+    x, y = g[..., 0].ravel(), g[..., 1].ravel()
+    free = ~result.contact.ravel()
+    ax.scatter(x[free], y[free], s=6, c="0.8", label="no contact")
+    st, sl = result.stick.ravel(), result.slip.ravel()
+    ax.scatter(x[st], y[st], s=22, c="tab:blue", label="stick")
+    ax.scatter(x[sl], y[sl], s=22, c="tab:red", label="slip")
+    if arrows and np.any(result.forces[..., :2]):
+        f = result.forces[..., :2].reshape(-1, 2)
+        ax.quiver(x, y, f[:, 0], f[:, 1], color="k", width=0.004, alpha=0.7)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ratio = result.Q / (result.mu * result.P)
+    ax.set_title(title or f"{result.shape}: Q/(μP) = {ratio:.2f}, stick ratio {result.stick_ratio:.2f}"
+                 + (" — MACRO SLIP" if result.macro_slip else ""), fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    return ax
