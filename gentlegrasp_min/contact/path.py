@@ -26,7 +26,8 @@ class TactileSample:
     displacements the camera measures (FEM compliance plus noise); ``positions = reference +
     displacements``; ``forces`` the forces the FEM reconstructs from the measured displacements;
     ``f_mer_n``, ``f_mer_t`` (eqs. 9-10), ``contact_factor`` (eq. 8) and ``grasp_force`` (eq. 11) are
-    computed from the reconstructed forces on the measured surface.
+    computed from the reconstructed forces on the measured surface, over ``mask`` (all markers when
+    no contact threshold was given).
     """
 
     true_forces: np.ndarray
@@ -37,10 +38,11 @@ class TactileSample:
     f_mer_t: float
     contact_factor: float
     grasp_force: float
+    mask: np.ndarray
 
 
 def tactile_path(contact, force_map, *, mu: float | None = None, reference=None,
-                 noise_sigma: float = 0.0, seed=0) -> TactileSample:
+                 noise_sigma: float = 0.0, seed=0, contact_threshold: float | None = None) -> TactileSample:
     """Run nodal forces through the sensor: ``u = C f``, ``u + noise``, ``f_rec = K (u + noise)``.
 
     Parameters
@@ -52,6 +54,11 @@ def tactile_path(contact, force_map, *, mu: float | None = None, reference=None,
     reference : ``(rows, cols, 3)`` reference marker positions (m); defaults to ``contact.grid``.
     noise_sigma : standard deviation (m) of Gaussian noise on every displacement component.
     seed : int or numpy Generator for the noise.
+    contact_threshold : N or None.  With noise every marker carries a small reconstructed force whose
+        norm adds to ``F_MER,t``; the paper sums over the contact surface S only.  Given a threshold,
+        markers with ``|f_z| <= contact_threshold`` are left out of eqs. 8-11 (as
+        ``fem.contact_mask``, whose default threshold ``fem.noise.DEFAULT_FORCE_THRESHOLD`` ≈ 5.7e-3 N
+        suits the default pad).
     """
     if isinstance(contact, ContactResult):
         f = contact.forces
@@ -72,7 +79,12 @@ def tactile_path(contact, force_map, *, mu: float | None = None, reference=None,
         u = u + gen.normal(0.0, sigma, size=u.shape)
     pos = ref + u
     f_rec = np.asarray(force_map.forces(u), dtype=np.float64)
-    fmn, fmt = mer_forces(f_rec, pos)
-    cf = contact_factor(f_rec, pos, mu)
+    if contact_threshold is None:
+        mask = np.ones(f_rec.shape[:-1], dtype=bool)
+    else:
+        mask = np.abs(f_rec[..., 2]) > non_negative("contact_threshold", contact_threshold)
+    f_s = np.where(mask[..., None], f_rec, 0.0)
+    fmn, fmt = mer_forces(f_s, pos)
+    cf = contact_factor(f_s, pos, mu)
     return TactileSample(true_forces=f, displacements=u, positions=pos, forces=f_rec, f_mer_n=fmn,
-                         f_mer_t=fmt, contact_factor=cf, grasp_force=grasp_force(f_rec))
+                         f_mer_t=fmt, contact_factor=cf, grasp_force=grasp_force(f_s), mask=mask)
