@@ -681,7 +681,7 @@ def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float 
     ``field`` is ``(rows, cols, 3)`` in m, ``reference`` the undeformed grid (default
     :func:`marker_grid` of that size).  Axes are labelled in mm.  ``scale`` magnifies the arrows
     (default: the longest arrow is 1.5 marker pitches); the factor is shown in the title.
-    Markers are coloured by ``u_z`` in mm (blue = pressed in).  Returns the axes.  Taught in notebook 01.
+    Markers are coloured by ``u_z`` in mm (blue = pressed into the gel, red = raised).  Returns the axes.  Taught in notebook 01.
     """
     import matplotlib.pyplot as plt
 
@@ -700,7 +700,7 @@ def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float 
         scale = 1.5 * pitch / longest if longest > 0 else 1.0
     scale = _checks.positive("scale", scale)
     lim = float(np.max(np.abs(uz))) or 1e-9
-    sc = ax.scatter(x, y, c=uz, cmap="coolwarm_r", vmin=-lim, vmax=lim, s=14, zorder=2)
+    sc = ax.scatter(x, y, c=uz, cmap="coolwarm", vmin=-lim, vmax=lim, s=14, zorder=2)
     ax.quiver(x, y, ux * scale, uy * scale, angles="xy", scale_units="xy", scale=1.0, width=0.004,
               color="k", zorder=3)
     if colorbar:
@@ -738,12 +738,14 @@ def plot_surface(positions: Any, ax: Any = None, title: str | None = None, z_exa
 
 
 def plot_heatmap(values: Any, ax: Any = None, title: str | None = None, reference: Any = None,
-                 label: str | None = None, cmap: str = "viridis", symmetric: bool = False):
+                 label: str | None = None, cmap: str = "viridis", symmetric: bool = False,
+                 vmin: float | None = None, vmax: float | None = None):
     """Heat map of one value per marker, ``values`` of shape ``(rows, cols)``, on the pad in mm.
 
     Row 0 is drawn at the bottom (smallest y), as in the sensor frame.  ``reference`` (default: the
     default-pitch :func:`marker_grid`) sets the extent; ``label`` names the colour bar;
-    ``symmetric=True`` centres the colour scale on 0.  Returns the axes.  Taught in notebook 01.
+    ``symmetric=True`` centres the colour scale on 0; ``vmin``/``vmax`` fix it (e.g. to share one
+    scale between panels).  Returns the axes.  Taught in notebook 01.
     """
     import matplotlib.pyplot as plt
 
@@ -762,6 +764,10 @@ def plot_heatmap(values: Any, ax: Any = None, title: str | None = None, referenc
     if symmetric:
         lim = float(np.max(np.abs(v))) or 1e-12
         kw = {"vmin": -lim, "vmax": lim}
+    if vmin is not None:
+        kw["vmin"] = _checks.real("vmin", vmin)
+    if vmax is not None:
+        kw["vmax"] = _checks.real("vmax", vmax)
     im = ax.imshow(v, origin="lower", extent=extent, cmap=cmap, interpolation="nearest", **kw)
     ax.figure.colorbar(im, ax=ax, label=label or "", shrink=0.85)
     ax.set_xlabel("x (mm)")

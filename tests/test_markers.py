@@ -417,7 +417,7 @@ def test_plot_helpers_run_on_agg():
     assert hasattr(ax3, "get_zlabel")
     fig, axes = plt.subplots(1, 2)
     assert mk.plot_heatmap(u[..., 2] * 1e3, ax=axes[0], title="u_z", label="mm", symmetric=True) is axes[0]
-    mk.plot_heatmap(np.linalg.norm(u, axis=-1), ax=axes[1])
+    mk.plot_heatmap(np.linalg.norm(u, axis=-1), ax=axes[1], vmin=0.0, vmax=1e-3)
     with pytest.raises(TypeError, match="3D"):
         mk.plot_surface(g, ax=axes[0])
     with pytest.raises(ValueError, match="values"):
