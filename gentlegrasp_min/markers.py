@@ -26,6 +26,7 @@ the FEM model of the finite, bonded gel (that is notebook 02) and they carry no 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -68,6 +69,14 @@ def marker_grid(rows: int = ROWS, cols: int = COLS, pitch: float = PITCH) -> np.
     grid[..., 0] = x[None, :]
     grid[..., 1] = y[:, None]
     return grid
+
+
+@functools.lru_cache(maxsize=8)
+def _default_grid(rows: int, cols: int) -> np.ndarray:
+    """A read-only cached :func:`marker_grid` at the default pitch."""
+    g = marker_grid(rows, cols)
+    g.flags.writeable = False
+    return g
 
 
 def _center(center: Any) -> np.ndarray:
@@ -461,9 +470,18 @@ def resultant_moment(forces: Any, positions: Any) -> np.ndarray:
     if f.shape[-3:] != p.shape[-3:]:
         raise ValueError(f"forces and positions must be fields of the same grid, got {f.shape} and {p.shape}")
     try:
-        return np.cross(p, f).sum(axis=(-3, -2))
+        np.broadcast_shapes(f.shape, p.shape)
     except ValueError:
         raise ValueError(f"forces {f.shape} and positions {p.shape} batch shapes do not broadcast") from None
+    return _moment_sum(f, p)
+
+
+def _moment_sum(f: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``sum_m p_m x f_m`` over the (rows, cols) axes, written out (faster than ``np.cross``)."""
+    px, py, pz = p[..., 0], p[..., 1], p[..., 2]
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    return np.stack([(py * fz - pz * fy).sum(axis=(-2, -1)), (pz * fx - px * fz).sum(axis=(-2, -1)),
+                     (px * fy - py * fx).sum(axis=(-2, -1))], axis=-1)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -567,12 +585,12 @@ class Frame:
         f = _checks.field("forces", forces)
         if f.shape != u.shape:
             raise ValueError(f"forces must have the shape of displacements {u.shape}, got {f.shape}")
-        ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _checks.field("reference", reference)
+        ref = _default_grid(u.shape[0], u.shape[1]) if reference is None else _checks.field("reference", reference)
         if ref.shape != u.shape:
             raise ValueError(f"reference must have the shape of displacements {u.shape}, got {ref.shape}")
         pos = ref + u
         return cls(index=index, time=time, positions=pos, displacements=u, forces=f,
-                   resultant_force=resultant_force(f), resultant_moment=resultant_moment(f, pos))
+                   resultant_force=f.sum(axis=(0, 1)), resultant_moment=_moment_sum(f, pos))
 
     def to_tac3d_dict(self, units: str = "SI") -> dict[str, Any]:
         """This frame in the layout of the Tac3D SDK's frame dictionary.
