@@ -92,25 +92,30 @@ assemble_ex = exercise("02.assemble", "Assembly of element matrices into the glo
                        "gentlegrasp_min.fem:assemble")
 
 
-@assemble_ex.check("1D bar of 3 elements (1 DOF per node) equals the hand-built tridiagonal matrix")
+@assemble_ex.check("1D bar of 3 different elements (1 DOF per node) equals the hand-built matrix")
 def _a_bar(fn):
-    ke = np.array([[1.0, -1.0], [-1.0, 1.0]]) * 5.0
+    k = np.array([5.0, 7.0, 11.0])
+    ke = k[:, None, None] * np.array([[1.0, -1.0], [-1.0, 1.0]])
     conn = np.array([[0, 1], [1, 2], [2, 3]])
-    K = _dense(fn(np.stack([ke, ke, ke]), conn, 4, 1))
-    hand = 5.0 * np.array([[1, -1, 0, 0], [-1, 2, -1, 0], [0, -1, 2, -1], [0, 0, -1, 1]], dtype=float)
+    K = _dense(fn(ke, conn, 4, 1))
+    hand = np.array([[5, -5, 0, 0], [-5, 12, -7, 0], [0, -7, 18, -11], [0, 0, -11, 11]], dtype=float)
     if K.shape != (4, 4):
         raise AssertionError(f"expected a (4, 4) matrix for 4 nodes x 1 DOF, got {K.shape}")
-    if np.isclose(K[1, 1], 5.0):
-        raise AssertionError("K[1, 1] = k instead of 2k: the contributions of the two elements sharing "
-                             "node 1 must be ADDED, not overwritten (COO->CSR sums duplicates)")
-    assert_close(K, hand, "assembled 1D bar stiffness", rtol=1e-12)
+    if np.isclose(K[1, 1], 7.0) or np.isclose(K[2, 2], 11.0):
+        raise AssertionError("K[1, 1] should be k1 + k2 = 12 (got the last element's value alone): the "
+                             "contributions of elements sharing a node must be ADDED, not overwritten "
+                             "(COO->CSR sums duplicates)")
+    assert_close(K, hand, "assembled stiffness of springs 5, 7, 11 N/m in a chain (element e must use "
+                 "element_matrices[e])", rtol=1e-12)
 
 
-@assemble_ex.check("two quad4 elements (2 DOFs per node): DOF numbering 2*node + axis")
+@assemble_ex.check("two different quad4 elements (2 DOFs per node): DOF numbering 2*node + axis")
 def _a_quad(fn):
     from gentlegrasp_min.fem import quad4_mesh, quad4_stiffness
 
     nodes, elems = quad4_mesh(2, 1, 2.0e-3, 1.0e-3)
+    nodes = nodes.copy()
+    nodes[5] += [0.4e-3, 0.2e-3]  # distort the second element so the two matrices differ
     Ke = quad4_stiffness(nodes[elems], 1.0e6, 0.3)
     K = _dense(fn(Ke, elems, len(nodes), 2))
     ref = np.zeros((12, 12))

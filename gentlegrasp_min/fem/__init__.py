@@ -4,8 +4,8 @@ Tac3D maps the measured 3D marker displacements to 3D nodal forces with a finite
 gel (paper, Section II-A, ref. [28]).  This sub-package builds that map from first principles:
 
 * :mod:`.bar` — 1D bar elements (warm-up), :mod:`.plane` — 2D plane-strain quad4,
-* :mod:`.hex8` — 3D trilinear hex8 elements, 2 x 2 x 2 Gauss points (optional selective reduced
-  integration against locking),
+* :mod:`.hex8` — 3D trilinear hex8 elements, 2 x 2 x 2 Gauss points (optional mean-dilatation
+  B-bar variant against locking),
 * :mod:`.assembly` — sparse assembly, constrained solves, static condensation,
 * :mod:`.forcemap` — :class:`GelPad`, its mesh, :func:`build_force_map` → :class:`ForceMap` (cached),
 * :mod:`.noise` — noise amplification and the paper's contact-region mask,
@@ -38,7 +38,7 @@ def describe(force_map: ForceMap) -> str:
     """A short human-readable summary of a force map: mesh, build time, cache, conditioning, checks."""
     pad = force_map.pad
     mesh = pad_mesh(pad)
-    patch = patch_test_hex8(selective=pad.element == "hex8_sri")
+    patch = patch_test_hex8(bbar=pad.element == "hex8_bbar")
     lines = [
         f"FEM force map ({FEM_MODEL_VERSION}) of GelPad({pad.rows} x {pad.cols} markers, pitch "
         f"{pad.pitch * 1e3:g} mm, thickness {pad.thickness * 1e3:g} mm, E = {pad.E / 1e6:g} MPa, "

@@ -37,8 +37,8 @@ from .hex8 import box_coords, hex8_stiffness
 FEM_MODEL_VERSION = "fem-hex8-1"
 #: ``kind`` of a cached force map file (see :func:`gentlegrasp_min.io.save_arrays`).
 CACHE_KIND = "gentlegrasp_min.fem.ForceMap"
-#: Element types: full 2 x 2 x 2 integration (default) or selective reduced integration.
-ELEMENTS = ("hex8", "hex8_sri")
+#: Element types: full 2 x 2 x 2 integration (default) or the mean-dilatation B-bar hex8.
+ELEMENTS = ("hex8", "hex8_bbar")
 
 
 @dataclass(frozen=True)
@@ -59,8 +59,8 @@ class GelPad:
       E of order 0.1-1 MPa and nu of 0.45-0.5 (nearly incompressible).  The paper only says that the
       force estimate depends on them; both values are *assumptions* within that range.  nu is kept
       below 0.5 on purpose: notebook 02 shows how full-integration hex8 elements lock as nu -> 0.5.
-    * ``element`` = "hex8" (trilinear, 2 x 2 x 2 Gauss points) or "hex8_sri" (selective reduced
-      integration of the volumetric part, locking-free).
+    * ``element`` = "hex8" (trilinear, 2 x 2 x 2 Gauss points) or "hex8_bbar" (mean-dilatation
+      B-bar, locking-free).
 
     The pad's in-plane extent equals the marker span ``(cols - 1) * pitch`` by ``(rows - 1) * pitch``:
     the outer markers sit on the free lateral edges.
@@ -197,7 +197,7 @@ def element_matrix(pad: GelPad) -> np.ndarray:
     """The (24, 24) stiffness shared by every element of the pad's mesh (all are identical boxes)."""
     r = pad.refine
     Ke = box_coords(pad.pitch / r, pad.pitch / r, pad.thickness / (pad.layers * r))
-    return hex8_stiffness(Ke, pad.E, pad.nu, selective=pad.element == "hex8_sri")
+    return hex8_stiffness(Ke, pad.E, pad.nu, bbar=pad.element == "hex8_bbar")
 
 
 def pad_stiffness(pad: GelPad, mesh: PadMesh | None = None):

@@ -10,10 +10,11 @@ Shape functions ``N_a = (1 + xi xi_a)(1 + eta eta_a)(1 + zeta zeta_a) / 8``.  Th
 ``K_e = sum_g B_g^T D B_g det J_g`` over 2 x 2 x 2 Gauss points (full integration, the default).
 
 Near nu = 0.5 the full-integrated element *locks* (the volumetric term ``kappa = E / (3 (1 - 2 nu))``
-enforces near-incompressibility at 8 points per element, too many constraints).  ``selective=True``
-gives the selective-reduced-integration variant (deviatoric part at 2 x 2 x 2 points, volumetric part
-at the single centre point), which is equivalent to the B-bar element for parallelepipeds and does not
-lock.  DOF order is node-major ``[u_x0, u_y0, u_z0, u_x1, ...]``.
+enforces near-incompressibility at 8 points per element, too many constraints).  ``bbar=True``
+gives the mean-dilatation B-bar element (Hughes 1980): the deviatoric part is integrated at the
+2 x 2 x 2 points, the volumetric part uses the element-mean volumetric strain (one constraint per
+element).  It does not lock and, unlike evaluating the volumetric term at the centre point only, it
+passes the patch test on distorted elements.  DOF order is node-major ``[u_x0, u_y0, u_z0, u_x1, ...]``.
 """
 
 from __future__ import annotations
@@ -92,20 +93,23 @@ def hex8_B(coords: np.ndarray, points: np.ndarray = HEX8_GAUSS) -> tuple[np.ndar
     return B, detJ
 
 
-def hex8_stiffness(coords: np.ndarray, E: float, nu: float, *, selective: bool = False) -> np.ndarray:
+def hex8_stiffness(coords: np.ndarray, E: float, nu: float, *, bbar: bool = False) -> np.ndarray:
     """Stiffness (24, 24) in N/m of a trilinear hex8 element (or a batch (..., 24, 24)).
 
     ``coords`` (8, 3) or (..., 8, 3) node positions in m in the order of ``HEX8_NODES``; ``E`` (Pa) > 0;
-    ``nu`` in (-1, 0.5).  Full 2 x 2 x 2 Gauss quadrature; ``selective=True`` integrates the
-    volumetric part at the centre point only (selective reduced integration, locking-free).
+    ``nu`` in (-1, 0.5).  Full 2 x 2 x 2 Gauss quadrature (the default); ``bbar=True`` replaces the
+    volumetric strain by its element mean (mean-dilatation B-bar: locking-free, passes the patch test).
     Taught in notebook 02.
     """
-    if selective:
+    if bbar:
         D_dev, D_vol = volumetric_split(E, nu)
+        kappa = D_vol[0, 0]
         B, detJ = hex8_B(coords)
-        K = np.einsum("...gai,ab,...gbj,...g->...ij", B, D_dev, B, detJ * HEX8_WEIGHTS)
-        B1, detJ1 = hex8_B(coords, HEX8_CENTRE)
-        return K + np.einsum("...gai,ab,...gbj,...g->...ij", B1, D_vol, B1, detJ1 * HEX8_CENTRE_WEIGHT)
+        w = detJ * HEX8_WEIGHTS
+        K = np.einsum("...gai,ab,...gbj,...g->...ij", B, D_dev, B, w)
+        V = w.sum(axis=-1)
+        b = np.einsum("...gj,...g->...j", B[..., :3, :].sum(axis=-2), w) / V[..., None]  # mean dilatation
+        return K + (kappa * V)[..., None, None] * b[..., :, None] * b[..., None, :]
     D = elasticity_matrix(E, nu)
     B, detJ = hex8_B(coords)
     return np.einsum("...gai,ab,...gbj,...g->...ij", B, D, B, detJ * HEX8_WEIGHTS)

@@ -37,7 +37,7 @@ def _patch_solve(nodes, elements, Ke, dim, A, b, interior):
     return u + ub, u_exact.ravel()
 
 
-def patch_test_hex8(*, distortion: float = 0.2, selective: bool = False, E: float = 1.0e6,
+def patch_test_hex8(*, distortion: float = 0.2, bbar: bool = False, E: float = 1.0e6,
                     nu: float = 0.3, seed=0) -> dict[str, float]:
     """Patch test of hex8 on a 3 x 3 x 3 patch of a unit cube with randomly moved interior nodes.
 
@@ -60,7 +60,7 @@ def patch_test_hex8(*, distortion: float = 0.2, selective: bool = False, E: floa
     nodes[interior] += d / m * g.uniform(-1, 1, (interior.size, 3))
     A = g.normal(size=(3, 3)) * 1e-3
     b = g.normal(size=3) * 1e-3
-    Ke = hex8_stiffness(nodes[elements], E, nu, selective=selective)
+    Ke = hex8_stiffness(nodes[elements], E, nu, bbar=bbar)
     u, u_exact = _patch_solve(nodes, elements, Ke, 3, A, b, interior)
     eps = np.array([A[0, 0], A[1, 1], A[2, 2], A[1, 2] + A[2, 1], A[0, 2] + A[2, 0], A[0, 1] + A[1, 0]])
     sigma = elasticity_matrix(E, nu) @ eps
