@@ -228,10 +228,12 @@ class CellError:
 
 def run_notebook(path: str | os.PathLike | nbformat.NotebookNode, *, fast: bool = True,
                  timeout: int = 600, allow_errors: bool = False, cwd: str | os.PathLike | None = None,
-                 report_path: str | os.PathLike | None = None) -> nbformat.NotebookNode:
+                 report_path: str | os.PathLike | None = None,
+                 mpl_backend: str = "Agg") -> nbformat.NotebookNode:
     """Execute a notebook top to bottom on a fresh ``python3`` kernel and return it with outputs.
 
-    ``fast`` sets ``GENTLEGRASP_FAST=1`` for the kernel; matplotlib runs on Agg.  With
+    ``fast`` sets ``GENTLEGRASP_FAST=1`` for the kernel; matplotlib runs on Agg (pass
+    ``mpl_backend="module://matplotlib_inline.backend_inline"`` to keep the figures as outputs).  With
     ``allow_errors=False`` the first failing cell raises ``nbclient.exceptions.CellExecutionError``
     naming the cell.  ``cwd`` defaults to the notebook's folder (or ``notebooks/``).
     """
@@ -241,7 +243,7 @@ def run_notebook(path: str | os.PathLike | nbformat.NotebookNode, *, fast: bool 
         nb, folder = path, Path(cwd) if cwd else notebook_dir()
     else:
         nb, folder = read(path), Path(cwd) if cwd else Path(path).resolve().parent
-    env = {FAST_ENV: "1" if fast else None, "MPLBACKEND": "Agg",
+    env = {FAST_ENV: "1" if fast else None, "MPLBACKEND": mpl_backend,
            REPORT_ENV: os.fspath(report_path) if report_path else None,
            "PYDEVD_DISABLE_FILE_VALIDATION": "1", "TQDM_DISABLE": "1" if fast else None}
     with _environ(**env):

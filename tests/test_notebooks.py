@@ -16,3 +16,4 @@ def run(request):
 
 
 def test_00_overview(run): run("00_overview.ipynb")
+def test_01_marker_deformation(run): run("01_marker_deformation.ipynb")
