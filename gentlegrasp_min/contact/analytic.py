@@ -21,8 +21,8 @@ Per shape:
   ``b = sqrt(4P'R/(πE*))``, ``p = (2P'/(πb)) sqrt(1 - s²/b²)`` for ``|along| <= L/2``; stick half-width
   ``c/b = sqrt(1 - Q/(mu P))``.  The line law is exact for ``Q`` across the axis; for other directions it
   is used as the (uncoupled) approximation;
-* block (a law chosen for this course): a flat face of side lengths ``size`` with raised-cosine edges
-  of width ``edge``, ``p = p_c g(x') g(y')``.  The stick zone is the footprint shrunk by
+* block (a law chosen for this course): a flat face of side lengths ``size`` with smooth (C1
+  smoothstep) edges of width ``edge``, ``p = p_c g(x') g(y')``.  The stick zone is the footprint shrunk by
   ``s = (1 - Q/(mu P))^(1/3)`` about the centre, with ``p* = s p(x'/s, y'/s)`` (the stick-zone pressure
   scales with its size, as in Hertz): slip grows inward from the edges as ``Q/(mu P)`` grows, the slip
   zone carries ``mu p``, the stick zone the rest, and ``∫q = mu P (1 - s³) = Q``.
@@ -84,6 +84,20 @@ def _grid_geometry(grid) -> tuple[np.ndarray, float, float]:
     if (np.max(np.abs(g[..., 0] - ex[None, :])) > tol or np.max(np.abs(g[..., 1] - ey[:, None])) > tol):
         raise ValueError("grid must be a regular rectangular marker grid (reference positions)")
     return g, float(dx), float(dy)
+
+
+_DEFAULT_GEOMETRY: tuple[np.ndarray, float, float] | None = None
+
+
+def _default_geometry() -> tuple[np.ndarray, float, float]:
+    """The default 20 x 20 grid and its pitch, validated once (read-only array)."""
+    global _DEFAULT_GEOMETRY
+    if _DEFAULT_GEOMETRY is None:
+        g, dx, dy = _grid_geometry(default_grid())
+        g = g.copy()
+        g.flags.writeable = False
+        _DEFAULT_GEOMETRY = (g, dx, dy)
+    return _DEFAULT_GEOMETRY
 
 
 def effective_modulus(E_gel: float = E_GEL, nu_gel: float = NU_GEL, E_object: float = E_OBJECT,
@@ -240,9 +254,10 @@ class _Cylinder(_Shape):
         return (np.abs(u) < self.c) & self._along(v)
 
 
-def _raised_cosine(s, h, w):
-    """1 for |s| <= h - w, raised-cosine fall to 0 at |s| = h (integral over s: 2h - w)."""
-    return 0.5 * (1.0 + np.cos(np.pi * np.clip((np.abs(s) - (h - w)) / w, 0.0, 1.0)))
+def _smooth_edge(s, h, w):
+    """1 for |s| <= h - w, a C1 smoothstep fall ``1 - 3τ² + 2τ³`` to 0 at |s| = h (integral: 2h - w)."""
+    t = np.clip((np.abs(s) - (h - w)) * (1.0 / w), 0.0, 1.0)
+    return 1.0 - t * t * (3.0 - 2.0 * t)
 
 
 class _Block(_Shape):
@@ -252,13 +267,13 @@ class _Block(_Shape):
         self.half_u, self.half_v = hx, hy
 
     def p(self, u, v):
-        return self.pc * _raised_cosine(u, self.hx, self.w) * _raised_cosine(v, self.hy, self.w)
+        return self.pc * _smooth_edge(u, self.hx, self.w) * _smooth_edge(v, self.hy, self.w)
 
     def p_star(self, u, v):
         s = self.s
         if s <= 0:
             return np.zeros_like(u)
-        return s * self.pc * _raised_cosine(u / s, self.hx, self.w) * _raised_cosine(v / s, self.hy, self.w)
+        return s * self.pc * _smooth_edge(u / s, self.hx, self.w) * _smooth_edge(v / s, self.hy, self.w)
 
     def in_contact(self, u, v):
         return (np.abs(u) < self.hx) & (np.abs(v) < self.hy)
@@ -296,7 +311,7 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
     direction : in-plane ``(x, y)`` direction of the tangential load (normalised here).
     radius : curvature radius of the object, m (sphere default 0.02, cylinder default 0.015).
     length : cylinder length in contact, m.
-    size, edge : block side lengths ``(along x', along y')`` and raised-cosine edge width, m.
+    size, edge : block side lengths ``(along x', along y')`` and width of the smooth edge, m.
     orientation : rotation (rad) of the object's footprint about z: the cylinder's axis lies along
         ``(-sin, cos)`` (the y axis for 0), the block's sides along ``(cos, sin)`` and ``(-sin, cos)``.
     E_gel, nu_gel, E_object, nu_object : elastic constants for ``E*`` (Pa, -).
@@ -317,7 +332,7 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
     if c_xy.shape != (2,):
         raise ValueError(f"center must be an in-plane point (x, y), got shape {c_xy.shape}")
     d = _unit2("direction", direction)
-    g, dx, dy = _grid_geometry(default_grid() if grid is None else grid)
+    g, dx, dy = _default_geometry() if grid is None else _grid_geometry(grid)
     E_star = effective_modulus(E_gel, nu_gel, E_object, nu_object)
     ratio = Q / (mu * P)
     macro = ratio >= 1.0
@@ -362,34 +377,40 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
 
     rows, cols = g.shape[:2]
     xm, ym = g[..., 0], g[..., 1]
-    um, vm = local(xm, ym)
-    pressure = model.p(um, vm)
-    pstar_m = np.zeros_like(pressure) if macro else model.p_star(um, vm)
-    traction = (mu * (pressure - pstar_m))[..., None] * d
-    contact = model.in_contact(um, vm)
-    stick = np.zeros_like(contact) if macro else (model.in_stick(um, vm) & contact)
-
-    # nodal forces: sub-sample the cells that can touch the contact zone
     forces = np.zeros((rows, cols, 3))
+    pressure = np.zeros((rows, cols))
+    traction = np.zeros((rows, cols, 2))
+    contact = np.zeros((rows, cols), dtype=bool)
+    stick = np.zeros((rows, cols), dtype=bool)
+    # only the cells that can touch the contact zone (its bounding box) are evaluated
     x0, y0 = g[0, 0, 0], g[0, 0, 1]
-    rx = abs(model.half_u * cos_o) + abs(model.half_v * sin_o)  # bounding box of the contact zone
+    rx = abs(model.half_u * cos_o) + abs(model.half_v * sin_o)
     ry = abs(model.half_u * sin_o) + abs(model.half_v * cos_o)
     j0 = max(0, int(math.floor((c_xy[0] - rx - x0) / dx + 0.5)) - 1)
     j1 = min(cols, int(math.floor((c_xy[0] + rx - x0) / dx + 0.5)) + 2)
     i0 = max(0, int(math.floor((c_xy[1] - ry - y0) / dy + 0.5)) - 1)
     i1 = min(rows, int(math.floor((c_xy[1] + ry - y0) / dy + 0.5)) + 2)
     if i1 > i0 and j1 > j0:
+        box = (slice(i0, i1), slice(j0, j1))
+        # maps at the markers
+        um, vm = local(xm[box], ym[box])
+        pm = model.p(um, vm)
+        pressure[box] = pm
+        traction[box] = (mu * (pm - (0.0 if macro else model.p_star(um, vm))))[..., None] * d
+        contact[box] = model.in_contact(um, vm)
+        if not macro:
+            stick[box] = model.in_stick(um, vm) & contact[box]
+        # nodal forces: n_sub x n_sub midpoint sub-samples per cell
         off = (np.arange(n_sub) + 0.5) / n_sub - 0.5
-        xs = xm[i0:i1, j0:j1, None, None] + off[None, None, None, :] * dx
-        ys = ym[i0:i1, j0:j1, None, None] + off[None, None, :, None] * dy
+        xs = xm[box][:, :, None, None] + off[None, None, None, :] * dx
+        ys = ym[box][:, :, None, None] + off[None, None, :, None] * dy
         us, vs = local(xs, ys)
         ps = model.p(us, vs)
-        pst = np.zeros_like(ps) if macro else model.p_star(us, vs)
         dA = dx * dy / n_sub ** 2
-        fz = -ps.sum(axis=(-2, -1)) * dA
-        ft = mu * (ps - pst).sum(axis=(-2, -1)) * dA
-        forces[i0:i1, j0:j1, 2] = fz
-        forces[i0:i1, j0:j1, :2] = ft[..., None] * d
+        sum_p = ps.sum(axis=(-2, -1))
+        sum_q = sum_p if macro else sum_p - model.p_star(us, vs).sum(axis=(-2, -1))
+        forces[box + (2,)] = -sum_p * dA
+        forces[box + (slice(0, 2),)] = (mu * dA * sum_q)[..., None] * d
     return ContactResult(shape=shape, P=P, Q=Q, mu=mu, center=c_xy, direction=d, grid=g, forces=forces,
                          pressure=pressure, traction=traction, contact=contact, stick=stick,
                          stick_ratio=float(stick_ratio), contact_radius=float(contact_radius),
