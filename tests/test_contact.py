@@ -393,3 +393,18 @@ def test_rotating_the_load_direction_about_a_centred_contact_keeps_cf(shape):
     cfs = [contact_factor(analytic_contact(shape, 2.0, 0.4, 0.5, direction=(math.cos(t), math.sin(t))).forces,
                           GRID, 0.5) for t in np.linspace(0, math.pi, 5)]
     np.testing.assert_allclose(cfs, cfs[0], atol=2e-3)
+
+
+def test_average_normal_and_resultants_on_a_tilted_plane_by_hand():
+    s = 0.5
+    pts = GRID.copy()
+    pts[..., 2] = s * pts[..., 0]
+    n = np.array([-s, 0.0, 1.0]) / math.sqrt(1 + s * s)
+    np.testing.assert_allclose(average_normal(pts), n, atol=1e-12)
+    f = np.zeros_like(GRID)
+    f[5, 5] = [0.0, 0.0, -1.0]                       # 1 N straight down on the tilted plane
+    Fn, Ft = resultant_forces(f, pts)
+    np.testing.assert_allclose(Fn, -n[2] * n, atol=1e-12)   # (f·n) n with f·n = -1/sqrt(1.25)
+    np.testing.assert_allclose(Fn + Ft, [0, 0, -1.0], atol=1e-12)
+    fmn, fmt = mer_forces(f, pts)
+    assert fmn == pytest.approx(1 / math.sqrt(1.25)) and fmt == pytest.approx(0.5 / math.sqrt(1.25))
