@@ -17,3 +17,4 @@ def run(request):
 
 def test_00_overview(run): run("00_overview.ipynb")
 def test_01_marker_deformation(run): run("01_marker_deformation.ipynb")
+def test_03_contact_factor(run): run("03_contact_factor.ipynb")
