@@ -1,0 +1,22 @@
+"""The simulator: the mechanical pymunk grasp world, the grasp protocol and (later) the tactile model.
+
+* :mod:`~gentlegrasp_min.sim.gripper` — :class:`GripperActuator`, the force-controlled gripper
+  (command delay + first-order lag + saturation).
+* :mod:`~gentlegrasp_min.sim.world` — :class:`GraspWorld`, a vertical 2D pymunk world (ground, one
+  catalog object, two pads pressed by the gripper and carried by the arm through a tangential
+  compliance); :meth:`GraspWorld.step_frame` returns a :class:`WorldState` per camera frame.
+* :mod:`~gentlegrasp_min.sim.protocol` — :class:`LoadLiftProtocol` (load at 1 mm/s until 4 s or a
+  steady load force, lift at 10 mm/s holding the force), :func:`simulate` → :class:`Trajectory`,
+  :func:`run_constant_force`, :func:`find_slip_threshold`.
+
+Taught in notebook 04.
+"""
+
+from .gripper import GripperActuator
+from .protocol import (LIFT_SPEED, LOAD_SPEED, LoadLiftProtocol, Trajectory, find_slip_threshold,
+                       run_constant_force, simulate)
+from .world import FRAME_RATE, LEFT, RIGHT, GraspWorld, WorldState
+
+__all__ = ["GripperActuator", "GraspWorld", "WorldState", "FRAME_RATE", "LEFT", "RIGHT",
+           "LoadLiftProtocol", "Trajectory", "simulate", "run_constant_force", "find_slip_threshold",
+           "LOAD_SPEED", "LIFT_SPEED"]

@@ -1,0 +1,321 @@
+"""The grasp protocol (preload -> load -> lift) and a driver that records a trajectory.
+
+The paper's online procedure (Section III-B, Fig. 4b): the pads touch the object with a preload
+(0.4 N); in the **load phase** the arm lifts at 1 mm/s while the controller sets the grasp force
+every camera frame, until 4 s have passed "or if the tangential force does not change significantly
+within 0.2 seconds"; in the **lift phase** the arm rises at 10 mm/s "while maintaining the final force
+from the load phase".  A grasp succeeds when the object is lifted and held without a drop.
+
+* :class:`LoadLiftProtocol` is that phase logic alone (arm speed per phase, the 4 s timeout, the
+  0.2 s steadiness test on the load force), so that ``run_episode`` can wrap a controller around it.
+* :func:`simulate` drives a :class:`~gentlegrasp_min.sim.world.GraspWorld` through the protocol with
+  a command function and returns a :class:`Trajectory` of per-frame arrays.
+* :func:`run_constant_force` is the simplest controller (one constant force) and
+  :func:`find_slip_threshold` bisects the lowest constant force that lifts and holds an object, the
+  simulator's version of the paper's friction measurement; for an object without a centre-of-mass
+  offset it equals ``F_min = m g / (2 mu)`` (tested).
+
+Taught in notebook 04.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .. import _checks
+from ..objects import GraspObject
+from .world import FRAME_RATE, GraspWorld, WorldState
+
+PHASES = ("preload", "load", "lift", "done")
+
+#: Load-phase and lift-phase arm speeds of the paper (m/s).
+LOAD_SPEED = 1e-3
+LIFT_SPEED = 1e-2
+
+
+class LoadLiftProtocol:
+    """Phase logic of one grasp, counted in camera frames (30 Hz).
+
+    Parameters (SI units)
+    ----------
+    preload_time : float
+        Seconds with the arm still before the load phase (0 = start loading at once).
+    max_load_time : float
+        The load phase ends after this many seconds at the latest (paper: 4 s).
+    steady_window, steady_tol : float
+        ... or as soon as the load force has stayed within ``steady_tol`` (N, max - min) over the last
+        ``steady_window`` seconds (paper: 0.2 s).  The tolerance must be below the load force's rise
+        over one window while the object is still being loaded (with the default arm,
+        1000 N/m x 1 mm/s x 0.2 s = 0.2 N), so 0.02 N.
+    lift_time : float
+        Duration of the lift phase (s); 1 s at 10 mm/s lifts 10 mm.
+    load_speed, lift_speed : float
+        Arm speeds (m/s) of the two phases (paper: 1 mm/s and 10 mm/s).
+
+    Use: ``phase = protocol.reset()``; every frame, set the arm to ``protocol.arm_speed``, step the
+    world, then ``phase = protocol.update(load_force)`` with the measured load force (N) of that frame.
+
+    >>> p = LoadLiftProtocol(max_load_time=0.1, lift_time=0.1)
+    >>> p.reset()
+    'load'
+    >>> [p.update(0.1 * k) for k in range(7)]
+    ['load', 'load', 'lift', 'lift', 'lift', 'done', 'done']
+    """
+
+    def __init__(self, *, preload_time: float = 0.0, max_load_time: float = 4.0,
+                 steady_window: float = 0.2, steady_tol: float = 0.02, lift_time: float = 1.0,
+                 load_speed: float = LOAD_SPEED, lift_speed: float = LIFT_SPEED):
+        self.preload_frames = self._frames("preload_time", preload_time, 0)
+        self.max_load_frames = self._frames("max_load_time", max_load_time, 1)
+        self.window_frames = self._frames("steady_window", steady_window, 1)
+        self.steady_tol = _checks.non_negative("steady_tol", steady_tol)
+        self.lift_frames = self._frames("lift_time", lift_time, 1)
+        self.load_speed = _checks.in_range("load_speed", load_speed, 0.0, 1.0)
+        self.lift_speed = _checks.in_range("lift_speed", lift_speed, 0.0, 1.0)
+        self.reset()
+
+    @staticmethod
+    def _frames(name: str, seconds: float, minimum: int) -> int:
+        seconds = _checks.non_negative(name, seconds)
+        n = int(round(seconds * FRAME_RATE))
+        if n < minimum:
+            raise ValueError(f"{name} must be at least {minimum} frame(s) = {minimum / FRAME_RATE:.3g} s, "
+                             f"got {seconds}")
+        return n
+
+    def reset(self) -> str:
+        """Start a new grasp; returns the first phase."""
+        self.frame = 0
+        self.phase_frame = 0
+        self.phase = "preload" if self.preload_frames > 0 else "load"
+        self.load_end_frame: int | None = None
+        self.load_end_reason: str | None = None
+        self._history: deque[float] = deque(maxlen=self.window_frames + 1)
+        return self.phase
+
+    @property
+    def arm_speed(self) -> float:
+        """Arm speed (m/s) for the current phase."""
+        return {"load": self.load_speed, "lift": self.lift_speed}.get(self.phase, 0.0)
+
+    def steady(self) -> bool:
+        """Whether the load force stayed within ``steady_tol`` over the last ``steady_window``."""
+        h = self._history
+        return len(h) == h.maxlen and max(h) - min(h) <= self.steady_tol
+
+    def update(self, load_force: float) -> str:
+        """Record one finished frame with its load force (N); return the phase of the next frame."""
+        load_force = _checks.real("load_force", load_force)
+        self.frame += 1
+        self.phase_frame += 1
+        if self.phase == "preload":
+            if self.phase_frame >= self.preload_frames:
+                self._enter("load")
+        elif self.phase == "load":
+            self._history.append(load_force)
+            if self.steady():
+                self._end_load("steady")
+            elif self.phase_frame >= self.max_load_frames:
+                self._end_load("timeout")
+        elif self.phase == "lift":
+            if self.phase_frame >= self.lift_frames:
+                self._enter("done")
+        return self.phase
+
+    def _end_load(self, reason: str) -> None:
+        self.load_end_frame = self.frame
+        self.load_end_reason = reason
+        self._enter("lift")
+
+    def _enter(self, phase: str) -> None:
+        self.phase = phase
+        self.phase_frame = 0
+
+
+@dataclass
+class Trajectory:
+    """Per-frame record of one grasp (index 0 = the state at time 0, then one row per frame).
+
+    Arrays (length ``n`` = frames + 1; per-pad arrays are ``(n, 2)``, [left, right]): ``t`` (s),
+    ``phase`` (str), ``command`` and ``grasp_force`` (N), ``normal_force`` and ``tangential_force``
+    (N, contact P and Q), ``spring_force`` (N), ``load_force`` (N, mean Q), ``height`` (m, object's
+    lowest point), ``position`` ((n, 2) m), ``angle`` (rad), ``arm_height`` (m), ``slip_velocity``
+    (m/s), ``macro_slip``, ``on_ground``, ``contact``, ``contact_offset`` (m), ``dropped``.
+    Summary: ``object_id``, ``f_min`` (N), ``load_end_frame``/``load_end_reason``, ``success``.
+    """
+
+    object_id: int
+    f_min: float
+    t: np.ndarray
+    phase: np.ndarray
+    command: np.ndarray
+    grasp_force: np.ndarray
+    normal_force: np.ndarray
+    tangential_force: np.ndarray
+    spring_force: np.ndarray
+    load_force: np.ndarray
+    height: np.ndarray
+    position: np.ndarray
+    angle: np.ndarray
+    arm_height: np.ndarray
+    slip_velocity: np.ndarray
+    macro_slip: np.ndarray
+    on_ground: np.ndarray
+    contact: np.ndarray
+    contact_offset: np.ndarray
+    dropped: np.ndarray
+    load_end_frame: int | None
+    load_end_reason: str | None
+    success: bool
+    success_height: float
+    params: dict = field(default_factory=dict)
+
+    @property
+    def frames(self) -> int:
+        """Number of simulated frames (rows minus the initial state)."""
+        return len(self.t) - 1
+
+    @property
+    def lifted(self) -> bool:
+        """The object ended at least ``success_height`` above the ground."""
+        return bool(self.height[-1] >= self.success_height)
+
+    @property
+    def ever_dropped(self) -> bool:
+        return bool(self.dropped[-1])
+
+    def plot(self, ax=None):
+        """Forces and height against time (matplotlib); returns the axes (two if ``ax`` is None)."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, (ax, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7, 5))
+        else:
+            ax2 = None
+        ax.plot(self.t, self.command, "--", label="command")
+        ax.plot(self.t, self.grasp_force, label="grasp force")
+        ax.plot(self.t, self.load_force, label="load force (mean Q)")
+        ax.axhline(self.f_min, color="k", lw=0.8, ls=":", label="F_min")
+        ax.set_ylabel("force (N)")
+        ax.legend(loc="best", fontsize=8)
+        if ax2 is not None:
+            ax2.plot(self.t, self.height * 1e3, label="object height")
+            ax2.plot(self.t, self.arm_height * 1e3, ":", label="arm rise")
+            ax2.set_xlabel("time (s)")
+            ax2.set_ylabel("mm")
+            ax2.legend(loc="best", fontsize=8)
+            return ax, ax2
+        return ax
+
+
+CommandFn = Callable[[WorldState], float]
+
+
+def simulate(world: GraspWorld, command: CommandFn | None = None,
+             protocol: LoadLiftProtocol | None = None, *, success_height: float = 5e-3,
+             on_frame: Callable[[WorldState], None] | None = None) -> Trajectory:
+    """Run one grasp in ``world`` through ``protocol`` and record it.
+
+    ``command(state) -> force`` (N) is called at the start of every preload and load frame with the
+    latest :class:`WorldState`; in the lift phase the last command is held, as in the paper.  Without
+    ``command`` the world's preload is held throughout.  ``on_frame(state)`` (optional) sees every new
+    state (e.g. to render tactile frames).  ``success``: at the end the object is at least
+    ``success_height`` (m) above the ground, touched by both pads, and was never dropped.
+    """
+    if not isinstance(world, GraspWorld):
+        raise TypeError(f"world must be a GraspWorld, got {type(world).__name__}")
+    protocol = LoadLiftProtocol() if protocol is None else protocol
+    success_height = _checks.positive("success_height", success_height)
+    phase = protocol.reset()
+    states = [world.state]
+    last = world.preload
+    while phase != "done":
+        world.phase = phase
+        world.set_arm_speed(protocol.arm_speed)
+        if phase in ("preload", "load") and command is not None:
+            last = command(world.state)
+        state = world.step_frame(last)
+        states.append(state)
+        if on_frame is not None:
+            on_frame(state)
+        phase = protocol.update(state.load_force)
+    world.phase = "done"
+    return _trajectory(world, states, protocol, success_height)
+
+
+def _trajectory(world: GraspWorld, states: list[WorldState], protocol: LoadLiftProtocol,
+                success_height: float) -> Trajectory:
+    def col(name, dtype=float):
+        return np.array([getattr(s, name) for s in states], dtype=dtype)
+
+    last = states[-1]
+    success = bool(last.height >= success_height and last.contact.all() and not last.dropped)
+    return Trajectory(
+        object_id=world.obj.id, f_min=world.f_min, t=col("t"), phase=col("phase", object),
+        command=col("grasp_command"), grasp_force=col("grasp_force"),
+        normal_force=col("normal_force"), tangential_force=col("tangential_force"),
+        spring_force=col("spring_force"), load_force=col("load_force"), height=col("height"),
+        position=col("position"), angle=col("angle"), arm_height=col("arm_height"),
+        slip_velocity=col("slip_velocity"), macro_slip=col("macro_slip", bool),
+        on_ground=col("on_ground", bool), contact=col("contact", bool),
+        contact_offset=col("contact_offset"), dropped=col("dropped", bool),
+        load_end_frame=protocol.load_end_frame, load_end_reason=protocol.load_end_reason,
+        success=success, success_height=success_height,
+        params={"preload": world.preload, "substeps": world.substeps},
+    )
+
+
+def run_constant_force(obj: GraspObject, force: float, *, preload: float | None = None,
+                       preload_time: float = 0.0, load_time: float = 4.0, lift_time: float = 1.0,
+                       seed=0, success_height: float = 5e-3, **world_kwargs) -> Trajectory:
+    """One grasp of ``obj`` with a constant grasp-force command ``force`` (N).
+
+    The pads start pressing with ``preload`` (default: ``force`` itself, so the force never changes),
+    hold for ``preload_time`` s, then the load phase (1 mm/s, at most ``load_time`` s or until the
+    load force is steady over 0.2 s) and the lift phase (10 mm/s for ``lift_time`` s).  Other keyword
+    arguments go to :class:`GraspWorld`.  Returns the :class:`Trajectory`.
+    """
+    force = _checks.non_negative("force", force)
+    preload = force if preload is None else preload
+    world = GraspWorld(obj, preload=preload, seed=seed, **world_kwargs)
+    protocol = LoadLiftProtocol(preload_time=preload_time, max_load_time=load_time, lift_time=lift_time)
+    return simulate(world, lambda state: force, protocol, success_height=success_height)
+
+
+def find_slip_threshold(obj: GraspObject, *, lo: float | None = None, hi: float | None = None,
+                        rtol: float = 0.005, max_iter: int = 30, **kwargs) -> float:
+    """Lowest constant grasp force (N) that lifts and holds ``obj``, by bisection in the simulator.
+
+    ``lo``/``hi`` bracket the search (default 0.5 and 3 times ``F_min``); the search stops when the
+    bracket is narrower than ``rtol`` times its midpoint, which is returned.  ``kwargs`` go to
+    :func:`run_constant_force`.  For ``com_offset = (0, 0)`` the answer is ``m g / (2 mu)``; a
+    sideways centre-of-mass offset raises it (the heavier-loaded pad slips first and the object pivots).
+    """
+    f_min = obj.minimum_grasp_force
+    lo = 0.5 * f_min if lo is None else _checks.positive("lo", lo)
+    hi = 3.0 * f_min if hi is None else _checks.positive("hi", hi)
+    rtol = _checks.positive("rtol", rtol)
+    max_iter = _checks.integer("max_iter", max_iter, 1)
+    if lo >= hi:
+        raise ValueError(f"lo must be < hi, got lo = {lo}, hi = {hi}")
+    if run_constant_force(obj, lo, **kwargs).success:
+        raise ValueError(f"lo = {lo:.4g} N already holds {obj.name}; lower it")
+    if not run_constant_force(obj, hi, **kwargs).success:
+        raise ValueError(f"hi = {hi:.4g} N does not hold {obj.name}; raise it")
+    for _ in range(max_iter):
+        mid = 0.5 * (lo + hi)
+        if hi - lo <= rtol * mid:
+            break
+        if run_constant_force(obj, mid, **kwargs).success:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+__all__ = ["LoadLiftProtocol", "Trajectory", "simulate", "run_constant_force", "find_slip_threshold",
+           "PHASES", "LOAD_SPEED", "LIFT_SPEED"]

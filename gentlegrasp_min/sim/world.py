@@ -1,0 +1,563 @@
+"""The mechanical grasp world: a vertical 2D pymunk scene of a two-finger grasp-and-lift.
+
+Geometry (SI units, x horizontal = the grasp axis, y up, the ground surface at y = 0)::
+
+            carrier (kinematic, moved up by the arm at the commanded speed)
+              |  long vertical spring-dampers = the arm's tangential compliance
+        [pad L] ---> object <--- [pad R]       grasp force F on each pad, along the grasp axis
+    ====================================== ground (static; pads do not touch it)
+
+* **Object**: one pymunk body from a :class:`gentlegrasp_min.objects.GraspObject`: a box for a block,
+  a box (width 2r, height = length) for a cylinder standing upright and grasped on its side, a circle
+  for a sphere.  Mass is the catalog mass; the centre of mass sits at ``com_offset`` from the
+  geometric centre; the moment about the centre of mass is the uniform solid's (block/upright
+  cylinder/sphere about the depth axis).  A sphere starts rotated so that its centre of mass lies
+  straight below its centre (any other pose would roll away on the ground).  pymunk bodies are rigid:
+  the object's stiffness ``E`` is used by the tactile model, not here.
+* **Pads**: two dynamic bodies (mass ``pad_mass``, rotation locked).  Each pad's collision profile
+  is a circular dome of radius ``pad_radius`` whose apex is the pad's centre (the origin of the sensor
+  frame), so the contact is one point whose position along the pad the sensor model can use, and an
+  object can tilt between the pads.  Each pad is pushed toward the object with the actual grasp
+  force of a :class:`~gentlegrasp_min.sim.gripper.GripperActuator` (force control: the force is
+  applied, never a position); the pads' own weight is compensated (the arm carries it).  A weak
+  damper between the pads (``gripper_damping``) limits the closing speed and a stroke stop keeps them
+  from passing each other when the object is lost.
+* **Arm and tangential compliance**: a kinematic carrier moves up at the arm speed (changes ramp at
+  ``arm_acceleration``).  It drags each pad through a vertical spring-damper (``arm_stiffness``,
+  ``arm_damping``), so the load force (tangential force at each pad) builds up gradually as the
+  carrier rises and the object leaves the ground once the two tangential forces exceed its weight.
+  The springs are 1 m long so that they pull vertically (a horizontal pad motion of 1 mm tilts them by
+  1 mrad: their pull on the grasp axis is 0.1 % of the load force).
+* **Friction**: Coulomb, pymunk's ``shape.friction`` values multiply: pad 1.0 times object ``mu`` =
+  ``mu`` at the pads (static = kinetic); the ground's friction is set so that the object-ground
+  product is ``ground_friction``.
+
+Scale.  pymunk's defaults suit pixels, not millimetres and newtons.  We stay in SI and set
+``collision_slop`` = 1e-5 m (allowed overlap), ``collision_bias`` = 1e-9 (an overlap is corrected within
+a few frames), ``iterations`` = 20 and ``substeps`` = 20 physics steps per 1/30 s camera frame
+(1.67 ms), with the spring damping handled by pymunk's implicit damped spring.  Resting contacts
+overlap by about ``collision_slop``; an impact (a dropped object hitting the ground) overlaps for a
+few frames by up to its speed times one sub-step (0.8 mm for a 1 cm fall).  The tests check these
+tolerances, that nothing becomes NaN or flies away, that an object at rest stays at rest, and that
+the simulated slip threshold equals ``F_min = m g / (2 mu)`` within 1.5 %.
+
+Measurements (one :class:`WorldState` per frame): the pad-object contact impulses of the frame's last
+sub-step divided by its length give each pad's normal force P and tangential force Q; the spring
+extension gives the arm's pull on each pad (equal to Q in steady motion).  **Macro slip** is detected
+from the relative tangential displacement of object and pad at the contact point over each frame: a pad
+*slips* in a frame when that relative speed exceeds ``slip_speed`` (default 0.2 mm/s, a fifth of the
+load-phase lift speed), and ``macro_slip`` is raised when a pad slips for more than one frame in a row.
+The object is *dropped* once it has been lifted (lowest point above ``lift_detect``) and afterwards
+touches the ground again or loses both pads.
+
+Taught in notebook 04; the tactile sensor model and ``run_episode`` build on :class:`GraspWorld`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from .. import _checks
+from ..grasp import G
+from ..objects import GraspObject
+from .gripper import DEFAULT_DELAY, DEFAULT_LAG, DEFAULT_MAX_FORCE, GripperActuator
+
+#: Camera frame rate of the tactile sensor (Hz); one :meth:`GraspWorld.step_frame` is one frame.
+FRAME_RATE = 30.0
+
+#: Indices of the two pads in every per-pad array.
+LEFT, RIGHT = 0, 1
+
+_CAT_GROUND, _CAT_OBJECT, _CAT_PAD = 0b001, 0b010, 0b100
+_SPRING_LENGTH = 1.0
+_GROUND_DEPTH = 0.1
+_MAX_SPEED = 50.0
+try:  # pymunk's C library, for the hot loop (see GraspWorld._advance)
+    from pymunk._chipmunk import lib as _lib
+except ImportError:  # pragma: no cover
+    _lib = None  # m/s: beyond this the physics has diverged, raise instead of returning garbage
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """The mechanical state at the end of one camera frame (SI units; per-pad arrays are [left, right]).
+
+    Attributes
+    ----------
+    frame, t, phase
+        Frame counter since the grasp started, time (s), and the phase label the driver set.
+    arm_speed, arm_height
+        Carrier speed (m/s) and carrier rise since time 0 (m).
+    grasp_command, grasp_force
+        The latest command (N) and the actual force (N) the gripper presses each pad with.
+    normal_force : (2,)
+        P, pad-object normal contact force (N, >= 0), from the contact impulses of the last sub-step.
+    tangential_force : (2,)
+        Q, pad-object tangential contact force (N), positive when the pad pushes the object *up*
+        (the load force).  The force *on the gel* is the opposite: the object drags the pad down.
+    spring_force : (2,)
+        Vertical pull (N, + up) of the arm's tangential compliance on each pad.
+    contact : (2,) bool
+        Whether the pad touches the object.
+    contact_offset : (2,)
+        Position (m) of the contact point along the pad, measured upward from the pad centre; in the
+        sensor frame the contact sits at ``(x, y) = (0, contact_offset)`` with sensor y = world up and
+        sensor x along the depth axis (0 in this 2D world).  0 without contact.
+    contact_normal : (2, 2)
+        World unit normal of each contact, pointing from the pad into the object.
+    position, angle, velocity, angular_velocity
+        Object centre of mass (m), angle (rad, counter-clockwise), velocity (m/s), angular velocity
+        (rad/s).
+    height
+        Height (m) of the object's lowest point above the ground (about -1e-5 when resting on it).
+    on_ground : bool
+        Whether the object touches the ground.
+    slip_velocity : (2,)
+        Relative tangential speed (m/s) of object minus pad at the contact, averaged over the frame
+        (negative: the object slides down relative to the pad).
+    slip_displacement : (2,)
+        Accumulated relative tangential displacement (m) since time 0, same sign.
+    slipping : (2,) bool
+        ``|slip_velocity| > slip_speed`` in this frame.
+    macro_slip : bool
+        A pad has slipped for more than one frame in a row (the documented macro-slip criterion).
+    lifted : bool
+        The object's lowest point is above ``lift_detect`` and it is off the ground.
+    dropped : bool
+        The object was lifted and has since touched the ground again or lost both pads (sticky).
+    penetration
+        Deepest overlap (m, >= 0) among the object's contacts.
+    """
+
+    frame: int
+    t: float
+    phase: str
+    arm_speed: float
+    arm_height: float
+    grasp_command: float
+    grasp_force: float
+    normal_force: np.ndarray
+    tangential_force: np.ndarray
+    spring_force: np.ndarray
+    contact: np.ndarray
+    contact_offset: np.ndarray
+    contact_normal: np.ndarray
+    position: np.ndarray
+    angle: float
+    velocity: np.ndarray
+    angular_velocity: float
+    height: float
+    on_ground: bool
+    slip_velocity: np.ndarray
+    slip_displacement: np.ndarray
+    slipping: np.ndarray
+    macro_slip: bool
+    lifted: bool
+    dropped: bool
+    penetration: float
+
+    @property
+    def load_force(self) -> float:
+        """Mean tangential force of the two pads (N): the load force of the paper's Fig. 1."""
+        return float(np.mean(self.tangential_force))
+
+
+def _moment(obj: GraspObject) -> float:
+    """Moment of inertia (kg m^2) about the depth axis through the centre of mass (uniform solid)."""
+    m = obj.mass
+    if obj.shape == "block":
+        w, h = obj.size[0], obj.size[1]
+        return m * (w * w + h * h) / 12.0
+    if obj.shape == "cylinder":
+        r, length = obj.size
+        return m * (3.0 * r * r + length * length) / 12.0
+    return 0.4 * m * obj.size[0] ** 2
+
+
+class GraspWorld:
+    """A vertical 2D pymunk world holding one object between two force-controlled pads.
+
+    Parameters (SI units)
+    ----------
+    obj : GraspObject
+        The object (``gentlegrasp_min.objects.get_object(id)``).
+    preload : float
+        Grasp force (N, > 0) the pads press with at time 0; the paper uses 0.4 N.
+    seed : int or numpy Generator
+        Random source (only the optional ``force_noise`` draws).
+    gripper_lag, command_delay : float
+        First-order time constant (s) and delay (s, <= 0.1) of the grasp force.
+    arm_stiffness, arm_damping : float
+        Tangential compliance between the arm and each pad: N/m and N s/m.
+    arm_acceleration : float
+        m/s^2, the carrier reaches a new speed at this rate (load -> lift transition).
+    pad_mass, pad_radius : float
+        kg and m (the dome radius of the pad's collision profile).
+    ground_friction : float
+        Object-ground friction coefficient (> 0).
+    grasp_height : float or None
+        Height (m) of the pad centres above the ground; default the object's centre.  For a sphere
+        it must stay within 0.7 radius of the centre.
+    substeps, iterations, collision_slop, collision_bias
+        Physics sub-steps per camera frame, solver iterations, allowed overlap (m), and the fraction
+        of an overlap left uncorrected after one second (pymunk's default 0.0018 corrects a
+        millimetre overlap too slowly at this scale).
+    settle_time : float
+        Seconds simulated before time 0 with the arm still, to seat the contacts.
+    slip_speed, lift_detect : float
+        Slip detection speed (m/s) and the height (m) above which the object counts as lifted.
+    max_force, force_noise, gripper_damping : float
+        Gripper saturation (N), command ripple (N) and the damper (N s/m) between the pads.
+
+    Use :meth:`step_frame` once per camera frame with the grasp-force command, and
+    :meth:`set_arm_speed` to move the arm.  ``GraspWorld.state`` is the latest :class:`WorldState`.
+    """
+
+    def __init__(self, obj: GraspObject, *, preload: float = 0.4, seed=0,
+                 gripper_lag: float = DEFAULT_LAG, command_delay: float = DEFAULT_DELAY,
+                 arm_stiffness: float = 1000.0, arm_damping: float = 20.0,
+                 arm_acceleration: float = 0.05, pad_mass: float = 0.03, pad_radius: float = 0.02,
+                 ground_friction: float = 0.6, grasp_height: float | None = None,
+                 substeps: int = 20, iterations: int = 20, collision_slop: float = 1e-5,
+                 collision_bias: float = 1e-9,
+                 settle_time: float = 0.1, slip_speed: float = 2e-4, lift_detect: float = 5e-4,
+                 max_force: float = DEFAULT_MAX_FORCE, force_noise: float = 0.0,
+                 gripper_damping: float = 5.0):
+        if not isinstance(obj, GraspObject):
+            raise TypeError(f"obj must be a GraspObject (see gentlegrasp_min.objects.get_object), "
+                            f"got {type(obj).__name__}")
+        self.obj = obj
+        self.preload = _checks.positive("preload", preload)
+        self.arm_stiffness = _checks.positive("arm_stiffness", arm_stiffness)
+        self.arm_damping = _checks.non_negative("arm_damping", arm_damping)
+        self.arm_acceleration = _checks.positive("arm_acceleration", arm_acceleration)
+        self.pad_mass = _checks.positive("pad_mass", pad_mass)
+        self.pad_radius = _checks.positive("pad_radius", pad_radius)
+        self.ground_friction = _checks.positive("ground_friction", ground_friction)
+        self.substeps = _checks.integer("substeps", substeps, 1, 1000)
+        self.iterations = _checks.integer("iterations", iterations, 1, 1000)
+        self.collision_slop = _checks.non_negative("collision_slop", collision_slop)
+        self.collision_bias = _checks.in_range("collision_bias", collision_bias, 0.0, 1.0, lo_open=True)
+        self.settle_time = _checks.non_negative("settle_time", settle_time)
+        self.slip_speed = _checks.positive("slip_speed", slip_speed)
+        self.lift_detect = _checks.positive("lift_detect", lift_detect)
+        self.gripper_damping = _checks.non_negative("gripper_damping", gripper_damping)
+        self.gripper = GripperActuator(self.preload, lag=gripper_lag, delay=command_delay,
+                                       max_force=max_force, noise=force_noise, seed=seed)
+        if self.preload > self.gripper.max_force:
+            raise ValueError(f"preload must be <= max_force = {self.gripper.max_force} N, got {preload}")
+        self.frame_dt = 1.0 / FRAME_RATE
+        self.dt = self.frame_dt / self.substeps
+        self.grasp_height = self._check_grasp_height(grasp_height)
+        self._build()
+        self.phase = "preload"
+        self._arm_y0 = 0.0
+        self._settle()
+        self.frame = 0
+        self.time = 0.0
+        self._slip_total = [0.0, 0.0]
+        self._slip_run = [0, 0]
+        self._was_lifted = False
+        self._dropped = False
+        self.state = self._measure((0.0, 0.0))
+
+    # ------------------------------------------------------------------ construction
+    def _check_grasp_height(self, grasp_height):
+        obj = self.obj
+        centre = obj.height / 2.0
+        if grasp_height is None:
+            return centre
+        gh = _checks.real("grasp_height", grasp_height)
+        if obj.shape == "sphere":
+            r = obj.size[0]
+            lo, hi = centre - 0.7 * r, centre + 0.7 * r
+        else:
+            lo, hi = 0.0, obj.height
+        if not lo < gh < hi:
+            raise ValueError(f"grasp_height must lie in ({lo:.4g}, {hi:.4g}) m for {obj.name}, got {gh}")
+        return gh
+
+    def _build(self) -> None:
+        obj = self.obj
+        space = pymunk.Space()
+        space.gravity = (0.0, -G)
+        space.iterations = self.iterations
+        space.collision_slop = self.collision_slop
+        space.collision_bias = self.collision_bias
+        self.space = space
+
+        ground = pymunk.Poly(space.static_body, [(-1.0, -_GROUND_DEPTH), (1.0, -_GROUND_DEPTH),
+                                                 (1.0, 0.0), (-1.0, 0.0)])
+        ground.friction = self.ground_friction / obj.mu
+        ground.filter = pymunk.ShapeFilter(categories=_CAT_GROUND, mask=_CAT_OBJECT)
+        space.add(ground)
+        self.ground = ground
+
+        body = pymunk.Body(obj.mass, _moment(obj))
+        body.center_of_gravity = obj.com_offset  # before the pose: pymunk keeps the CoG in place
+        if obj.shape == "sphere":
+            r = obj.size[0]
+            shape = pymunk.Circle(body, r)
+            cx, cy = obj.com_offset
+            # rotate the body so that the centre of mass hangs straight below the centre
+            angle = 0.0 if math.hypot(cx, cy) < 1e-12 else -math.pi / 2 - math.atan2(cy, cx)
+            body.angle = angle
+            body.position = (0.0, r)
+        else:
+            w, h = obj.width, obj.height
+            shape = pymunk.Poly.create_box(body, (w, h))
+            body.position = (0.0, h / 2.0)
+        shape.friction = obj.mu
+        shape.filter = pymunk.ShapeFilter(categories=_CAT_OBJECT, mask=_CAT_GROUND | _CAT_PAD)
+        space.add(body, shape)
+        self.body, self.shape = body, shape
+
+        # pads: apex (= body position = sensor origin) touching the object at the grasp height
+        carrier = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        carrier.position = (0.0, 0.0)
+        space.add(carrier)
+        self.carrier = carrier
+        rp = self.pad_radius
+        yc = body.position.y
+        dy = self.grasp_height - yc
+        if obj.shape == "sphere":
+            r = obj.size[0]
+            reach = math.sqrt((r + rp) ** 2 - dy * dy) - rp
+        else:
+            reach = obj.width / 2.0
+        self.pads, self.pad_shapes, self.springs = [], [], []
+        for side in (-1.0, 1.0):  # left, right
+            pad = pymunk.Body(self.pad_mass, math.inf)
+            pad.position = (side * reach, self.grasp_height)
+            dome = pymunk.Circle(pad, rp, offset=(side * rp, 0.0))
+            dome.friction = 1.0
+            dome.filter = pymunk.ShapeFilter(group=1, categories=_CAT_PAD, mask=_CAT_OBJECT)
+            spring = pymunk.DampedSpring(carrier, pad, (side * reach, self.grasp_height + _SPRING_LENGTH),
+                                         (0.0, 0.0), _SPRING_LENGTH, self.arm_stiffness,
+                                         self.arm_damping)
+            space.add(pad, dome, spring)
+            self.pads.append(pad)
+            self.pad_shapes.append(dome)
+            self.springs.append(spring)
+        left, right = self.pads
+        squeeze_damper = pymunk.DampedSpring(left, right, (0, 0), (0, 0), 2 * reach, 0.0,
+                                             self.gripper_damping)
+        stroke_stop = pymunk.SlideJoint(left, right, (0, 0), (0, 0), 0.002, 1.0)
+        space.add(squeeze_damper, stroke_stop)
+        self._arm_target = 0.0
+        self._pad_index = {id(shape): i for i, shape in enumerate(self.pad_shapes)}
+        self._anchor_y = [sp.anchor_a.y for sp in self.springs]
+        self._contacts = [None, None]
+        space.step(1e-9)  # one public step: pymunk validates the bodies before the C loop takes over  # (point, normal) per pad from the latest measurement
+
+    def _settle(self) -> None:
+        n = int(round(self.settle_time / self.frame_dt))
+        for _ in range(n):
+            self._advance(self.frame_dt)
+        # velocities from seating the contacts are tiny; start the grasp exactly at rest
+        self.body.velocity = (0.0, 0.0)
+        self.body.angular_velocity = 0.0
+        for pad in self.pads:
+            pad.velocity = (0.0, 0.0)
+        self.gripper.reset(self.gripper.force, time=0.0)
+
+    # ------------------------------------------------------------------ stepping
+    def set_arm_speed(self, v: float) -> None:
+        """Command the arm's vertical speed (m/s, >= 0 lifts); reached at ``arm_acceleration``."""
+        v = _checks.real("v", v)
+        if abs(v) > 1.0:
+            raise ValueError(f"v must lie in [-1, 1] m/s, got {v}")
+        self._arm_target = v
+
+    @property
+    def arm_speed(self) -> float:
+        """The carrier's current vertical speed (m/s)."""
+        return self.carrier.velocity.y
+
+    def _advance(self, duration: float) -> None:
+        """Run sub-steps for ``duration`` seconds (a whole number of sub-steps).
+
+        The loop calls pymunk's C functions directly when they are available (pymunk 7: the public
+        ``Space.step`` wrapper adds bookkeeping we do not use, no callbacks are registered); this
+        halves the Python overhead per sub-step.
+        """
+        n = max(1, int(round(duration / self.dt)))
+        dt = self.dt
+        space, carrier, gripper = self.space, self.carrier, self.gripper
+        left, right = self.pads
+        wy = self.pad_mass * G
+        dv_max = self.arm_acceleration * dt
+        target = self._arm_target
+        v = carrier.velocity.y
+        if _lib is not None:
+            step, set_force = _lib.cpSpaceStep, _lib.cpBodySetForce
+            cspace, cleft, cright = space._space, left._body, right._body
+        for _ in range(n):
+            if v != target:
+                dv = target - v
+                v = target if abs(dv) <= dv_max else v + math.copysign(dv_max, dv)
+                carrier.velocity = (0.0, v)
+            f = gripper.advance(dt)
+            if _lib is not None:
+                set_force(cleft, (f, wy))
+                set_force(cright, (-f, wy))
+                step(cspace, dt)
+            else:  # pragma: no cover - other pymunk versions
+                left.force = (f, wy)
+                right.force = (-f, wy)
+                space.step(dt)
+
+    def step_frame(self, command: float | None = None) -> WorldState:
+        """Advance one camera frame (1/30 s) and return the new :class:`WorldState`.
+
+        ``command`` is the grasp force (N, >= 0) issued at the start of the frame; ``None`` keeps the
+        previous command.  It reaches the pads after ``command_delay`` through the gripper's lag.
+        """
+        if command is not None:
+            self.gripper.command(command)
+        # remember the material points at the contacts to measure the relative slip over the frame
+        marks = []
+        for pad, contact in zip(self.pads, self._contacts):
+            if contact is None:
+                marks.append(None)
+            else:
+                point, normal = contact
+                marks.append((self.body.world_to_local(point), pad.world_to_local(point), normal))
+        self._advance(self.frame_dt)
+        self.frame += 1
+        self.time = self.frame * self.frame_dt
+        slip = [0.0, 0.0]
+        for i, mark in enumerate(marks):
+            if mark is not None:
+                p_obj, p_pad, normal = mark
+                d = self.body.local_to_world(p_obj) - self.pads[i].local_to_world(p_pad)
+                # tangential direction: the contact normal turned toward world up
+                tx, ty = -normal[1], normal[0]
+                if ty < 0:
+                    tx, ty = -tx, -ty
+                slip[i] = d.x * tx + d.y * ty
+        self.state = self._measure(slip)
+        return self.state
+
+    # ------------------------------------------------------------------ measuring
+    def _visit(self, arb, out) -> None:
+        """each_arbiter callback: collect ground contact, penetration and the pad contacts."""
+        a, b = arb.shapes
+        swapped = a is not self.shape  # the object should be shape a
+        other = a if swapped else b
+        points = arb.contact_point_set.points
+        for p in points:
+            if -p.distance > out["pen"]:
+                out["pen"] = -p.distance
+        if other is self.ground:
+            out["ground"] = True
+            return
+        i = self._pad_index.get(id(other))
+        if i is None or not points:
+            return
+        n = arb.normal  # from shape a to shape b
+        nx, ny = (n.x, n.y) if swapped else (-n.x, -n.y)  # now from the pad into the object
+        j = arb.total_impulse
+        jx, jy = j.x, j.y
+        if jx * nx + jy * ny < 0:  # make it the impulse on the object: the pad pushes along +n
+            jx, jy = -jx, -jy
+        tx, ty = (-ny, nx) if nx >= 0 else (ny, -nx)  # tangent turned toward world up
+        on_pad = [p.point_a if swapped else p.point_b for p in points]
+        if len(on_pad) == 1:
+            px, py = on_pad[0].x, on_pad[0].y
+        else:
+            px = sum(q.x for q in on_pad) / len(on_pad)
+            py = sum(q.y for q in on_pad) / len(on_pad)
+        out["pads"][i] = ((jx * nx + jy * ny) / self.dt, (jx * tx + jy * ty) / self.dt, px, py, nx, ny)
+
+    def _measure(self, slip_step) -> WorldState:
+        body, pads = self.body, self.pads
+        out = {"ground": False, "pen": 0.0, "pads": [None, None]}
+        body.each_arbiter(self._visit, out)
+        found = out["pads"]
+        contact = [c is not None for c in found]
+        self._contacts = [None if c is None else (pymunk.Vec2d(c[2], c[3]), (c[4], c[5]))
+                          for c in found]
+        normal_force = [0.0 if c is None else c[0] for c in found]
+        tangential = [0.0 if c is None else c[1] for c in found]
+        normals = [(0.0, 0.0) if c is None else (c[4], c[5]) for c in found]
+        offset = [0.0 if c is None else c[3] - pad.position.y for c, pad in zip(found, pads)]
+
+        cv = self.carrier.velocity.y
+        cy = self.carrier.position.y
+        spring_force = []
+        pad_y = []
+        for pad, ay in zip(pads, self._anchor_y):
+            py, pv = pad.position.y, pad.velocity.y
+            pad_y.append(py)
+            spring_force.append(self.arm_stiffness * (cy + ay - py - _SPRING_LENGTH)
+                                + self.arm_damping * (cv - pv))
+
+        fdt = self.frame_dt
+        slip_v = [slip_step[0] / fdt, slip_step[1] / fdt]
+        total = self._slip_total
+        total[0] += slip_step[0]
+        total[1] += slip_step[1]
+        run = self._slip_run
+        slipping = []
+        for i in (0, 1):
+            s = contact[i] and abs(slip_v[i]) > self.slip_speed
+            slipping.append(s)
+            run[i] = run[i] + 1 if s else 0
+        macro = run[0] > 1 or run[1] > 1
+
+        vel = body.velocity
+        com = body.local_to_world(body.center_of_gravity)
+        height = self.shape.cache_bb().bottom
+        on_ground = out["ground"]
+        touching = contact[0] or contact[1]
+        lifted = (not on_ground) and height > self.lift_detect
+        if lifted and touching:
+            self._was_lifted = True
+        if self._was_lifted and (on_ground or not touching):
+            self._dropped = True
+        angle, omega = body.angle, body.angular_velocity
+        values = (com.x, com.y, vel.x, vel.y, angle, omega, cy, *pad_y, *normal_force, *tangential)
+        if not all(math.isfinite(v) for v in values) or math.hypot(vel.x, vel.y) > _MAX_SPEED:
+            raise RuntimeError(f"the physics diverged at t = {self.time:.3f} s (object velocity "
+                               f"{tuple(vel)} m/s); use more substeps or iterations")
+        return WorldState(
+            frame=self.frame, t=self.time, phase=self.phase, arm_speed=cv, arm_height=cy - self._arm_y0,
+            grasp_command=self.gripper.last_command, grasp_force=self.gripper.force,
+            normal_force=np.array(normal_force), tangential_force=np.array(tangential),
+            spring_force=np.array(spring_force), contact=np.array(contact),
+            contact_offset=np.array(offset), contact_normal=np.array(normals),
+            position=np.array((com.x, com.y)), angle=angle, velocity=np.array((vel.x, vel.y)),
+            angular_velocity=omega, height=height, on_ground=on_ground,
+            slip_velocity=np.array(slip_v), slip_displacement=np.array(total),
+            slipping=np.array(slipping), macro_slip=macro, lifted=lifted, dropped=self._dropped,
+            penetration=out["pen"],
+        )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def f_min(self) -> float:
+        """The object's slip threshold ``m g / (2 mu)`` (N)."""
+        return self.obj.minimum_grasp_force
+
+    def pad_positions(self) -> np.ndarray:
+        """(2, 2) world positions (m) of the pad centres (the sensor origins), [left, right]."""
+        return np.array([tuple(p.position) for p in self.pads])
+
+    def object_outline(self) -> np.ndarray:
+        """(n, 2) world outline of the object (m), for drawing (a 48-gon for a sphere)."""
+        if isinstance(self.shape, pymunk.Circle):
+            a = np.linspace(0, 2 * np.pi, 49)
+            c = self.body.position
+            r = self.shape.radius
+            return np.c_[c.x + r * np.cos(a), c.y + r * np.sin(a)]
+        pts = [self.body.local_to_world(v) for v in self.shape.get_vertices()]
+        pts.append(pts[0])
+        return np.array([tuple(p) for p in pts])
+
+
+__all__ = ["GraspWorld", "WorldState", "FRAME_RATE", "LEFT", "RIGHT"]
