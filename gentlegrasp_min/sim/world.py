@@ -224,7 +224,7 @@ class GraspWorld:
                  ground_friction: float = 0.6, grasp_height: float | None = None,
                  substeps: int = 20, iterations: int = 20, collision_slop: float = 1e-5,
                  collision_bias: float = 1e-9,
-                 settle_time: float = 0.1, slip_speed: float = 2e-4, lift_detect: float = 5e-4,
+                 settle_time: float = 0.2, slip_speed: float = 2e-4, lift_detect: float = 5e-4,
                  max_force: float = DEFAULT_MAX_FORCE, force_noise: float = 0.0,
                  gripper_damping: float = 5.0):
         if not isinstance(obj, GraspObject):
@@ -351,8 +351,8 @@ class GraspWorld:
         self._arm_target = 0.0
         self._pad_index = {id(shape): i for i, shape in enumerate(self.pad_shapes)}
         self._anchor_y = [sp.anchor_a.y for sp in self.springs]
-        self._contacts = [None, None]
-        space.step(1e-9)  # one public step: pymunk validates the bodies before the C loop takes over  # (point, normal) per pad from the latest measurement
+        self._contacts = [None, None]  # (point, normal) per pad from the latest measurement
+        space.step(1e-9)  # one public step: pymunk validates the bodies before the C loop takes over
 
     def _settle(self) -> None:
         n = int(round(self.settle_time / self.frame_dt))
@@ -558,6 +558,41 @@ class GraspWorld:
         pts = [self.body.local_to_world(v) for v in self.shape.get_vertices()]
         pts.append(pts[0])
         return np.array([tuple(p) for p in pts])
+
+    def draw(self, ax=None, *, scale: float = 1e3):
+        """Draw the scene (ground, object, centre of mass, pad domes, arm springs) in mm.
+
+        Returns the matplotlib axes.  ``scale`` converts metres to the plotted unit (1e3: mm).
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(4, 4))
+        k = scale
+        outline = self.object_outline() * k
+        w = max(self.obj.width, self.obj.height)
+        ax.axhspan(-0.1 * w * k, 0.0, color="0.8", zorder=0)
+        ax.fill(outline[:, 0], outline[:, 1], color="tab:orange", alpha=0.5, label=self.obj.name)
+        com = self.state.position * k
+        ax.plot(com[0], com[1], "kx", label="centre of mass")
+        a = np.linspace(-0.6, 0.6, 30)
+        rp = self.pad_radius
+        top = self.carrier.position.y
+        for i, pad in enumerate(self.pads):
+            side = -1.0 if i == LEFT else 1.0
+            x0, y0 = pad.position
+            cx = x0 + side * rp
+            arc = np.c_[cx - side * rp * np.cos(a), y0 + rp * np.sin(a)] * k
+            ax.plot(arc[:, 0], arc[:, 1], color="tab:blue", lw=2, label="pads" if i == 0 else None)
+            anchor_y = top + self._anchor_y[i]
+            ax.plot([x0 * k, x0 * k], [y0 * k, min(anchor_y, y0 + 0.6 * w) * k], color="tab:blue",
+                    lw=0.8, ls="--", label="arm compliance" if i == 0 else None)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_title(f"t = {self.time:.2f} s, {self.phase}")
+        ax.legend(loc="upper right", fontsize=7)
+        return ax
 
 
 __all__ = ["GraspWorld", "WorldState", "FRAME_RATE", "LEFT", "RIGHT"]
