@@ -220,9 +220,10 @@ def simulate(world: GraspWorld, command: CommandFn | None = None,
              on_frame: Callable[[WorldState], None] | None = None) -> Trajectory:
     """Run one grasp in ``world`` through ``protocol`` and record it.
 
-    ``command(state) -> force`` (N) is called at the start of every preload and load frame with the
-    latest :class:`WorldState`; in the lift phase the last command is held, as in the paper.  Without
-    ``command`` the world's preload is held throughout.  ``on_frame(state)`` (optional) sees every new
+    ``command(state) -> force`` (N) is called at the start of every load frame with the latest
+    :class:`WorldState` (the observation of frame k sets the force of frame k + 1, as in eq. 12-15);
+    during the preload the world's preload is commanded, and in the lift phase the last command is
+    held, as in the paper.  Without ``command`` the preload is held throughout.  ``on_frame(state)`` (optional) sees every new
     state (e.g. to render tactile frames).  ``success``: at the end the object is at least
     ``success_height`` (m) above the ground, touched by both pads, and was never dropped.
     """
@@ -236,7 +237,7 @@ def simulate(world: GraspWorld, command: CommandFn | None = None,
     while phase != "done":
         world.phase = phase
         world.set_arm_speed(protocol.arm_speed)
-        if phase in ("preload", "load") and command is not None:
+        if phase == "load" and command is not None:
             last = command(world.state)
         state = world.step_frame(last)
         states.append(state)

@@ -27,10 +27,19 @@ Geometry (SI units, x horizontal = the grasp axis, y up, the ground surface at y
   ``arm_damping``), so the load force (tangential force at each pad) builds up gradually as the
   carrier rises and the object leaves the ground once the two tangential forces exceed its weight.
   The springs are 1 m long so that they pull vertically (a horizontal pad motion of 1 mm tilts them by
-  1 mrad: their pull on the grasp axis is 0.1 % of the load force).
+  1 mrad: their pull on the grasp axis is 0.1 % of the load force).  The spring lumps the arm's, the
+  finger's and the gel's shear compliance (the pads themselves are rigid): with the default
+  1000 N/m the load force rises at 1 N/s at 1 mm/s, so the heaviest objects leave the ground after
+  2-2.5 s, as in the paper's 2-3 s load phases.
 * **Friction**: Coulomb, pymunk's ``shape.friction`` values multiply: pad 1.0 times object ``mu`` =
   ``mu`` at the pads (static = kinetic); the ground's friction is set so that the object-ground
   product is ``ground_friction``.
+
+Pivoting.  A vertical 2D world can only rotate the object about the depth axis, not about the grasp
+axis as in the paper (its object 9).  Our stand-in: a sideways centre-of-mass offset makes the pad on
+the heavy side carry more of the weight (the two arm springs share the moment), that pad slips first
+and the object tilts between the domed pads.  With ``com_offset = (0, 0)`` the slip threshold is exactly
+``F_min``; with an offset it is higher (tested).
 
 Scale.  pymunk's defaults suit pixels, not millimetres and newtons.  We stay in SI and set
 ``collision_slop`` = 1e-5 m (allowed overlap), ``collision_bias`` = 1e-9 (an overlap is corrected within
@@ -449,16 +458,18 @@ class GraspWorld:
         a, b = arb.shapes
         swapped = a is not self.shape  # the object should be shape a
         other = a if swapped else b
-        points = arb.contact_point_set.points
-        for p in points:
-            if -p.distance > out["pen"]:
-                out["pen"] = -p.distance
-        if other is self.ground:
+        if other is self.ground:  # its overlap is minus the object's height, see _measure
             out["ground"] = True
             return
         i = self._pad_index.get(id(other))
-        if i is None or not points:
+        if i is None:
             return
+        points = arb.contact_point_set.points
+        if not points:
+            return
+        for p in points:
+            if -p.distance > out["pen"]:
+                out["pen"] = -p.distance
         n = arb.normal  # from shape a to shape b
         nx, ny = (n.x, n.y) if swapped else (-n.x, -n.y)  # now from the pad into the object
         j = arb.total_impulse
@@ -480,13 +491,10 @@ class GraspWorld:
         body.each_arbiter(self._visit, out)
         found = out["pads"]
         contact = [c is not None for c in found]
-        self._contacts = [None if c is None else (pymunk.Vec2d(c[2], c[3]), (c[4], c[5]))
-                          for c in found]
+        self._contacts = [None if c is None else ((c[2], c[3]), (c[4], c[5])) for c in found]
         normal_force = [0.0 if c is None else c[0] for c in found]
         tangential = [0.0 if c is None else c[1] for c in found]
         normals = [(0.0, 0.0) if c is None else (c[4], c[5]) for c in found]
-        offset = [0.0 if c is None else c[3] - pad.position.y for c, pad in zip(found, pads)]
-
         cv = self.carrier.velocity.y
         cy = self.carrier.position.y
         spring_force = []
@@ -496,6 +504,7 @@ class GraspWorld:
             pad_y.append(py)
             spring_force.append(self.arm_stiffness * (cy + ay - py - _SPRING_LENGTH)
                                 + self.arm_damping * (cv - pv))
+        offset = [0.0 if c is None else c[3] - py for c, py in zip(found, pad_y)]
 
         fdt = self.frame_dt
         slip_v = [slip_step[0] / fdt, slip_step[1] / fdt]
@@ -521,8 +530,11 @@ class GraspWorld:
         if self._was_lifted and (on_ground or not touching):
             self._dropped = True
         angle, omega = body.angle, body.angular_velocity
-        values = (com.x, com.y, vel.x, vel.y, angle, omega, cy, *pad_y, *normal_force, *tangential)
-        if not all(math.isfinite(v) for v in values) or math.hypot(vel.x, vel.y) > _MAX_SPEED:
+        if on_ground and -height > out["pen"]:
+            out["pen"] = -height
+        # a sum of finite numbers is finite: one test catches any NaN or inf
+        check = com.x + com.y + vel.x + vel.y + angle + omega + cy + sum(pad_y) + sum(normal_force)
+        if not math.isfinite(check + sum(tangential)) or math.hypot(vel.x, vel.y) > _MAX_SPEED:
             raise RuntimeError(f"the physics diverged at t = {self.time:.3f} s (object velocity "
                                f"{tuple(vel)} m/s); use more substeps or iterations")
         return WorldState(
