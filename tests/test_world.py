@@ -92,6 +92,8 @@ def test_bad_input_gives_clear_errors():
         GraspWorld(obj, substeps=0)
     with pytest.raises(ValueError, match="command_delay"):
         GraspWorld(obj, command_delay=0.5)
+    with pytest.raises(ValueError, match="too stiff .* use substeps >= "):
+        GraspWorld(obj, arm_stiffness=1e6)
     with pytest.raises(ValueError, match="force must be >= 0"):
         run_constant_force(obj, -1.0)
     world = GraspWorld(obj)

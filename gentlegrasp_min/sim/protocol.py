@@ -223,8 +223,8 @@ def simulate(world: GraspWorld, command: CommandFn | None = None,
     ``command(state) -> force`` (N) is called at the start of every load frame with the latest
     :class:`WorldState` (the observation of frame k sets the force of frame k + 1, as in eq. 12-15);
     during the preload the world's preload is commanded, and in the lift phase the last command is
-    held, as in the paper.  Without ``command`` the preload is held throughout.  ``on_frame(state)`` (optional) sees every new
-    state (e.g. to render tactile frames).  ``success``: at the end the object is at least
+    held, as in the paper.  Without ``command`` the preload is held throughout.
+    ``on_frame(state)`` (optional) sees every new state (e.g. to render tactile frames).  ``success``: at the end the object is at least
     ``success_height`` (m) above the ground, touched by both pads, and was never dropped.
     """
     if not isinstance(world, GraspWorld):

@@ -261,6 +261,13 @@ class GraspWorld:
             raise ValueError(f"preload must be <= max_force = {self.gripper.max_force} N, got {preload}")
         self.frame_dt = 1.0 / FRAME_RATE
         self.dt = self.frame_dt / self.substeps
+        # pymunk applies the spring force explicitly: keep omega * dt of a free pad below 1.5
+        omega_dt = math.sqrt(self.arm_stiffness / self.pad_mass) * self.dt
+        if omega_dt > 1.5:
+            need = math.ceil(self.substeps * omega_dt / 1.5)
+            raise ValueError(f"arm_stiffness = {self.arm_stiffness:g} N/m is too stiff for pad_mass = "
+                             f"{self.pad_mass:g} kg with {self.substeps} substeps per frame; use "
+                             f"substeps >= {need}, a heavier pad or a softer arm")
         self.grasp_height = self._check_grasp_height(grasp_height)
         self._build()
         self.phase = "preload"
