@@ -24,9 +24,11 @@ from collections import deque
 from .. import _checks
 
 #: Default first-order time constant of the grasp force (s): a fast gripper with a force loop.
-DEFAULT_LAG = 0.03
-#: Default command delay (s); the paper bounds processing plus communication lag by 50 ms.
-DEFAULT_DELAY = 0.03
+DEFAULT_LAG = 0.02
+#: Default command delay (s).  The paper bounds processing plus communication lag by 50 ms; delay plus
+#: time constant = 40 ms by default.  (At 30 + 30 ms the printed eq. 15 secant law starts to oscillate
+#: on the lightest objects; tests randomise both up to 50 ms.)
+DEFAULT_DELAY = 0.02
 #: Default saturation of the gripper (N).
 DEFAULT_MAX_FORCE = 20.0
 
