@@ -302,6 +302,18 @@ def test_simulate_holds_the_last_load_command_in_the_lift_phase():
     assert world.draw() is not None
 
 
+def test_public_api_fallback_matches_the_c_fast_path(monkeypatch):
+    """The hot loop calls pymunk's C functions when present; the public API gives the same physics."""
+    from gentlegrasp_min.sim import world as world_module
+
+    obj = get_object(4)
+    fast = run_constant_force(obj, 4.0, preload=0.4, seed=3, lift_time=0.2, load_time=0.5)
+    monkeypatch.setattr(world_module, "_lib", None)
+    slow = run_constant_force(obj, 4.0, preload=0.4, seed=3, lift_time=0.2, load_time=0.5)
+    np.testing.assert_allclose(slow.position, fast.position, atol=1e-9)
+    np.testing.assert_allclose(slow.tangential_force, fast.tangential_force, atol=1e-6)
+
+
 def test_episode_is_deterministic():
     obj = get_object(4)
     a = run_constant_force(obj, 4.0, preload=0.4, force_noise=0.05, seed=7, lift_time=0.3)
@@ -369,8 +381,6 @@ def test_random_episodes_100():
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("GENTLEGRASP_SLOW"),
-                    reason="1,000 episodes take ~15 s; set GENTLEGRASP_SLOW=1 (also run by "
-                           "benchmarks/bench_world.py)")
 def test_random_episodes_1000():
+    """The issue's 1,000 randomised episodes (about 15 s on 2 cores), in the default suite."""
     _check_random_episodes(1000)

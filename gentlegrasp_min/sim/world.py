@@ -84,11 +84,11 @@ LEFT, RIGHT = 0, 1
 _CAT_GROUND, _CAT_OBJECT, _CAT_PAD = 0b001, 0b010, 0b100
 _SPRING_LENGTH = 1.0
 _GROUND_DEPTH = 0.1
-_MAX_SPEED = 50.0
-try:  # pymunk's C library, for the hot loop (see GraspWorld._advance)
+_MAX_SPEED = 50.0  # m/s: beyond this the physics has diverged, raise instead of returning garbage
+try:  # pymunk's C library, for the hot loop (see GraspWorld._advance); the fallback is tested
     from pymunk._chipmunk import lib as _lib
 except ImportError:  # pragma: no cover
-    _lib = None  # m/s: beyond this the physics has diverged, raise instead of returning garbage
+    _lib = None
 
 
 @dataclass(frozen=True)
@@ -422,7 +422,7 @@ class GraspWorld:
                 set_force(cleft, (f, wy))
                 set_force(cright, (-f, wy))
                 step(cspace, dt)
-            else:  # pragma: no cover - other pymunk versions
+            else:  # other pymunk versions (tested by monkeypatching _lib away)
                 left.force = (f, wy)
                 right.force = (-f, wy)
                 space.step(dt)
