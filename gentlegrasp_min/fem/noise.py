@@ -113,9 +113,12 @@ def condition_number(force_map: ForceMap) -> float:
 
 
 def plot_force_field(forces, pad: GelPad | None = None, *, ax=None, title: str | None = None,
-                     cmap: str = "viridis", quiver: bool = True):
+                     cmap: str = "viridis", quiver: bool = True, arrow_scale: float | None = None,
+                     vmax: float | None = None):
     """Heat map of the pressing normal force ``-f_z`` (N) with arrows of the tangential force; axes in
-    mm.  ``forces`` (rows, cols, 3).  Returns the axes."""
+    mm.  ``forces`` (rows, cols, 3).  ``arrow_scale``: tangential force (N) drawn as an arrow one marker
+    pitch long (default: the largest tangential force spans 1.5 pitches); pass the same value (and
+    ``vmax``, N) to several panels to compare them.  Returns the axes."""
     import matplotlib.pyplot as plt
 
     f = field("forces", forces)
@@ -128,10 +131,14 @@ def plot_force_field(forces, pad: GelPad | None = None, *, ax=None, title: str |
     P = pad.marker_positions() * 1e3
     ext = [P[0, 0, 0] - pad.pitch * 5e2, P[0, -1, 0] + pad.pitch * 5e2,
            P[0, 0, 1] - pad.pitch * 5e2, P[-1, 0, 1] + pad.pitch * 5e2]
-    im = ax.imshow(-f[..., 2], origin="lower", extent=ext, cmap=cmap)
+    im = ax.imshow(-f[..., 2], origin="lower", extent=ext, cmap=cmap,
+                   vmin=None if vmax is None else min(0.0, float(np.min(-f[..., 2]))), vmax=vmax)
     ax.figure.colorbar(im, ax=ax, label="-f_z (N)")
-    if quiver:
-        ax.quiver(P[..., 0], P[..., 1], f[..., 0], f[..., 1], color="w", angles="xy")
+    ft = np.hypot(f[..., 0], f[..., 1])
+    if quiver and ft.max() > 0:
+        per_pitch = ft.max() / 1.5 if arrow_scale is None else positive("arrow_scale", arrow_scale)
+        ax.quiver(P[..., 0], P[..., 1], f[..., 0], f[..., 1], color="w", angles="xy", scale_units="xy",
+                  scale=per_pitch / (pad.pitch * 1e3), width=0.004)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     if title:
