@@ -32,6 +32,17 @@ def _private_cache(tmp_path_factory, monkeypatch):
         monkeypatch.setenv("GENTLEGRASP_TEST_CACHE", "1")
 
 
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    """An empty cache folder for this test alone, and no force maps memoised in this process."""
+    from gentlegrasp_min.fem import clear_memo
+
+    monkeypatch.setenv("GENTLEGRASP_CACHE", str(tmp_path / "cache"))
+    clear_memo()
+    yield tmp_path / "cache"
+    clear_memo()
+
+
 @pytest.fixture(autouse=True)
 def _close_figures():
     yield

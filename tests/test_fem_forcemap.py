@@ -18,12 +18,7 @@ SMALL = GelPad(rows=5, cols=4, layers=2)
 SMALL_MAP = build_force_map(SMALL, cache=False)  # tiny; cache=False touches no disk
 
 
-@pytest.fixture(autouse=True)
-def _tmp_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("GENTLEGRASP_CACHE", str(tmp_path / "cache"))
-    clear_memo()
-    yield
-    clear_memo()
+pytestmark = pytest.mark.usefixtures("fresh_cache")  # per-test cache folder and memo (conftest)
 
 
 @pytest.fixture

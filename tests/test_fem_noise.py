@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import numpy as np
 import pytest
 
-from gentlegrasp_min.fem import (DEFAULT_FORCE_THRESHOLD, GelPad, build_force_map, clear_memo, contact_mask,
+from gentlegrasp_min.fem import (DEFAULT_FORCE_THRESHOLD, GelPad, build_force_map, contact_mask,
                                  describe, main, mask_forces, noise_amplification, normal_force_threshold,
                                  plot_force_field, plot_section, solve, stiffness_spectrum)
 
@@ -15,12 +15,7 @@ PAD = GelPad(rows=6, cols=6, layers=2)
 FM = build_force_map(PAD, cache=False)
 
 
-@pytest.fixture(autouse=True)
-def _tmp_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("GENTLEGRASP_CACHE", str(tmp_path / "cache"))
-    clear_memo()
-    yield
-    clear_memo()
+pytestmark = pytest.mark.usefixtures("fresh_cache")  # per-test cache folder and memo (conftest)
 
 
 def test_noise_analytic_matches_monte_carlo():

@@ -17,4 +17,5 @@ def run(request):
 
 def test_00_overview(run): run("00_overview.ipynb")
 def test_01_marker_deformation(run): run("01_marker_deformation.ipynb")
+def test_02_fem_force_map(run): run("02_fem_force_map.ipynb")
 def test_03_contact_factor(run): run("03_contact_factor.ipynb")
