@@ -54,3 +54,22 @@ def test_ci_runs_exactly_the_readme_commands():
     assert f"```bash\n{setup}\n{test}\n```" in readme
     ci_commands = [line.strip() for line in ci.splitlines() if line.strip().startswith("python -m")]
     assert ci_commands == [setup, test]
+
+
+def test_cli_prepare_builds_the_force_map_and_the_student_notebooks(tmp_path, capsys):
+    parser = build_parser()
+    args = parser.parse_args(["prepare", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "condensed onto 1200 marker DOFs" in out and "student notebook(s)" in out
+    assert len(list(tmp_path.glob("*.ipynb"))) == len(nbt.course_notebooks())
+
+
+def test_cli_check_grades_a_notebook(tmp_path):
+    """``python -m gentlegrasp_min check`` exits 0 on the solved notebook 00, 1 on its student copy."""
+    parser = build_parser()
+    solved = parser.parse_args(["check", str(nbt.notebook_dir() / "00_overview.ipynb")])
+    assert solved.func(solved) == 0
+    student = nbt.generate_student_notebooks(tmp_path, [nbt.notebook_dir() / "00_overview.ipynb"])[0]
+    unsolved = parser.parse_args(["check", str(student)])
+    assert unsolved.func(unsolved) == 1
