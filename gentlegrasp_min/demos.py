@@ -79,7 +79,7 @@ from .control import Controller, DemoController, Observation
 from .grasp import G
 from .objects import GraspObject, get_object, objects_in
 
-__all__ = ["measure_friction", "measure_friction_details", "hold_trial", "HoldTrial",
+__all__ = ["measure_friction", "measure_friction_details", "hold_trial", "HoldTrial", "estimate_mu",
            "FrictionMeasurement", "resample_indices", "episode_seed", "generate_demos",
            "DemoDataset", "DATASET_KIND", "FRAME_COLUMNS", "add_cli", "paper_scale_spec"]
 
@@ -212,6 +212,19 @@ class FrictionMeasurement:
         return ax
 
 
+def estimate_mu(trials: Sequence[HoldTrial]) -> float:
+    """The paper's friction estimate from hold trials: ``Q / P`` of the **lowest force that held**.
+
+    ``trials`` are :class:`HoldTrial` objects (any order); at that trial the ratio is taken at the pad
+    with the larger ``Q / P`` (:attr:`HoldTrial.ratio`).  ValueError if no trial held.  Exercise
+    ``05.estimate_mu``.
+    """
+    held = [t for t in trials if t.held]
+    if not held:
+        raise ValueError("trials: no trial held the object, so there is no lowest holding force")
+    return min(held, key=lambda t: t.force).ratio
+
+
 def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str = "bisection",
                              rtol: float = 0.005, step: float = 0.05, start: float | None = None,
                              mu_guess: float = 0.5, max_trials: int = 60, slip_tol: float = 5e-4,
@@ -281,7 +294,7 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
                 best = t
             else:
                 lo = t.force
-    return FrictionMeasurement(object_id=obj.id, mu=best.ratio, mu_true=obj.mu, force=best.force,
+    return FrictionMeasurement(object_id=obj.id, mu=estimate_mu(trials), mu_true=obj.mu, force=best.force,
                                f_min=obj.minimum_grasp_force, trials=tuple(trials), method=method,
                                hold_time=hold_time, rtol=rtol)
 
@@ -320,10 +333,10 @@ def resample_indices(n: int, speed_factor: float) -> np.ndarray:
 
     The positions ``0, s, 2s, ...`` below ``n`` (``s = speed_factor >= 1``) rounded to the nearest
     frame, duplicates removed: a uniform subsample that makes the sequence look as if the arm lifted
-    ``s`` times faster (section II-B, our reading).  ``s = 1`` keeps every frame.
+    ``s`` times faster (section II-B, our reading); halves round up.  ``s = 1`` keeps every frame.
 
     >>> resample_indices(7, 1.5).tolist()
-    [0, 2, 3, 4, 6]
+    [0, 2, 3, 5, 6]
     """
     n = _checks.integer("n", n, 0)
     s = _checks.in_range("speed_factor", speed_factor, 1.0, 100.0)
@@ -435,7 +448,7 @@ def _demo_episode_task(object_id: int, grasp: int, episode: int, seed: int, mu_m
             return {"ok": False, **info, "reason": "non-finite target"}
         arrays["coords"], arrays["forces"] = coords, forces
         info.update(n_load_frames=int(load.size), n_frames=int(n))
-        return {"ok": True, "arrays": arrays, "info": info}
+        return {"ok": True, **key, "arrays": arrays, "info": info}
     except Exception as exc:  # recorded as skipped, not fatal
         return {"ok": False, **key, "reason": f"{type(exc).__name__}: {exc}"}
 
@@ -744,6 +757,21 @@ def _range_pair(name: str, value, lo_bound: float) -> tuple[float, float]:
     return lo, hi
 
 
+def _probe_controller(controller) -> None:
+    """Call a copy of the controller once on a resting observation: a NaN command is a clear error
+    before any simulation runs (other failures show up per episode)."""
+    probe = copy.deepcopy(controller)
+    try:
+        probe.reset(mu=0.5, preload=0.4, mass=0.1, object_id=0)
+        u = float(probe(Observation(frame_index=0, time=0.0, f_mer_n=0.4, f_mer_t=0.0, grasp_force=0.4,
+                                    load_force=0.0, contact_factor=1.0, command=0.4)))
+    except Exception:  # e.g. a controller that needs the tactile fields: judged per episode
+        return
+    if not math.isfinite(u):
+        raise ValueError(f"controller returned a non-finite grasp-force command ({u}) on a resting "
+                         f"observation; a controller must return a finite force in N")
+
+
 def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1, progress: bool = True,
                    mu: dict | None = None, controller=None, preload_range=(0.3, 0.5),
                    offset_range: float = 3e-3, resample=(1.0, 1.5), max_load_time: float = 4.0,
@@ -787,6 +815,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     controller = DemoController() if controller is None else controller
     if not callable(controller) or not callable(getattr(controller, "reset", None)):
         raise TypeError("controller must have reset(**episode_info) and __call__(obs) (see control.Controller)")
+    _probe_controller(controller)
     mu = {} if mu is None else dict(mu)
     for k, v in mu.items():
         _checks.positive(f"mu[{k}]", v)
@@ -823,7 +852,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
             executor.shutdown(wait=True)
     results.sort(key=lambda r: r["episode"])
     ok = [r for r in results if r["ok"]]
-    skipped = [{k: v for k, v in r.items() if k not in ("ok", "arrays")} for r in results if not r["ok"]]
+    skipped = [{k: v for k, v in r.items() if k != "ok"} for r in results if not r["ok"]]
     if not ok:
         reasons = "; ".join(f"object {s['object_id']} grasp {s['grasp']}: {s['reason']}" for s in skipped[:3])
         raise RuntimeError(f"generate_demos: every one of the {len(results)} episodes failed ({reasons})")
