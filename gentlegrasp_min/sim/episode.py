@@ -1,0 +1,526 @@
+"""One closed-loop grasp with tactile frames: :func:`run_episode` → :class:`Episode`.
+
+Taught in notebook 04 (``notebooks/04_tactile_simulator.ipynb``); used by the demonstrations
+(``gentlegrasp_min.demos``) and the closed-loop evaluation.
+
+The loop (30 Hz camera frames, SI units)::
+
+    world = GraspWorld(obj, preload)           # pads press with the preload, contacts seated
+    protocol = LoadLiftProtocol(...)           # load at 1 mm/s until 4 s or a steady load, then lift
+    row k = 0, 1, ...:                         # k = 0 is the first load frame (t = 0)
+        reading_k = sensor.sense(state_k)      # contact → compliance → noisy markers → FEM → mask
+        load phase: command_k = controller(Observation from reading_k)
+        lift phase: command_k = the last load-phase command (held, as in the paper)
+        state_{k+1} = world.step_frame(command_k)   # the gripper lag/delay acts inside the world
+        phase = protocol.update(state_{k+1}.load_force)
+
+So ``command[k]`` is the command issued *after* seeing row ``k``: the target for the next frame.  The
+phase logic is the protocol object's (:class:`~gentlegrasp_min.sim.LoadLiftProtocol`, fed with the
+world's mean load force exactly as :func:`~gentlegrasp_min.sim.simulate` does); the last row is the
+state at the end of the lift (labelled ``"lift"``).  With the defaults an episode has at most
+120 + 30 + 1 = 151 rows.
+
+Only the LEFT pad's sensor is read, as in the paper.  The controller sees the measured quantities of
+that frame (``forces`` masked, ``positions``, ``frame``, ``f_mer_n``/``f_mer_t``, eq. 11's grasp force,
+the measured load force ``|Σ f_xy|`` and the last command); ``contact_factor`` is left None so that the
+true ``mu`` is never handed over implicitly (``reset(mu=...)`` does pass the truth — controllers that
+must not know it, e.g. demos with a *measured* mu, ignore it or are built with their own).
+
+Success: at the end the object is at least ``success_height`` (5 mm) above the ground, touched by both
+pads and never dropped.  ``stop_reason`` says why the loop ended: ``"completed"``, ``"dropped at frame
+k"`` (``stop_on_drop``), or the controller's failure (``"controller returned nan at frame 12"``,
+``"controller returned a negative force -0.5 N at frame 3"``, ``"controller raised ZeroDivisionError: ...
+at frame 0"``); ``strict=True`` raises a ValueError with that message instead.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field as dc_field
+from typing import Any
+
+import numpy as np
+
+from .. import _checks
+from ..control import Observation
+from ..contact import mer_forces
+from ..grasp import SAFETY_FACTOR
+from ..markers import Frame
+from ..objects import GraspObject, get_object
+from .protocol import LoadLiftProtocol
+from .sensor import DEFAULT_NOISE_SIGMA, TactileSensor
+from .world import FRAME_RATE, LEFT, GraspWorld
+
+__all__ = ["Episode", "run_episode", "EpisodeError"]
+
+
+class EpisodeError(ValueError):
+    """Raised by ``run_episode(..., strict=True)`` when the controller fails (a ValueError)."""
+
+
+@dataclass
+class Episode:
+    """Per-frame record of one closed-loop grasp (``n`` rows, one per camera frame from the first
+    load frame through the lift; SI units).
+
+    Scalars: ``object_id``, ``mu`` (the truth), ``mass`` (kg), ``f_min`` (``m g / (2 mu)``, N),
+    ``preload`` (N), ``seed``, ``grasp_offset`` (m), ``success``, ``stop_reason``, ``load_end_frame``
+    (row at which the lift began, or None), ``load_end_reason`` (``"steady"``/``"timeout"``/None).
+
+    Arrays ``(n,)``: ``t`` (s), ``frame_index`` (frames since the start of the load phase),
+    ``phase`` (``"load"``/``"lift"``), ``command`` (N, issued after seeing the row), ``grasp_force``
+    (N, the world's actual force), ``measured_grasp_force`` (eq. 11 from the frame), ``load_force``
+    (N, the world's mean tangential force per pad), ``measured_load_force`` (N, ``|Σ f_xy|`` of the
+    frame), ``normal_force``/``tangential_force`` (N, the world's P and Q of the read pad), ``f_mer_n``,
+    ``f_mer_t`` (eqs. 9-10), ``contact_factor`` (eq. 8 with the true mu, for plots), ``height`` (m,
+    the object's lowest point), ``slip`` (bool, the world's macro slip), ``stick_ratio`` (analytic),
+    ``arm_height`` (m); world poses for :meth:`animate`: ``object_pose (n, 3)`` (x, y, angle of the
+    object's geometric centre), ``pad_positions (n, 2, 2)``.
+
+    Fields (only with ``record_frames=True``, else None): ``coords (n, rows, cols, 3)`` deformed
+    marker positions (m), ``forces (n, rows, cols, 3)`` reconstructed and masked forces (N), and
+    ``raw_forces`` (unmasked; only with ``record_raw=True``).  :attr:`frames` builds the
+    :class:`~gentlegrasp_min.markers.Frame` list from them (cached).
+    """
+
+    object_id: int
+    mu: float
+    mass: float
+    f_min: float
+    preload: float
+    seed: Any
+    t: np.ndarray
+    frame_index: np.ndarray
+    phase: np.ndarray
+    command: np.ndarray
+    grasp_force: np.ndarray
+    measured_grasp_force: np.ndarray
+    load_force: np.ndarray
+    measured_load_force: np.ndarray
+    normal_force: np.ndarray
+    tangential_force: np.ndarray
+    f_mer_n: np.ndarray
+    f_mer_t: np.ndarray
+    contact_factor: np.ndarray
+    height: np.ndarray
+    slip: np.ndarray
+    stick_ratio: np.ndarray
+    arm_height: np.ndarray
+    object_pose: np.ndarray
+    pad_positions: np.ndarray
+    coords: np.ndarray | None
+    forces: np.ndarray | None
+    success: bool
+    stop_reason: str
+    load_end_frame: int | None
+    load_end_reason: str | None
+    grasp_offset: float = 0.0
+    raw_forces: np.ndarray | None = None
+    reference: np.ndarray | None = dc_field(default=None, repr=False)
+    params: dict = dc_field(default_factory=dict)
+    _frames: list | None = dc_field(default=None, repr=False, compare=False)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def frames_count(self) -> int:
+        """Number of rows ``n``."""
+        return len(self.t)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    @property
+    def frames(self) -> list[Frame]:
+        """The :class:`~gentlegrasp_min.markers.Frame` of every row (built once from ``coords`` and
+        ``forces``); ValueError if the episode was run with ``record_frames=False``."""
+        if self.coords is None or self.forces is None:
+            raise ValueError("frames: this episode was run with record_frames=False (no marker fields)")
+        if self._frames is None:
+            ref = self.reference
+            self._frames = [Frame.from_fields(c - ref, f, reference=ref, time=float(t), index=int(k))
+                            for c, f, t, k in zip(self.coords, self.forces, self.t, self.frame_index)]
+        return self._frames
+
+    @property
+    def load_mask(self) -> np.ndarray:
+        """``(n,)`` bool, the load-phase rows."""
+        return self.phase == "load"
+
+    @property
+    def final_force(self) -> float:
+        """The grasp force held in the lift (the last command), N."""
+        return float(self.command[-1])
+
+    @property
+    def final_ratio(self) -> float:
+        """``final_force / f_min``: 1 is the slip threshold, 1.6 the safety boundary."""
+        return self.final_force / self.f_min
+
+    @property
+    def stability_boundary(self) -> np.ndarray:
+        """``(n,)`` N, the lowest force that holds the current load: ``|load_force| / mu``."""
+        return np.abs(self.load_force) / self.mu
+
+    @property
+    def safety_boundary(self) -> float:
+        """``1.6 F_min`` (N), the paper's safety boundary."""
+        return SAFETY_FACTOR * self.f_min
+
+    def summary(self) -> dict:
+        """A few numbers for tables: success, stop reason, rows, final force and its ratio to F_min."""
+        return dict(object_id=self.object_id, success=self.success, stop_reason=self.stop_reason,
+                    frames=len(self), load_end_frame=self.load_end_frame,
+                    load_end_reason=self.load_end_reason, final_force=self.final_force,
+                    f_min=self.f_min, final_ratio=self.final_ratio,
+                    slip_frames=int(self.slip.sum()))
+
+    # ------------------------------------------------------------------ plots
+    def plot_forces(self, ax=None, *, title: str | None = None, measured: bool = True):
+        """Grasp force, command, load force, the stability boundary ``F_t/mu``, ``F_min`` and the
+        safety boundary ``1.6 F_min`` against time, the lift phase shaded; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 3.6))
+        t = self.t
+        lift = np.flatnonzero(self.phase == "lift")
+        if len(lift):
+            ax.axvspan(t[lift[0]], t[-1], color="0.92", zorder=0, label="lift phase")
+        ax.plot(t, self.stability_boundary, color="tab:blue", lw=1.2, label="stability boundary F_t/μ")
+        ax.axhline(self.f_min, color="tab:blue", ls="--", lw=0.9, label="F_min = mg/(2μ)")
+        ax.axhline(self.safety_boundary, color="tab:red", ls=":", lw=1.2,
+                   label=f"safety boundary {SAFETY_FACTOR:g} F_min")
+        ax.plot(t, self.load_force, color="tab:gray", lw=1.0, label="load force F_t (per pad)")
+        ax.step(t, self.command, where="post", color="tab:green", alpha=0.7, lw=1.0, label="command")
+        ax.plot(t, self.grasp_force, color="k", lw=1.5, label="grasp force (actual)")
+        if measured:
+            ax.plot(t, self.measured_grasp_force, color="tab:orange", lw=0.8, alpha=0.8,
+                    label="grasp force (sensor, eq. 11)")
+        if self.slip.any():
+            ax.plot(t[self.slip], self.grasp_force[self.slip], "rx", ms=4, label="macro slip")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("force (N)")
+        ok = "success" if self.success else "failure"
+        ax.set_title(title or f"object {self.object_id}: {ok} ({self.stop_reason}), final "
+                     f"F/F_min = {self.final_ratio:.2f}", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", ncol=2)
+        return ax
+
+    def object_outline(self, k: int) -> np.ndarray:
+        """(m, 2) world outline (m) of the object at row ``k`` (from ``object_pose``)."""
+        shape, size = self.params["shape"], self.params["size"]
+        x, y, a = self.object_pose[k]
+        if shape == "sphere":
+            s = np.linspace(0.0, 2.0 * np.pi, 49)
+            return np.c_[x + size[0] * np.cos(s), y + size[0] * np.sin(s)]
+        w, h = (size[0], size[1]) if shape == "block" else (2.0 * size[0], size[1])
+        loc = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2.0
+        c, s_ = math.cos(a), math.sin(a)
+        return np.c_[x + c * loc[:, 0] - s_ * loc[:, 1], y + s_ * loc[:, 0] + c * loc[:, 1]]
+
+    def draw(self, k: int = -1, ax=None, *, scale: float = 1e3):
+        """Draw the world at row ``k`` (ground, object, pad domes), in mm; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(3.6, 4))
+        k = range(len(self))[k]
+        artists = _draw_world(ax, self, k, scale)
+        _ = artists
+        return ax
+
+    def animate(self, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
+                figsize=(7.5, 3.6), with_forces: bool = True):
+        """A matplotlib ``FuncAnimation`` of the world (object, pads, arm rise) next to the force curves.
+
+        ``step`` shows every ``step``-th row (default: about 40 frames in fast mode, 75 otherwise);
+        ``interval`` is ms per shown frame (default real time).  Show it in a notebook with
+        ``HTML(anim.to_jshtml())``.  Returns the animation (its figure is ``anim._fig``).
+        """
+        import matplotlib.pyplot as plt
+        from matplotlib.animation import FuncAnimation
+
+        from .. import fast_mode
+
+        n = len(self)
+        if step is None:
+            step = max(1, int(math.ceil(n / (40 if fast_mode() else 75))))
+        step = _checks.integer("step", step, 1)
+        rows = list(range(0, n, step))
+        if rows[-1] != n - 1:
+            rows.append(n - 1)
+        interval = 1000.0 * step / FRAME_RATE if interval is None else _checks.positive("interval", interval)
+        if with_forces:
+            fig, (ax, ax2) = plt.subplots(1, 2, figsize=figsize, gridspec_kw=dict(width_ratios=[1, 1.6]))
+            self.plot_forces(ax2, measured=False)
+            ax2.legend(fontsize=6, loc="upper left", ncol=2)
+            cursor = ax2.axvline(self.t[0], color="k", lw=0.8)
+        else:
+            fig, ax = plt.subplots(figsize=(figsize[1], figsize[1]))
+            cursor = None
+        artists = _draw_world(ax, self, rows[0], scale)
+
+        def update(i):
+            k = rows[i]
+            _update_world(artists, self, k, scale)
+            if cursor is not None:
+                cursor.set_xdata([self.t[k], self.t[k]])
+            return list(artists.values()) + ([cursor] if cursor is not None else [])
+
+        anim = FuncAnimation(fig, update, frames=len(rows), interval=interval, blit=False)
+        plt.close(fig)
+        return anim
+
+
+def _pad_arcs(ep: Episode, k: int, scale: float):
+    rp = ep.params["pad_radius"]
+    a = np.linspace(-0.6, 0.6, 30)
+    out = []
+    for i, side in ((0, -1.0), (1, 1.0)):
+        x0, y0 = ep.pad_positions[k, i]
+        cx = x0 + side * rp
+        out.append(np.c_[cx - side * rp * np.cos(a), y0 + rp * np.sin(a)] * scale)
+    return out
+
+
+def _draw_world(ax, ep: Episode, k: int, scale: float) -> dict:
+    size = ep.params["size"]
+    w = max(ep.params["width"], ep.params["height"])
+    outline = ep.object_outline(k) * scale
+    ax.axhspan(-0.1 * w * scale, 0.0, color="0.8", zorder=0)
+    (obj_line,) = ax.fill(outline[:, 0], outline[:, 1], color="tab:orange", alpha=0.5)
+    arcs = _pad_arcs(ep, k, scale)
+    (left,) = ax.plot(arcs[0][:, 0], arcs[0][:, 1], color="tab:blue", lw=2.5)
+    (right,) = ax.plot(arcs[1][:, 0], arcs[1][:, 1], color="tab:blue", lw=2.5)
+    txt = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8)
+    _ = size
+    ax.set_aspect("equal")
+    span = 0.5 * ep.params["width"] + 0.012
+    ax.set_xlim(-span * scale, span * scale)
+    ax.set_ylim(-0.1 * w * scale, (ep.params["height"] + 0.02 + float(np.max(ep.height))) * scale)
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    artists = dict(obj=obj_line, left=left, right=right, text=txt)
+    _update_world(artists, ep, k, scale)
+    return artists
+
+
+def _update_world(artists: dict, ep: Episode, k: int, scale: float) -> None:
+    artists["obj"].set_xy(ep.object_outline(k) * scale)
+    arcs = _pad_arcs(ep, k, scale)
+    artists["left"].set_data(arcs[0][:, 0], arcs[0][:, 1])
+    artists["right"].set_data(arcs[1][:, 0], arcs[1][:, 1])
+    slip = " SLIP" if ep.slip[k] else ""
+    artists["text"].set_text(f"t = {ep.t[k]:.2f} s  {ep.phase[k]}{slip}\nF = {ep.grasp_force[k]:.2f} N, "
+                             f"h = {ep.height[k] * 1e3:.1f} mm")
+
+
+# ---------------------------------------------------------------------------------------------------
+_DEFAULT_SENSORS: dict = {}
+
+
+def _default_sensor(noise_sigma) -> TactileSensor:
+    key = noise_sigma if np.ndim(noise_sigma) == 0 else tuple(np.asarray(noise_sigma, dtype=float))
+    sensor = _DEFAULT_SENSORS.get(key)
+    if sensor is None:
+        sensor = TactileSensor(noise_sigma=noise_sigma)
+        _DEFAULT_SENSORS[key] = sensor
+    return sensor
+
+
+def _controller_failure(value, k: int) -> tuple[float | None, str | None]:
+    """(command, None) for a valid command, (None, reason) otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        if isinstance(value, np.ndarray) and value.ndim == 0 and np.issubdtype(value.dtype, np.number):
+            value = value.item()
+        else:
+            return None, f"controller returned a non-number ({type(value).__name__}) at frame {k}"
+    value = float(value)
+    if math.isnan(value):
+        return None, f"controller returned nan at frame {k}"
+    if math.isinf(value):
+        return None, f"controller returned {value} at frame {k}"
+    if value < 0:
+        return None, f"controller returned a negative force {value:g} N at frame {k}"
+    return value, None
+
+
+def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: float = 0.0,
+                noise_sigma=None, record_frames: bool = True, sensor: TactileSensor | None = None,
+                max_load_time: float = 4.0, lift_time: float = 1.0, strict: bool = False,
+                stop_on_drop: bool = True, record_raw: bool = False, success_height: float = 5e-3,
+                steady_tol: float = 0.02, **world_kwargs) -> Episode:
+    """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames (module docstring).
+
+    Parameters
+    ----------
+    obj : :class:`~gentlegrasp_min.objects.GraspObject` or an int id (:func:`get_object`).
+    controller : ``reset(**episode_info)`` + ``__call__(Observation) -> float`` (N).  ``reset`` gets
+        ``mu`` (the true friction), ``preload``, ``mass``, ``object_id`` and ``frame_rate``.
+    preload : N (> 0), the force the pads hold at the start of the load phase (paper: 0.4 N).
+    seed : int or Generator: all randomness (world, marker noise); the same seed gives a bit-identical
+        episode.
+    grasp_offset : m, where along the pad's x (the depth axis) the object is grasped.
+    noise_sigma : m, marker noise (default :data:`~gentlegrasp_min.sim.sensor.DEFAULT_NOISE_SIGMA`,
+        3 µm); not together with ``sensor``.
+    record_frames : keep ``coords`` and ``forces`` per row (else None).  ``record_raw``: keep the
+        unmasked forces too.
+    sensor : a :class:`~gentlegrasp_min.sim.sensor.TactileSensor` (its noise is reseeded from ``seed``).
+    max_load_time, lift_time, steady_tol : the protocol's 4 s load limit, 1 s lift and the steadiness
+        tolerance (N) over 0.2 s.
+    strict : raise a ValueError (:class:`EpisodeError`) when the controller fails, instead of stopping
+        the episode with ``success=False`` and the reason in ``stop_reason``.
+    stop_on_drop : end the episode at the frame the object is dropped.
+    success_height : m, the object's lowest point must end above it.
+    world_kwargs : passed to :class:`~gentlegrasp_min.sim.GraspWorld` (``gripper_lag``,
+        ``command_delay``, ``arm_stiffness``, ``grasp_height``, ...).
+
+    Returns an :class:`Episode`.  Bad arguments always raise (TypeError/ValueError).
+    """
+    if isinstance(obj, GraspObject):
+        pass
+    elif isinstance(obj, numbers.Integral) and not isinstance(obj, bool):
+        obj = get_object(int(obj))
+    else:
+        raise TypeError(f"obj must be a GraspObject or an object id (int), got {type(obj).__name__}")
+    if not (callable(controller) and callable(getattr(controller, "reset", None))):
+        raise TypeError("controller must have reset(**episode_info) and __call__(obs) -> float "
+                        f"(see gentlegrasp_min.control.Controller), got {type(controller).__name__}")
+    preload = _checks.positive("preload", preload)
+    grasp_offset = _checks.real("grasp_offset", grasp_offset)
+    if sensor is None:
+        sensor = _default_sensor(DEFAULT_NOISE_SIGMA if noise_sigma is None else noise_sigma)
+    elif not isinstance(sensor, TactileSensor):
+        raise TypeError(f"sensor must be a TactileSensor, got {type(sensor).__name__}")
+    elif noise_sigma is not None:
+        raise ValueError("noise_sigma: give the noise to the TactileSensor, not both sensor and noise_sigma")
+    success_height = _checks.positive("success_height", success_height)
+    gen = _checks.rng(seed)
+    world_gen, noise_gen = gen.spawn(2)
+
+    protocol = LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol)
+    world = GraspWorld(obj, preload=preload, seed=world_gen, **world_kwargs)
+    n_max = protocol.max_load_frames + protocol.lift_frames + 1
+    sensor.reset(noise_gen, frames=n_max)
+    controller.reset(mu=obj.mu, preload=preload, mass=obj.mass, object_id=obj.id, frame_rate=FRAME_RATE)
+
+    rows, cols = sensor.pad.rows, sensor.pad.cols
+    scal = {k: np.full(n_max, np.nan) for k in (
+        "t", "command", "grasp_force", "measured_grasp_force", "load_force", "measured_load_force",
+        "normal_force", "tangential_force", "f_mer_n", "f_mer_t", "contact_factor", "height",
+        "stick_ratio", "arm_height")}
+    slip = np.zeros(n_max, dtype=bool)
+    phase_arr = np.empty(n_max, dtype=object)
+    pose = np.zeros((n_max, 3))
+    pads = np.zeros((n_max, 2, 2))
+    forces = np.zeros((n_max, rows, cols, 3))  # kept for the batched eqs. 8-11 of the lift rows
+    raw = np.zeros((n_max, rows, cols, 3)) if record_raw else None
+    positions = np.zeros((n_max, rows, cols, 3))
+    need_batch = np.zeros(n_max, dtype=bool)
+
+    phase = protocol.reset()
+    state = world.state
+    last = preload
+    stop_reason = "completed"
+    k = 0
+    body, pad_bodies = world.body, world.pads
+    while True:
+        in_load = phase == "load"
+        rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset)
+        # row k
+        scal["t"][k] = state.t
+        scal["grasp_force"][k] = state.grasp_force
+        scal["load_force"][k] = state.load_force
+        scal["normal_force"][k] = state.normal_force[LEFT]
+        scal["tangential_force"][k] = state.tangential_force[LEFT]
+        scal["height"][k] = state.height
+        scal["arm_height"][k] = state.arm_height
+        scal["stick_ratio"][k] = rd.stick_ratio
+        slip[k] = state.macro_slip
+        phase_arr[k] = "lift" if phase == "done" else phase
+        p = body.position
+        pose[k] = (p.x, p.y, body.angle)
+        pads[k] = [tuple(pb.position) for pb in pad_bodies]
+        positions[k] = rd.positions
+        forces[k] = rd.forces
+        if raw is not None:
+            raw[k] = rd.raw_forces
+        if in_load:
+            scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
+            scal["measured_grasp_force"][k], scal["measured_load_force"][k] = rd.grasp_force, rd.load_force
+            scal["contact_factor"][k] = rd.contact_factor
+            obs = Observation(frame_index=k, time=state.t, forces=rd.forces, positions=rd.positions,
+                              frame=rd.frame, f_mer_n=rd.f_mer_n, f_mer_t=rd.f_mer_t,
+                              grasp_force=rd.grasp_force, load_force=rd.load_force,
+                              contact_factor=None, command=last)
+            try:
+                value = controller(obs)
+            except Exception as exc:  # noqa: BLE001 - any controller failure ends the episode
+                reason = f"controller raised {type(exc).__name__}: {exc} at frame {k}"
+                if strict:
+                    raise EpisodeError(reason) from exc
+                value, reason = None, reason
+            else:
+                value, reason = _controller_failure(value, k)
+            if value is None:
+                if strict:
+                    raise EpisodeError(reason)
+                stop_reason = reason
+                scal["command"][k] = last
+                k += 1
+                break
+            last = value
+        else:
+            need_batch[k] = True
+        scal["command"][k] = last
+        k += 1
+        if phase == "done":
+            break
+        if stop_on_drop and state.dropped:
+            stop_reason = f"dropped at frame {k - 1}"
+            break
+        world.phase = phase
+        world.set_arm_speed(protocol.arm_speed)
+        state = world.step_frame(last)
+        phase = protocol.update(state.load_force)
+    world.phase = "done"
+    n = k
+    # eqs. 8-11 of the rows no controller saw, batched (the mer of many frames at once is cheaper)
+    idx = np.flatnonzero(need_batch[:n])
+    if len(idx):
+        f_b, p_b = forces[idx], positions[idx]
+        fmn, fmt = mer_forces(f_b, p_b)
+        fmn, fmt = np.atleast_1d(fmn), np.atleast_1d(fmt)
+        scal["f_mer_n"][idx], scal["f_mer_t"][idx] = fmn, fmt
+        scal["measured_grasp_force"][idx] = -f_b[..., 2].sum(axis=(1, 2))
+        scal["measured_load_force"][idx] = np.hypot(f_b[..., 0].sum(axis=(1, 2)), f_b[..., 1].sum(axis=(1, 2)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scal["contact_factor"][idx] = np.where(fmn > 0, 1.0 - fmt / (obj.mu * np.where(fmn > 0, fmn, 1.0)),
+                                                   np.nan)
+    last_state = world.state
+    success = bool(stop_reason == "completed" and last_state.height >= success_height
+                   and last_state.contact.all() and not last_state.dropped)
+    cut = {key: v[:n].copy() for key, v in scal.items()}
+    return Episode(
+        object_id=obj.id, mu=obj.mu, mass=obj.mass, f_min=obj.minimum_grasp_force, preload=preload,
+        seed=seed if not isinstance(seed, np.random.Generator) else "generator",
+        t=cut["t"], frame_index=np.arange(n), phase=phase_arr[:n].astype(str), command=cut["command"],
+        grasp_force=cut["grasp_force"], measured_grasp_force=cut["measured_grasp_force"],
+        load_force=cut["load_force"], measured_load_force=cut["measured_load_force"],
+        normal_force=cut["normal_force"], tangential_force=cut["tangential_force"],
+        f_mer_n=cut["f_mer_n"], f_mer_t=cut["f_mer_t"], contact_factor=cut["contact_factor"],
+        height=cut["height"], slip=slip[:n].copy(), stick_ratio=cut["stick_ratio"],
+        arm_height=cut["arm_height"], object_pose=pose[:n].copy(), pad_positions=pads[:n].copy(),
+        coords=positions[:n].copy() if record_frames else None,
+        forces=forces[:n].copy() if record_frames else None,
+        raw_forces=raw[:n].copy() if raw is not None else None,
+        success=success, stop_reason=stop_reason, load_end_frame=protocol.load_end_frame,
+        load_end_reason=protocol.load_end_reason, grasp_offset=grasp_offset,
+        reference=sensor.reference,
+        params=dict(shape=obj.shape, size=tuple(obj.size), width=obj.width, height=obj.height,
+                    pad_radius=world.pad_radius, noise_sigma=sensor.noise_sigma, n_sub=sensor.n_sub,
+                    contact_threshold=sensor.contact_threshold, max_load_time=max_load_time,
+                    lift_time=lift_time, steady_tol=steady_tol, success_height=success_height,
+                    controller=repr(controller), world_kwargs=dict(world_kwargs)),
+    )

@@ -1,0 +1,355 @@
+"""The tactile sensor model: a world contact state → one Tac3D-like :class:`~gentlegrasp_min.markers.Frame`.
+
+Taught in notebook 04 (``notebooks/04_tactile_simulator.ipynb``).  The chain is the paper's measuring
+principle run forward, with the pieces of the earlier stages:
+
+1. **contact** (:func:`gentlegrasp_min.contact.analytic_contact`): the pad's normal force ``P`` and
+   tangential force ``Q`` from the pymunk world, the object's shape, curvature radius, ``E``, ``nu`` and
+   the true friction ``mu`` give Hertz pressure and Cattaneo-Mindlin traction as nodal forces ``f`` on
+   the marker grid (eqs. of notebook 03);
+2. **FEM compliance** (:class:`gentlegrasp_min.fem.ForceMap`): marker displacements ``u = C f``;
+3. **camera noise**: ``u_meas = u + n``, ``n`` Gaussian, std ``noise_sigma`` (m) per component;
+4. **FEM reconstruction**: ``f_rec = K u_meas``, then the paper's **contact-region mask**: markers with
+   ``|f_rec,z| <= contact_threshold`` (default :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`,
+   the paper's "0.01 mm" read as a normal displacement) are set to zero;
+5. a :class:`~gentlegrasp_min.markers.Frame` with ``positions = reference + u_meas`` and ``forces`` =
+   the **masked** reconstructed field (what the Dual-CNN is trained on), plus the scalars
+   ``F_MER,n``, ``F_MER,t`` (eqs. 9-10, :func:`gentlegrasp_min.contact.mer_forces` on the masked
+   field and the measured surface), the grasp force (eq. 11), the measured load force (magnitude of
+   the in-plane resultant) and the contact factor (eq. 8, with the true ``mu``: for plots only).
+   The unmasked field is kept as ``raw_forces``.
+
+This is the same chain as :func:`gentlegrasp_min.contact.tactile_path`, computed faster (tested equal
+to it on the same noise, to rounding):
+
+* linearity: ``K (C f + n) = f + K n`` (``K C = I``), so the reconstructed force is the analytic
+  traction plus ``K n``; the noise of many frames is drawn in one block and multiplied by ``K`` in one
+  batched matmul (:meth:`TactileSensor.reset` / the internal noise bank) — the draws come from one
+  seeded generator in a fixed order, so the same seed gives bit-identical frames;
+* ``C f`` is only needed for the marker positions and ``f`` is non-zero only inside the contact's
+  bounding box, so ``u`` is summed from the compliance rows of those markers only, in float32 (the
+  rounding, below 1e-10 m, is four orders of magnitude under the 3 µm marker noise);
+* ``analytic_contact(..., n_sub=4)`` (4 x 4 sub-samples per cell) instead of the default 8: the load
+  sums stay within about 1 % (tested within 2 %).
+
+Sensor frame of the read pad (the LEFT one, as the paper reads one Tac3D only): z = the pad normal
+(world +x, toward the object), **y = world up**, x = the depth axis of the 2D world.  The world's
+``contact_offset`` (m, along the pad, up) is the contact centre's y; ``grasp_offset`` (m) is its x
+(where along the depth the object was grasped — the 2D world cannot see it, the sensor can).
+
+Sign of the tangential load: the world's ``Q > 0`` means the pad pushes the object *up*; the force
+*on the gel* is the reaction, so the object drags the gel's surface **down**: the traction and the
+nodal forces point along **-y** of the sensor (``direction = (0, -1)``; ``Q < 0`` gives ``+y``).
+Macro slip: pymunk caps ``|Q|`` at ``mu P``; when the world reports that the pad slips in this frame
+(``WorldState.slipping``), the contact is put in gross slip (``Q = mu P``, stick ratio 0).
+
+Contact geometry per shape (the pad is a flat ``cols x rows`` cells area, 20 mm x 20 mm by default):
+
+* ``"sphere"``: Hertz sphere of the object's curvature radius;
+* ``"cylinder"`` (standing upright, grasped on its side): line contact, axis along sensor y, contact
+  length ``min(length, patch)``;
+* ``"block"``: the course's flat-face law over the face ``(depth, height)`` clipped to
+  ``patch x patch``.
+
+``patch`` (default 8 mm) is our assumption for the *crown* of the gel: Tac3D's elastomer is slightly
+domed (as the world's pads are), so a flat face or a long cylinder touches a central patch, not the
+whole 20 mm pad.  Without it a 2 N flat contact spread over 400 markers is ~5 mN per marker, under
+the paper's contact threshold, and the mask would erase the contact.
+
+The contact centre is clipped so that the contact zone stays on the pad (a grasp in which the object
+does not cover the sensor is not a valid grasp): then the nodal forces sum to ``-P`` and ``Q`` exactly
+as the world's forces (up to quadrature, tested).  Without contact (``P`` below
+``min_contact_force``) the frame is **idle**: noise only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field as dc_field
+from functools import cached_property
+
+import numpy as np
+
+from .. import _checks
+from ..contact import analytic_contact, hertz_cylinder, hertz_sphere, mer_forces
+from ..contact.analytic import ContactResult, effective_modulus
+from ..fem import DEFAULT_FORCE_THRESHOLD, ForceMap, GelPad, build_force_map, normal_force_threshold
+from ..markers import Frame, marker_grid
+from ..objects import GraspObject
+from .world import LEFT, RIGHT, WorldState
+
+__all__ = ["TactileSensor", "TactileReading", "DEFAULT_NOISE_SIGMA", "DEFAULT_PATCH", "MIN_CONTACT_FORCE",
+           "contact_geometry"]
+
+#: Default marker noise (m, std per displacement component).  Stereo marker tracking of vision-based
+#: tactile sensors reaches a few micrometres; 3 µm on every axis is our documented assumption (the
+#: paper gives no number).  With the default pad it gives about 1e-3 N of force noise per marker
+#: component, a sixth of the contact-mask threshold, so the mask stays clean outside the contact.
+DEFAULT_NOISE_SIGMA = 3.0e-6
+
+#: Normal loads (N) below this are treated as no contact (an idle frame).
+MIN_CONTACT_FORCE = 1.0e-3
+
+
+@dataclass(frozen=True)
+class TactileReading:
+    """One simulated tactile frame and its scalars (SI units; fields ``(rows, cols, 3)``).
+
+    ``positions`` (m, reference + measured displacement), ``displacements`` (m, with noise),
+    ``forces`` (N, reconstructed and masked: the Dual-CNN's force input), ``raw_forces`` (N,
+    reconstructed, unmasked), ``true_forces`` (N, the analytic nodal forces), ``mask`` (bool
+    ``(rows, cols)``, the contact region).  Scalars: ``f_mer_n``, ``f_mer_t`` (eqs. 9-10, N),
+    ``grasp_force`` (eq. 11, N), ``load_force`` (N, ``|Σ f_xy|`` of the masked field),
+    ``contact_factor`` (eq. 8 with the true ``mu``; NaN without normal force), ``stick_ratio``,
+    ``macro_slip``, ``in_contact``, ``P``/``Q`` (N, the world's normal and signed tangential force of
+    this pad), ``center`` ((2,) m, contact centre on the pad), ``index``, ``time``.
+    :attr:`frame` builds the :class:`~gentlegrasp_min.markers.Frame` (cached).
+    """
+
+    index: int
+    time: float
+    positions: np.ndarray
+    displacements: np.ndarray
+    forces: np.ndarray
+    raw_forces: np.ndarray
+    true_forces: np.ndarray
+    mask: np.ndarray
+    f_mer_n: float
+    f_mer_t: float
+    grasp_force: float
+    load_force: float
+    contact_factor: float
+    stick_ratio: float
+    macro_slip: bool
+    in_contact: bool
+    P: float
+    Q: float
+    center: np.ndarray
+    reference: np.ndarray = dc_field(repr=False, default=None)
+
+    @cached_property
+    def frame(self) -> Frame:
+        """The :class:`~gentlegrasp_min.markers.Frame` (positions, displacements, masked forces)."""
+        return Frame.from_fields(self.displacements, self.forces, reference=self.reference,
+                                 time=max(0.0, self.time), index=self.index)
+
+
+#: Largest extent (m) of a flat or line contact on the crowned gel (module docstring).
+DEFAULT_PATCH = 8.0e-3
+
+
+def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_offset: float = 0.0,
+                     pad: GelPad | None = None, patch: float = DEFAULT_PATCH) -> dict:
+    """Keyword arguments of :func:`~gentlegrasp_min.contact.analytic_contact` for ``obj`` on the pad.
+
+    ``P`` (N, > 0) sets the Hertz contact size; ``offset`` (m) is the contact position along sensor y
+    (the world's ``contact_offset``), ``grasp_offset`` (m) along sensor x.  Returns ``shape``,
+    ``center`` (clipped so the contact zone stays on the pad), the shape's size parameters and the
+    object's ``E_object``/``nu_object``.  See the module docstring for the laws per shape.
+    """
+    if not isinstance(obj, GraspObject):
+        raise TypeError(f"obj must be a GraspObject, got {type(obj).__name__}")
+    P = _checks.positive("P", P)
+    offset = _checks.real("offset", offset)
+    grasp_offset = _checks.real("grasp_offset", grasp_offset)
+    pad = GelPad() if pad is None else pad
+    patch = _checks.positive("patch", patch)
+    half_w, half_h = pad.cols * pad.pitch / 2.0, pad.rows * pad.pitch / 2.0
+    E_star = effective_modulus(E_object=obj.E, nu_object=obj.nu)
+    kw = dict(E_object=obj.E, nu_object=obj.nu)
+    if obj.shape == "sphere":
+        a, _ = hertz_sphere(P, obj.curvature_radius, E_star)
+        hx = hy = a
+        kw.update(shape="sphere", radius=obj.curvature_radius)
+    elif obj.shape == "cylinder":
+        length = min(obj.size[1], patch, 2.0 * half_h)
+        b, _ = hertz_cylinder(P, length, obj.curvature_radius, E_star)
+        hx, hy = b, length / 2.0
+        kw.update(shape="cylinder", radius=obj.curvature_radius, length=length)
+    else:
+        sx, sy = min(obj.depth, patch, 2.0 * half_w), min(obj.height, patch, 2.0 * half_h)
+        hx, hy = sx / 2.0, sy / 2.0
+        kw.update(shape="block", size=(sx, sy), edge=min(1.5e-3, hx, hy))
+    cx = float(np.clip(grasp_offset, -max(0.0, half_w - hx), max(0.0, half_w - hx)))
+    cy = float(np.clip(offset, -max(0.0, half_h - hy), max(0.0, half_h - hy)))
+    kw["center"] = (cx, cy)
+    return kw
+
+
+class TactileSensor:
+    """The simulated Tac3D: contact state → noisy markers → FEM forces (module docstring).
+
+    Parameters
+    ----------
+    pad : :class:`~gentlegrasp_min.fem.GelPad` (default ``GelPad()``); its cached force map is used
+        unless ``force_map`` is given.
+    noise_sigma : m, std of the marker noise per component (scalar or per-axis ``(sx, sy, sz)``),
+        default :data:`DEFAULT_NOISE_SIGMA` (3 µm).  0 gives noise-free frames.
+    n_sub : sub-samples per cell and axis of the nodal-force quadrature (default 4).
+    contact_threshold : N, the contact-mask threshold on ``|f_z|`` (default: the paper's 0.01 mm read
+        as a normal displacement for this pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
+        ``0`` keeps every marker with a non-zero normal force.
+    seed : int or Generator for the noise (see :meth:`reset`).
+    block : frames of noise drawn (and multiplied by ``K``) at once.
+    min_contact_force : N; a smaller normal load is no contact (idle frame).
+    patch : m, largest extent of a flat or line contact (module docstring).
+
+    Use :meth:`sense` for a world state, :meth:`sense_contact` for a contact computed elsewhere.
+    """
+
+    def __init__(self, pad: GelPad | None = None, *, force_map: ForceMap | None = None,
+                 noise_sigma=DEFAULT_NOISE_SIGMA, n_sub: int = 4, contact_threshold: float | None = None,
+                 seed=0, block: int = 160, min_contact_force: float = MIN_CONTACT_FORCE,
+                 patch: float = DEFAULT_PATCH):
+        if pad is not None and not isinstance(pad, GelPad):
+            raise TypeError(f"pad must be a GelPad, got {type(pad).__name__}")
+        if force_map is None:
+            force_map = build_force_map(GelPad() if pad is None else pad)
+        elif not isinstance(force_map, ForceMap):
+            raise TypeError(f"force_map must be a fem.ForceMap, got {type(force_map).__name__}")
+        self.force_map = force_map
+        self.pad = pad = force_map.pad
+        if np.ndim(noise_sigma) == 0:
+            s = _checks.non_negative("noise_sigma", noise_sigma)
+            self.noise_sigma = s
+            sig = np.full(3, s)
+        else:
+            sig = _checks.finite_array("noise_sigma", noise_sigma)
+            if sig.shape != (3,) or np.any(sig < 0):
+                raise ValueError(f"noise_sigma must be a scalar or three per-axis values >= 0 (m), got "
+                                 f"{noise_sigma!r}")
+            self.noise_sigma = tuple(float(v) for v in sig)
+        self._sigma = np.tile(sig, pad.n_markers)            # per flat DOF
+        self.n_sub = _checks.integer("n_sub", n_sub, 1, 64)
+        if contact_threshold is None:
+            self.contact_threshold = (DEFAULT_FORCE_THRESHOLD if pad == GelPad()
+                                      else normal_force_threshold(pad))
+        else:
+            self.contact_threshold = _checks.non_negative("contact_threshold", contact_threshold)
+        self.block = _checks.integer("block", block, 1, 100_000)
+        self.min_contact_force = _checks.non_negative("min_contact_force", min_contact_force)
+        self.patch = _checks.positive("patch", patch)
+        self.reference = marker_grid(pad.rows, pad.cols, pad.pitch)
+        self.reference.flags.writeable = False
+        self._K = np.ascontiguousarray(force_map.stiffness)
+        self._C32 = np.ascontiguousarray(force_map.compliance, dtype=np.float32)
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ noise
+    def reset(self, seed=0, *, frames: int | None = None) -> None:
+        """Restart the noise stream from ``seed`` (int or Generator).  ``frames``: size of the first
+        noise block (e.g. the episode's maximum length), default ``block``.  The same seed and the same
+        sequence of calls give bit-identical frames."""
+        self._gen = _checks.rng(seed)
+        self._first = self.block if frames is None else _checks.integer("frames", frames, 1)
+        self._bank_n = self._bank_kn = None
+        self._pos = 0
+
+    def _next_noise(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n, K n) for the next frame, flat (3M,), from the pre-drawn bank."""
+        if self._bank_n is None or self._pos >= len(self._bank_n):
+            size = self._first if self._bank_n is None else self.block
+            n = self._gen.standard_normal((size, len(self._sigma))) * self._sigma
+            self._bank_n, self._bank_kn = n, n @ self._K      # K symmetric: (K n_k)^T = n_k^T K
+            self._pos = 0
+        k = self._pos
+        self._pos += 1
+        return self._bank_n[k], self._bank_kn[k]
+
+    # ------------------------------------------------------------------ sensing
+    def contact(self, obj: GraspObject, P: float, Q: float, *, offset: float = 0.0,
+                grasp_offset: float = 0.0, slipping: bool = False) -> ContactResult | None:
+        """The analytic contact of ``obj`` pressed with ``P`` (N) and loaded with the world's signed
+        ``Q`` (N, > 0: the pad pushes the object up, so the gel is dragged along -y); None below
+        ``min_contact_force``.  ``slipping``: gross slip (``Q = mu P``)."""
+        P = _checks.real("P", P)
+        Q = _checks.real("Q", Q)
+        if P <= self.min_contact_force:
+            return None
+        geo = contact_geometry(obj, P, offset=offset, grasp_offset=grasp_offset, pad=self.pad,
+                               patch=self.patch)
+        q = obj.mu * P if slipping else min(abs(Q), obj.mu * P)
+        direction = (0.0, -1.0) if Q >= 0 else (0.0, 1.0)
+        grid = None if self.pad == GelPad() else self.reference
+        return analytic_contact(geo.pop("shape"), P, q, obj.mu, grid=grid, direction=direction,
+                                n_sub=self.n_sub, **geo)
+
+    def sense(self, state: WorldState, obj: GraspObject, pad: int = LEFT, *, t: float | None = None,
+              index: int | None = None, grasp_offset: float = 0.0, noise=None) -> TactileReading:
+        """One frame of the sensor on pad ``pad`` (``LEFT``/``RIGHT``) for the world ``state``.
+
+        ``t`` (s) and ``index`` default to the state's time and frame counter.  ``noise``: an explicit
+        ``(rows, cols, 3)`` displacement noise (m) instead of the sensor's own stream (for tests).
+        """
+        if not isinstance(state, WorldState):
+            raise TypeError(f"state must be a sim.WorldState, got {type(state).__name__}")
+        if pad not in (LEFT, RIGHT):
+            raise ValueError(f"pad must be LEFT (0) or RIGHT (1), got {pad!r}")
+        P = float(state.normal_force[pad]) if state.contact[pad] else 0.0
+        Q = float(state.tangential_force[pad]) if state.contact[pad] else 0.0
+        res = self.contact(obj, P, Q, offset=float(state.contact_offset[pad]), grasp_offset=grasp_offset,
+                           slipping=bool(state.slipping[pad]))
+        return self.sense_contact(res, mu=obj.mu, t=state.t if t is None else t,
+                                  index=state.frame if index is None else index, noise=noise, P=P, Q=Q)
+
+    def sense_contact(self, contact: ContactResult | None, *, mu: float | None = None, t: float = 0.0,
+                      index: int = 0, noise=None, P: float | None = None, Q: float | None = None,
+                      scalars: bool = True) -> TactileReading:
+        """Run a contact (or None: idle) through compliance, noise, reconstruction and the mask.
+
+        ``mu`` (default ``contact.mu``) is only used for the reading's contact factor.  ``scalars=False``
+        skips eqs. 8-11 (NaN; compute them batched later, as :func:`~gentlegrasp_min.sim.run_episode`
+        does for frames no controller sees).
+        """
+        M3 = len(self._sigma)
+        rows, cols = self.pad.rows, self.pad.cols
+        if noise is None:
+            n, kn = self._next_noise()
+        else:
+            n = _checks.field("noise", noise, rows, cols).reshape(M3)
+            kn = self._K @ n
+        u = n.copy()
+        f_rec = kn.copy()
+        if contact is None:
+            f_true = np.zeros((rows, cols, 3))
+            stick_ratio, macro, center = 0.0, False, np.full(2, np.nan)
+            mu = math.nan if mu is None else mu
+        else:
+            f_true = contact.forces
+            stick_ratio, macro, center = contact.stick_ratio, contact.macro_slip, contact.center
+            mu = contact.mu if mu is None else mu
+            fz = f_true[..., 2]
+            r_nz = np.flatnonzero(fz.any(axis=1))
+            if len(r_nz):
+                c_nz = np.flatnonzero(fz.any(axis=0))
+                ff = f_true.reshape(M3)
+                f32 = ff.astype(np.float32)
+                C = self._C32
+                j0, j1 = 3 * int(c_nz[0]), 3 * (int(c_nz[-1]) + 1)
+                for i in range(int(r_nz[0]), int(r_nz[-1]) + 1):   # u += C[:, dofs] f[dofs] (C = C^T)
+                    a, b = 3 * i * cols + j0, 3 * i * cols + j1
+                    u += f32[a:b] @ C[a:b]
+                f_rec += ff
+        u = u.reshape(rows, cols, 3)
+        f_rec = f_rec.reshape(rows, cols, 3)
+        pos = self.reference + u
+        mask = np.abs(f_rec[..., 2]) > self.contact_threshold
+        f_s = f_rec * mask[..., None]
+        if scalars:
+            fmn, fmt = mer_forces(f_s, pos)
+            cf = 1.0 - fmt / (mu * fmn) if fmn > 0 and mu > 0 else math.nan
+            gf = -float(f_s[..., 2].sum())
+            lf = float(math.hypot(f_s[..., 0].sum(), f_s[..., 1].sum()))
+        else:
+            fmn = fmt = cf = gf = lf = math.nan
+        return TactileReading(
+            index=int(index), time=float(t), positions=pos, displacements=u, forces=f_s, raw_forces=f_rec,
+            true_forces=f_true, mask=mask, f_mer_n=float(fmn), f_mer_t=float(fmt), grasp_force=gf,
+            load_force=lf, contact_factor=float(cf), stick_ratio=float(stick_ratio), macro_slip=bool(macro),
+            in_contact=contact is not None, P=math.nan if P is None else float(P),
+            Q=math.nan if Q is None else float(Q), center=np.asarray(center, dtype=float),
+            reference=self.reference)
+
+    def __repr__(self) -> str:
+        return (f"TactileSensor(noise_sigma={self.noise_sigma}, n_sub={self.n_sub}, "
+                f"contact_threshold={self.contact_threshold:.3g} N)")
