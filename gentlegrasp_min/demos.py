@@ -32,13 +32,19 @@ Choices we made (the paper does not say) and why
   trial *holds* when the object is lifted, never dropped, touched by both pads at the end, and the
   pad-object slip accumulated during the hold stays below ``slip_tol`` (0.5 mm: "no noticeable slip").
 * **Which frames.**  Only **load-phase** frames are kept: the lift phase replays the final command
-  (the paper's Dual-CNN learns the load phase; its "90-120 tactile frames" per grasp are the 3-4 s
-  load phase at 30 Hz).  Grasps that fail (drop, no lift, an exception) are **skipped** and listed
-  with their reason in ``metadata["skipped"]``; they are not demonstrations of the ideal law.
+  (the paper's Dual-CNN learns the load phase).  For the demonstrations the load phase has a fixed
+  length drawn from U[3, 4] s (paper: "lifted slowly at a speed of 1 mm/s for 3 or 4 seconds"; the
+  online protocol's 0.2 s steadiness stop is switched off), i.e. 90-120 frames as the paper's
+  "90-120 tactile frames" per grasp; a 0.5 s lift at 10 mm/s then decides success.  Grasps that
+  fail (drop, no lift, a controller error) are **skipped** and listed with their reason in
+  ``metadata["skipped"]``; they are not demonstrations of the ideal law.
+* **Diversity.**  Preload ~ U[0.3, 0.5] N (the paper's range); the grasp position varies by
+  U[-3, 3] mm along the pad's depth axis (``grasp_offset``) and U[-5, 5] mm in height on the object
+  (``grasp_height``, which changes the moment of an off-centre mass).
 * **Label.**  ``target[i]`` is the command the controller issued after seeing frame ``i``: the
   grasp-force target of the next frame (eq. 15's ``F_g^{k+1}``).
 * **Time resampling** (our reading of "we uniformly sample from the original data sequence to adjust
-  the time intervals between adjacent data points"): per episode a speed factor ``s ~ U[1, 1.5]``
+  the time intervals between adjacent data points"): per episode a speed factor ``s ~ U[1, 1.25]``
   is drawn and the frames at the uniformly spaced positions ``0, s, 2s, ...`` (rounded, duplicates
   removed) are kept, as if the arm had lifted ``s`` times faster and the camera had seen every
   ``s``-th state.  A single-frame model sees no time axis, so this thins the sequence evenly and
@@ -62,11 +68,13 @@ the task function is a top-level function of plain arguments, so it pickles.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import multiprocessing
 import numbers
 import os
 import sys
+import threading
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -80,7 +88,7 @@ from .grasp import G
 from .objects import GraspObject, get_object, objects_in
 
 __all__ = ["measure_friction", "measure_friction_details", "hold_trial", "HoldTrial", "estimate_mu",
-           "FrictionMeasurement", "resample_indices", "episode_seed", "generate_demos",
+           "FrictionMeasurement", "resample_indices", "run_demo_episode", "episode_seed", "generate_demos",
            "DemoDataset", "DATASET_KIND", "FRAME_COLUMNS", "add_cli", "paper_scale_spec"]
 
 #: ``kind`` of a saved dataset in its JSON sidecar (:func:`gentlegrasp_min.io.load_arrays`).
@@ -356,9 +364,10 @@ class _MeasuredMuController(Controller):
 
     name = "demo(measured mu)"
 
-    def __init__(self, inner, mu: float):
+    def __init__(self, inner, mu: float, *, scalars: bool = False):
         self.inner = inner
         self.mu = mu
+        self.scalars = scalars
 
     def reset(self, **episode_info: Any) -> None:
         episode_info = dict(episode_info)
@@ -366,20 +375,44 @@ class _MeasuredMuController(Controller):
         self.inner.reset(**episode_info)
 
     def __call__(self, obs: Observation) -> float:
+        if self.scalars and obs.f_mer_n is not None and obs.f_mer_t is not None:
+            # the sensor already computed eqs. 9-10 from the same fields: skip recomputing them
+            obs = dataclasses.replace(obs, forces=None, positions=None, frame=None)
         u = self.inner(obs)
         try:
             u = float(u)
         except (TypeError, ValueError):
             raise TypeError(f"the controller returned {type(u).__name__}, not a force in N") from None
         if not math.isfinite(u):
-            raise ValueError(f"the controller returned a non-finite command ({u}) at load frame "
-                             f"{obs.frame_index}")
+            raise ValueError(f"the controller returned a non-finite command ({u})")
         return u
 
     def __getattr__(self, name):  # last_target, beta, ... of the inner controller
-        if name in ("inner", "mu"):
+        if name in ("inner", "mu", "scalars"):
             raise AttributeError(name)
         return getattr(self.inner, name)
+
+
+def run_demo_episode(obj, *, mu: float | None = None, preload: float = 0.4, seed=0,
+                     grasp_offset: float = 0.0, beta_max: float = 2.0, beta_min: float = 1.2,
+                     k: float = 0.1, t_bias: float = 20.0, t_m: float = 180, margin: str = "printed",
+                     **episode_kwargs):
+    """One demonstration grasp: ``DemoController`` (eqs. 12-15) with the given margin parameters.
+
+    ``mu`` is the friction the controller believes (default: the object's truth; pass the measured
+    value as :func:`generate_demos` does).  ``episode_kwargs`` go to ``sim.run_episode`` (e.g.
+    ``max_load_time``, ``lift_time``, ``record_frames``).  Returns the ``Episode``; notebook 05's
+    sliders call this and ``Episode.plot_forces``.
+    """
+    from .sim.episode import run_episode
+
+    obj = _as_object(obj)
+    mu = obj.mu if mu is None else _checks.positive("mu", mu)
+    preload = _checks.positive("preload", preload)
+    ctrl = DemoController(beta_max=beta_max, beta_min=beta_min, k=k, t_bias=t_bias, t_m=t_m,
+                          margin=margin, preload=preload)
+    return run_episode(obj, _MeasuredMuController(ctrl, mu), preload=preload, seed=seed,
+                       grasp_offset=grasp_offset, **episode_kwargs)
 
 
 #: per-frame columns of a :class:`DemoDataset` besides ``coords``/``forces``, with dtypes.
@@ -415,13 +448,21 @@ def _demo_episode_task(object_id: int, grasp: int, episode: int, seed: int, mu_m
         grasp_offset = float(gen.uniform(-off, off)) if off > 0 else 0.0
         resample = params["resample"]
         speed = float(gen.uniform(*resample)) if resample is not None else 1.0
+        load_time = float(gen.uniform(*params["load_time"]))
+        dh = params["height_range"]
+        grasp_height = obj.height / 2.0 + (float(gen.uniform(-dh, dh)) if dh > 0 else 0.0)
         ep_seed = int(gen.integers(0, 2 ** 63 - 1))
-        ctrl = _MeasuredMuController(copy.deepcopy(controller), mu_measured)
+        ctrl = _MeasuredMuController(copy.deepcopy(controller), mu_measured, scalars=True)
         kwargs = dict(params.get("episode_kwargs") or {})
+        kwargs.setdefault("steady_tol", 0.0)  # a fixed-length load phase, as in the paper's demos
+        kwargs.setdefault("grasp_height", grasp_height)
+        if "sensor" not in kwargs:  # one sensor per thread: run_episode's shared default is stateful
+            kwargs["sensor"] = _thread_sensor(kwargs.pop("noise_sigma", None))
         ep = run_episode(obj, ctrl, preload=preload, seed=ep_seed, grasp_offset=grasp_offset,
-                         record_frames=True, max_load_time=params["max_load_time"],
-                         lift_time=params["lift_time"], **kwargs)
-        info = dict(key, preload=preload, grasp_offset=grasp_offset, speed_factor=speed,
+                         record_frames=True, max_load_time=load_time, lift_time=params["lift_time"],
+                         **kwargs)
+        info = dict(key, preload=preload, grasp_offset=grasp_offset, grasp_height=kwargs["grasp_height"],
+                    load_time=load_time, speed_factor=speed,
                     success=bool(ep.success), stop_reason=str(ep.stop_reason),
                     load_end_reason=str(ep.load_end_reason))
         if not ep.success and not params["keep_failed"]:
@@ -451,6 +492,29 @@ def _demo_episode_task(object_id: int, grasp: int, episode: int, seed: int, mu_m
         return {"ok": True, **key, "arrays": arrays, "info": info}
     except Exception as exc:  # recorded as skipped, not fatal
         return {"ok": False, **key, "reason": f"{type(exc).__name__}: {exc}"}
+
+
+_LOCAL = threading.local()
+
+
+def _thread_sensor(noise_sigma=None):
+    """A :class:`~gentlegrasp_min.sim.sensor.TactileSensor` private to the calling thread.
+
+    ``run_episode`` resets its sensor's noise state at the start of each episode; two threads sharing
+    one sensor would interleave their noise draws, so a thread pool gets one sensor per thread
+    (processes have their own anyway).  The force map is shared (read-only).
+    """
+    from .sim.sensor import DEFAULT_NOISE_SIGMA, TactileSensor
+
+    sigma = DEFAULT_NOISE_SIGMA if noise_sigma is None else noise_sigma
+    key = sigma if np.ndim(sigma) == 0 else tuple(np.asarray(sigma, dtype=float).ravel())
+    cache = getattr(_LOCAL, "sensors", None)
+    if cache is None:
+        cache = _LOCAL.sensors = {}
+    sensor = cache.get(key)
+    if sensor is None:
+        sensor = cache[key] = TactileSensor(noise_sigma=sigma)
+    return sensor
 
 
 def _friction_task(object_id: int, seed: int, hold_time: float, rtol: float) -> float:
@@ -774,8 +838,8 @@ def _probe_controller(controller) -> None:
 
 def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1, progress: bool = True,
                    mu: dict | None = None, controller=None, preload_range=(0.3, 0.5),
-                   offset_range: float = 3e-3, resample=(1.0, 1.5), max_load_time: float = 4.0,
-                   lift_time: float = 0.3, friction_hold_time: float = 5.0, friction_rtol: float = 0.005,
+                   offset_range: float = 3e-3, height_range: float = 5e-3, resample=(1.0, 1.25),
+                   load_time=(3.0, 4.0), lift_time: float = 0.5, friction_hold_time: float = 5.0, friction_rtol: float = 0.005,
                    keep_failed: bool = False, episode_kwargs: dict | None = None) -> DemoDataset:
     """Generate a demonstration dataset (paper, section II-B) in the simulator.
 
@@ -793,9 +857,15 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     controller : the demonstration controller (default ``DemoController()`` with the paper's eq. 14
         parameters); copied for every grasp and reset with the *measured* mu and the drawn preload.
     preload_range : N, preload ~ U[low, high] (paper: 0.3-0.5 N).
-    offset_range : m, grasp position offset ~ U[-offset_range, offset_range].
+    offset_range : m, grasp position along the pad's depth axis ~ U[-offset_range, offset_range]
+        (``run_episode``'s ``grasp_offset``).
+    height_range : m, grasp height on the object ~ centre + U[-height_range, height_range] (the
+        world's ``grasp_height``; it changes the moment a centre-of-mass offset exerts).
     resample : ``(low, high)`` range of the time-resampling speed factor, or None (keep all frames).
-    max_load_time, lift_time : s, passed to ``run_episode`` (the lift only decides success here).
+    load_time : ``(low, high)`` s, each grasp's load phase lasts U[low, high] (paper: "lifted slowly
+        at a speed of 1 mm/s for 3 or 4 seconds"; the steadiness stop is off, ``steady_tol=0``), so
+        90-120 load frames as the paper's "90-120 tactile frames".
+    lift_time : s of lift at 10 mm/s after the load phase; it only decides success (frames dropped).
     keep_failed : keep frames of failed grasps (default: skip them, with the reason in metadata).
     episode_kwargs : further keyword arguments for ``run_episode`` (e.g. ``noise_sigma``).
 
@@ -809,7 +879,8 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     offset_range = _checks.in_range("offset_range", offset_range, 0.0, 0.02)
     if resample is not None:
         resample = _range_pair("resample", resample, 1.0)
-    max_load_time = _checks.positive("max_load_time", max_load_time)
+    load_time = _range_pair("load_time", load_time, 1.0 / _FPS)
+    height_range = _checks.in_range("height_range", height_range, 0.0, 0.02)
     lift_time = _checks.positive("lift_time", lift_time)
     friction_hold_time = _checks.positive("friction_hold_time", friction_hold_time)
     controller = DemoController() if controller is None else controller
@@ -822,7 +893,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     if episode_kwargs is not None and not isinstance(episode_kwargs, dict):
         raise TypeError("episode_kwargs must be a dict")
     params = {"preload_range": preload_range, "offset_range": offset_range, "resample": resample,
-              "max_load_time": max_load_time, "lift_time": lift_time, "keep_failed": bool(keep_failed),
+              "load_time": load_time, "height_range": height_range, "lift_time": lift_time, "keep_failed": bool(keep_failed),
               "episode_kwargs": dict(episode_kwargs or {})}
     executor, owned = _executor(workers)
     from tqdm.auto import tqdm

@@ -235,7 +235,7 @@ class AlwaysNaN(Controller):
         return math.nan
 
 
-SMALL = dict(progress=False, mu={1: 0.55, 3: 1.19}, max_load_time=1.0, lift_time=0.2)
+SMALL = dict(progress=False, mu={1: 0.55, 3: 1.19}, load_time=(1.0, 1.2), lift_time=1.0)
 
 
 def test_generate_bad_input():
@@ -280,11 +280,11 @@ def test_generate_is_identical_whatever_runs_it(tmp_path):
     assert a.n_episodes == 4 and set(a.object_id.tolist()) == {1, 3}
     assert a.coords.shape[1:] == (20, 20, 3) and a.coords.dtype == np.float32
     assert np.all((a.preload >= 0.3) & (a.preload <= 0.5))
-    assert np.all((a.speed_factor >= 1.0) & (a.speed_factor <= 1.5))
+    assert np.all((a.speed_factor >= 1.0) & (a.speed_factor <= 1.25))
     assert np.array_equal(a.target, a.command)
     assert np.all(a.mu_measured[a.object_id == 1] == 0.55)
     assert a.metadata["mu_source"] == {"1": "given", "3": "given"}
-    assert np.all(a.frame_index < 31)  # load phase only (max_load_time 1 s = 30 frames)
+    assert np.all(a.frame_index < 37)  # load phase only (at most 1.2 s = 36 frames)
     for e in np.unique(a.episode):
         m = a.episode == e
         assert np.all(np.diff(a.frame_index[m]) > 0)
@@ -296,8 +296,8 @@ def test_generate_is_identical_whatever_runs_it(tmp_path):
 
 @needs_episode
 def test_generate_measures_friction_and_records_failing_episodes():
-    ds = generate_demos([1, 3], 2, seed=1, controller=NaNLater(), progress=False, max_load_time=1.0,
-                        lift_time=0.2, friction_hold_time=0.3)
+    ds = generate_demos([1, 3], 2, seed=1, controller=NaNLater(), progress=False, load_time=(1.0, 1.2), lift_time=1.0,
+                        friction_hold_time=0.3)
     # object 1 (mu < 1) fails from frame 3 on: skipped with its reason, object 3 kept
     assert set(ds.object_id.tolist()) == {3}
     skipped = ds.metadata["skipped"]

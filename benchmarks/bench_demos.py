@@ -1,0 +1,64 @@
+"""Timing of the paper-scale demonstration set (prints figures; the budget is in DESIGN.md).
+
+    python benchmarks/bench_demos.py                 # objects 1-7 x 100 grasps, 2 workers
+    python benchmarks/bench_demos.py --grasps 10     # a tenth of it
+    python benchmarks/bench_demos.py --save /tmp/demos.npz
+
+The paper's set: 81,371 frames from 100 grasps of each *training* object (objects 1-7; the issue's
+"14 objects x 100 grasps" is loose).  Budget: <= 60 s on 2 cores, including the friction measurement
+of the 7 objects (5 s holds, as in the paper).  Also prints one episode's time in process and the
+friction measurement's share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grasps", type=int, default=100, help="grasps per object (default 100)")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--objects", default="train", help="split name (default train = objects 1-7)")
+    parser.add_argument("--save", default=None, help="also save the dataset here and time it")
+    args = parser.parse_args(argv)
+
+    from gentlegrasp_min.demos import generate_demos, measure_friction
+    from gentlegrasp_min.objects import objects_in
+
+    print(f"cores available: {os.cpu_count()}, workers: {args.workers}")
+    objs = objects_in(args.objects)
+    t0 = time.perf_counter()
+    mu = {o.id: measure_friction(o) for o in objs}
+    t_mu = time.perf_counter() - t0
+    print(f"friction measurement, {len(objs)} objects, 5 s holds, in process: {t_mu:.1f} s "
+          f"({t_mu / len(objs):.2f} s per object)")
+    t0 = time.perf_counter()
+    one = generate_demos([objs[0].id], 2, mu={objs[0].id: mu[objs[0].id]}, progress=False)
+    t_one = (time.perf_counter() - t0) / 2
+    print(f"one demonstration episode in process: {t_one * 1e3:.0f} ms, "
+          f"{len(one) / 2:.0f} kept frames per episode")
+
+    t0 = time.perf_counter()
+    ds = generate_demos(args.objects, args.grasps, seed=0, workers=args.workers, progress=True)
+    elapsed = time.perf_counter() - t0
+    print(ds.summary_text())
+    verdict = "within" if elapsed <= 60 else "OVER"
+    print(f"\nPAPER-SCALE SET: {len(ds)} frames from {ds.n_episodes} episodes "
+          f"({len(ds.metadata['skipped'])} skipped) in {elapsed:.1f} s with {args.workers} workers "
+          f"(incl. friction measurement) -> {len(ds) / elapsed:.0f} frames/s; {verdict} the 60 s budget")
+    if ds.metadata["skipped"]:
+        reasons = {}
+        for s in ds.metadata["skipped"]:
+            reasons[s["reason"]] = reasons.get(s["reason"], 0) + 1
+        print("skipped:", reasons)
+    if args.save:
+        t0 = time.perf_counter()
+        path = ds.save(args.save)
+        print(f"saved {path} ({path.stat().st_size / 1e6:.0f} MB) in {time.perf_counter() - t0:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
