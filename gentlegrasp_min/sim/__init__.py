@@ -22,10 +22,10 @@ from .protocol import (LIFT_SPEED, LOAD_SPEED, LoadLiftProtocol, Trajectory, fin
                        run_constant_force, simulate)
 from .world import FRAME_RATE, LEFT, RIGHT, GraspWorld, WorldState
 from .sensor import DEFAULT_NOISE_SIGMA, TactileReading, TactileSensor, contact_geometry
-from .episode import Episode, EpisodeError, run_episode
+from .episode import Episode, EpisodeError, lowest_holding_force, run_episode, stability_violations
 
 __all__ = ["GripperActuator", "GraspWorld", "WorldState", "FRAME_RATE", "LEFT", "RIGHT",
            "LoadLiftProtocol", "Trajectory", "simulate", "run_constant_force", "find_slip_threshold",
            "LOAD_SPEED", "LIFT_SPEED",
            "TactileSensor", "TactileReading", "DEFAULT_NOISE_SIGMA", "contact_geometry",
-           "Episode", "EpisodeError", "run_episode"]
+           "Episode", "EpisodeError", "run_episode", "lowest_holding_force", "stability_violations"]

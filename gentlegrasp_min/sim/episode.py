@@ -21,7 +21,9 @@ state at the end of the lift (labelled ``"lift"``).  With the defaults an episod
 120 + 30 + 1 = 151 rows.
 
 Only the LEFT pad's sensor is read, as in the paper.  The controller sees the measured quantities of
-that frame (``forces`` masked, ``positions``, ``frame``, ``f_mer_n``/``f_mer_t``, eq. 11's grasp force,
+that frame (``forces`` masked, ``positions``, ``frame`` — the sensor's
+:class:`~gentlegrasp_min.sim.sensor.TactileReading`, which has a Frame's attributes and builds the real
+:class:`~gentlegrasp_min.markers.Frame` as ``.frame`` on demand —, ``f_mer_n``/``f_mer_t``, eq. 11's grasp force,
 the measured load force ``|Σ f_xy|`` and the last command); ``contact_factor`` is left None so that the
 true ``mu`` is never handed over implicitly (``reset(mu=...)`` does pass the truth — controllers that
 must not know it, e.g. demos with a *measured* mu, ignore it or are built with their own).
@@ -52,7 +54,7 @@ from .protocol import LoadLiftProtocol
 from .sensor import DEFAULT_NOISE_SIGMA, TactileSensor
 from .world import FRAME_RATE, LEFT, GraspWorld
 
-__all__ = ["Episode", "run_episode", "EpisodeError"]
+__all__ = ["Episode", "run_episode", "EpisodeError", "lowest_holding_force", "stability_violations"]
 
 
 class EpisodeError(ValueError):
@@ -350,6 +352,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                 noise_sigma=None, record_frames: bool = True, sensor: TactileSensor | None = None,
                 max_load_time: float = 4.0, lift_time: float = 1.0, strict: bool = False,
                 stop_on_drop: bool = True, record_raw: bool = False, success_height: float = 5e-3,
+                observe_mer: bool = True,
                 steady_tol: float = 0.02, **world_kwargs) -> Episode:
     """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames (module docstring).
 
@@ -373,6 +376,10 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         the episode with ``success=False`` and the reason in ``stop_reason``.
     stop_on_drop : end the episode at the frame the object is dropped.
     success_height : m, the object's lowest point must end above it.
+    observe_mer : compute ``F_MER,n``/``F_MER,t`` for every observation (default).  ``False`` leaves
+        them None — a controller that calls ``obs.mer()`` (as :class:`~gentlegrasp_min.control.
+        DemoController` does) computes them from the fields itself, so the episode is identical and
+        ~0.35 ms per frame cheaper; the recorded values are then computed batched at the end.
     world_kwargs : passed to :class:`~gentlegrasp_min.sim.GraspWorld` (``gripper_lag``,
         ``command_delay``, ``arm_stiffness``, ``grasp_height``, ...).
 
@@ -427,7 +434,8 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     body, pad_bodies = world.body, world.pads
     while True:
         in_load = phase == "load"
-        rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset)
+        rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset,
+                          scalars=in_load and observe_mer)
         # row k
         scal["t"][k] = state.t
         scal["grasp_force"][k] = state.grasp_force
@@ -447,13 +455,20 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         if raw is not None:
             raw[k] = rd.raw_forces
         if in_load:
-            scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
-            scal["measured_grasp_force"][k], scal["measured_load_force"][k] = rd.grasp_force, rd.load_force
-            scal["contact_factor"][k] = rd.contact_factor
+            if observe_mer:
+                scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
+                scal["contact_factor"][k] = rd.contact_factor
+                gf, lf = rd.grasp_force, rd.load_force
+            else:
+                need_batch[k] = True
+                fs = rd.forces
+                gf = -float(fs[..., 2].sum())
+                lf = math.hypot(float(fs[..., 0].sum()), float(fs[..., 1].sum()))
+            scal["measured_grasp_force"][k], scal["measured_load_force"][k] = gf, lf
             obs = Observation(frame_index=k, time=state.t, forces=rd.forces, positions=rd.positions,
-                              frame=rd.frame, f_mer_n=rd.f_mer_n, f_mer_t=rd.f_mer_t,
-                              grasp_force=rd.grasp_force, load_force=rd.load_force,
-                              contact_factor=None, command=last)
+                              frame=rd, f_mer_n=rd.f_mer_n if observe_mer else None,
+                              f_mer_t=rd.f_mer_t if observe_mer else None, grasp_force=gf,
+                              load_force=lf, contact_factor=None, command=last)
             try:
                 value = controller(obs)
             except Exception as exc:  # noqa: BLE001 - any controller failure ends the episode
@@ -493,8 +508,11 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         fmn, fmt = mer_forces(f_b, p_b)
         fmn, fmt = np.atleast_1d(fmn), np.atleast_1d(fmt)
         scal["f_mer_n"][idx], scal["f_mer_t"][idx] = fmn, fmt
-        scal["measured_grasp_force"][idx] = -f_b[..., 2].sum(axis=(1, 2))
-        scal["measured_load_force"][idx] = np.hypot(f_b[..., 0].sum(axis=(1, 2)), f_b[..., 1].sum(axis=(1, 2)))
+        gf_b = -f_b[..., 2].sum(axis=(1, 2))
+        lf_b = np.hypot(f_b[..., 0].sum(axis=(1, 2)), f_b[..., 1].sum(axis=(1, 2)))
+        for key, val in (("measured_grasp_force", gf_b), ("measured_load_force", lf_b)):
+            col = scal[key]
+            col[idx] = np.where(np.isnan(col[idx]), val, col[idx])  # keep what the controller saw
         with np.errstate(divide="ignore", invalid="ignore"):
             scal["contact_factor"][idx] = np.where(fmn > 0, 1.0 - fmt / (obj.mu * np.where(fmn > 0, fmn, 1.0)),
                                                    np.nan)
@@ -524,3 +542,53 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                     lift_time=lift_time, steady_tol=steady_tol, success_height=success_height,
                     controller=repr(controller), world_kwargs=dict(world_kwargs)),
     )
+
+
+# ---------------------------------------------------------------------------------------------------
+# two small tools of notebook 04 (exercises 04.slip_threshold and 04.stability_violations)
+
+
+def lowest_holding_force(holds, lo: float, hi: float, *, rtol: float = 0.01, max_iter: int = 40) -> float:
+    """The slip threshold by experiment: bisection for the lowest force ``F`` with ``holds(F)`` True.
+
+    ``holds(force) -> bool`` runs one grasp at a constant force (N) and says whether it lifted and
+    held the object (e.g. ``lambda f: run_constant_force(obj, f).success``).  It must fail at ``lo``
+    and succeed at ``hi`` (0 < lo < hi, N; checked, ValueError otherwise), and be monotone between.
+    The bracket is halved until ``hi - lo <= rtol * (hi + lo) / 2``; returns its midpoint (N).
+    Notebook 04 compares it with ``F_min = m g / (2 mu)`` (exercise ``04.slip_threshold``).
+    """
+    lo, hi = _checks.positive("lo", lo), _checks.positive("hi", hi)
+    if lo >= hi:
+        raise ValueError(f"need lo < hi, got lo={lo}, hi={hi}")
+    rtol = _checks.in_range("rtol", rtol, 0.0, 1.0, lo_open=True)
+    max_iter = _checks.integer("max_iter", max_iter, 1)
+    if holds(lo):
+        raise ValueError(f"lo: the grasp already holds at lo = {lo:g} N; choose a smaller lo")
+    if not holds(hi):
+        raise ValueError(f"hi: the grasp does not hold at hi = {hi:g} N; choose a larger hi")
+    for _ in range(max_iter):
+        if hi - lo <= rtol * 0.5 * (hi + lo):
+            break
+        mid = 0.5 * (lo + hi)
+        if holds(mid):
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def stability_violations(episode) -> float:
+    """Fraction of the load-phase frames whose actual grasp force is below the stability boundary.
+
+    The boundary is ``|F_t| / mu`` with ``F_t`` the per-pad load force of that frame (the force below
+    which the pads slip, Fig. 7 of the paper).  ``episode`` is an :class:`Episode` or anything with the
+    arrays ``phase``, ``grasp_force``, ``load_force`` and the scalar ``mu``.  Returns a float in
+    [0, 1] (0 when there is no load-phase frame).  Exercise ``04.stability_violations``.
+    """
+    phase = np.asarray(episode.phase)
+    load = phase == "load"
+    if not load.any():
+        return 0.0
+    fg = np.asarray(episode.grasp_force, dtype=float)[load]
+    ft = np.abs(np.asarray(episode.load_force, dtype=float)[load])
+    return float(np.mean(fg < ft / float(episode.mu)))

@@ -24,13 +24,16 @@ to it on the same noise, to rounding):
 
 * linearity: ``K (C f + n) = f + K n`` (``K C = I``), so the reconstructed force is the analytic
   traction plus ``K n``; the noise of many frames is drawn in one block and multiplied by ``K`` in one
-  batched matmul (:meth:`TactileSensor.reset` / the internal noise bank) — the draws come from one
-  seeded generator in a fixed order, so the same seed gives bit-identical frames;
+  batched float32 matmul (rounding ~1e-9 N, against a force noise of ~1e-3 N) — the draws come from
+  one seeded generator in a fixed order, so the same seed gives bit-identical frames;
 * ``C f`` is only needed for the marker positions and ``f`` is non-zero only inside the contact's
   bounding box, so ``u`` is summed from the compliance rows of those markers only, in float32 (the
   rounding, below 1e-10 m, is four orders of magnitude under the 3 µm marker noise);
-* ``analytic_contact(..., n_sub=4)`` (4 x 4 sub-samples per cell) instead of the default 8: the load
-  sums stay within about 1 % (tested within 2 %).
+* ``analytic_contact(..., n_sub=4)`` (4 x 4 sub-samples per cell) instead of the default 8, and the
+  nodal forces rescaled so that they sum to ``-P`` and ``Q`` exactly (the contact lies on the pad, so
+  the only loss is quadrature error: up to 15 % of ``Q`` for a thin cylinder strip at small
+  ``Q/(mu P)`` before the rescaling, whose slip bands are narrower than a marker cell).  The field's
+  shape keeps the quadrature error (tested against 16 x 16 sub-samples).
 
 Sensor frame of the read pad (the LEFT one, as the paper reads one Tac3D only): z = the pad normal
 (world +x, toward the object), **y = world up**, x = the depth axis of the 2D world.  The world's
@@ -64,6 +67,7 @@ as the world's forces (up to quadrature, tested).  Without contact (``P`` below
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field as dc_field
 from functools import cached_property
@@ -103,7 +107,9 @@ class TactileReading:
     ``contact_factor`` (eq. 8 with the true ``mu``; NaN without normal force), ``stick_ratio``,
     ``macro_slip``, ``in_contact``, ``P``/``Q`` (N, the world's normal and signed tangential force of
     this pad), ``center`` ((2,) m, contact centre on the pad), ``index``, ``time``.
-    :attr:`frame` builds the :class:`~gentlegrasp_min.markers.Frame` (cached).
+    :attr:`frame` builds the :class:`~gentlegrasp_min.markers.Frame` (cached); the reading itself has
+    a Frame's attributes (``positions``, ``displacements``, ``forces``, ``index``, ``time``,
+    ``resultant_force``, ``resultant_moment``, ``to_tac3d_dict``), so it can stand in for one.
     """
 
     index: int
@@ -132,6 +138,29 @@ class TactileReading:
         """The :class:`~gentlegrasp_min.markers.Frame` (positions, displacements, masked forces)."""
         return Frame.from_fields(self.displacements, self.forces, reference=self.reference,
                                  time=max(0.0, self.time), index=self.index)
+
+    # A reading reads like a Frame (building the Frame costs ~0.2 ms, so it is done on demand):
+    @property
+    def rows(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def cols(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def resultant_force(self) -> np.ndarray:
+        """(3,) N, the sum of the masked forces (as ``Frame.resultant_force``)."""
+        return self.frame.resultant_force
+
+    @property
+    def resultant_moment(self) -> np.ndarray:
+        """(3,) N m about the sensor origin (as ``Frame.resultant_moment``)."""
+        return self.frame.resultant_moment
+
+    def to_tac3d_dict(self, units: str = "SI") -> dict:
+        """``self.frame.to_tac3d_dict(units)``: the Tac3D SDK layout."""
+        return self.frame.to_tac3d_dict(units)
 
 
 #: Largest extent (m) of a flat or line contact on the crowned gel (module docstring).
@@ -190,7 +219,7 @@ class TactileSensor:
         as a normal displacement for this pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
         ``0`` keeps every marker with a non-zero normal force.
     seed : int or Generator for the noise (see :meth:`reset`).
-    block : frames of noise drawn (and multiplied by ``K``) at once.
+    block : frames of noise drawn (and multiplied by ``K``, in float32) at once.
     min_contact_force : N; a smaller normal load is no contact (idle frame).
     patch : m, largest extent of a flat or line contact (module docstring).
 
@@ -199,7 +228,7 @@ class TactileSensor:
 
     def __init__(self, pad: GelPad | None = None, *, force_map: ForceMap | None = None,
                  noise_sigma=DEFAULT_NOISE_SIGMA, n_sub: int = 4, contact_threshold: float | None = None,
-                 seed=0, block: int = 160, min_contact_force: float = MIN_CONTACT_FORCE,
+                 seed=0, block: int = 32, min_contact_force: float = MIN_CONTACT_FORCE,
                  patch: float = DEFAULT_PATCH):
         if pad is not None and not isinstance(pad, GelPad):
             raise TypeError(f"pad must be a GelPad, got {type(pad).__name__}")
@@ -232,6 +261,7 @@ class TactileSensor:
         self.reference = marker_grid(pad.rows, pad.cols, pad.pitch)
         self.reference.flags.writeable = False
         self._K = np.ascontiguousarray(force_map.stiffness)
+        self._K32 = self._K.astype(np.float32)
         self._C32 = np.ascontiguousarray(force_map.compliance, dtype=np.float32)
         self.reset(seed)
 
@@ -250,7 +280,9 @@ class TactileSensor:
         if self._bank_n is None or self._pos >= len(self._bank_n):
             size = self._first if self._bank_n is None else self.block
             n = self._gen.standard_normal((size, len(self._sigma))) * self._sigma
-            self._bank_n, self._bank_kn = n, n @ self._K      # K symmetric: (K n_k)^T = n_k^T K
+            # K symmetric: (K n_k)^T = n_k^T K; float32 halves the cost, rounding ~1e-10 N
+            kn = (n.astype(np.float32) @ self._K32).astype(np.float64)
+            self._bank_n, self._bank_kn = n, kn
             self._pos = 0
         k = self._pos
         self._pos += 1
@@ -271,15 +303,28 @@ class TactileSensor:
         q = obj.mu * P if slipping else min(abs(Q), obj.mu * P)
         direction = (0.0, -1.0) if Q >= 0 else (0.0, 1.0)
         grid = None if self.pad == GelPad() else self.reference
-        return analytic_contact(geo.pop("shape"), P, q, obj.mu, grid=grid, direction=direction,
-                                n_sub=self.n_sub, **geo)
+        res = analytic_contact(geo.pop("shape"), P, q, obj.mu, grid=grid, direction=direction,
+                               n_sub=self.n_sub, **geo)
+        # the contact lies on the pad: rescale the quadrature's sums to the world's P and Q exactly
+        f = res.forces
+        sz = -f[..., 2].sum()
+        st = f[..., 1].sum() * direction[1]           # = Σ f·direction
+        if sz > 0:
+            f = f.copy()
+            f[..., 2] *= P / sz
+            if q > 0 and st > 0:
+                f[..., :2] *= min(q, obj.mu * P) / st
+            res = dataclasses.replace(res, forces=f)
+        return res
 
     def sense(self, state: WorldState, obj: GraspObject, pad: int = LEFT, *, t: float | None = None,
-              index: int | None = None, grasp_offset: float = 0.0, noise=None) -> TactileReading:
+              index: int | None = None, grasp_offset: float = 0.0, noise=None,
+              scalars: bool = True) -> TactileReading:
         """One frame of the sensor on pad ``pad`` (``LEFT``/``RIGHT``) for the world ``state``.
 
         ``t`` (s) and ``index`` default to the state's time and frame counter.  ``noise``: an explicit
         ``(rows, cols, 3)`` displacement noise (m) instead of the sensor's own stream (for tests).
+        ``scalars=False`` skips eqs. 8-11 (see :meth:`sense_contact`).
         """
         if not isinstance(state, WorldState):
             raise TypeError(f"state must be a sim.WorldState, got {type(state).__name__}")
@@ -290,7 +335,8 @@ class TactileSensor:
         res = self.contact(obj, P, Q, offset=float(state.contact_offset[pad]), grasp_offset=grasp_offset,
                            slipping=bool(state.slipping[pad]))
         return self.sense_contact(res, mu=obj.mu, t=state.t if t is None else t,
-                                  index=state.frame if index is None else index, noise=noise, P=P, Q=Q)
+                                  index=state.frame if index is None else index, noise=noise, P=P, Q=Q,
+                                  scalars=scalars)
 
     def sense_contact(self, contact: ContactResult | None, *, mu: float | None = None, t: float = 0.0,
                       index: int = 0, noise=None, P: float | None = None, Q: float | None = None,
