@@ -68,7 +68,8 @@ class Episode:
 
     Scalars: ``object_id``, ``mu`` (the truth), ``mass`` (kg), ``f_min`` (``m g / (2 mu)``, N),
     ``preload`` (N), ``seed``, ``grasp_offset`` (m), ``success``, ``stop_reason``, ``load_end_frame``
-    (row at which the lift began, or None), ``load_end_reason`` (``"steady"``/``"timeout"``/None).
+    (the first lift row = the number of load rows, or None), ``load_end_reason``
+    (``"steady"``/``"timeout"``/None).
 
     Arrays ``(n,)``: ``t`` (s), ``frame_index`` (frames since the start of the load phase),
     ``phase`` (``"load"``/``"lift"``), ``command`` (N, issued after seeing the row), ``grasp_force``
@@ -577,18 +578,21 @@ def lowest_holding_force(holds, lo: float, hi: float, *, rtol: float = 0.01, max
     return 0.5 * (lo + hi)
 
 
-def stability_violations(episode) -> float:
-    """Fraction of the load-phase frames whose actual grasp force is below the stability boundary.
+def stability_violations(episode, tol: float = 0.01) -> float:
+    """Fraction of the load-phase frames at (or below) the stability boundary: the frames that slip.
 
-    The boundary is ``|F_t| / mu`` with ``F_t`` the per-pad load force of that frame (the force below
-    which the pads slip, Fig. 7 of the paper).  ``episode`` is an :class:`Episode` or anything with the
-    arrays ``phase``, ``grasp_force``, ``load_force`` and the scalar ``mu``.  Returns a float in
-    [0, 1] (0 when there is no load-phase frame).  Exercise ``04.stability_violations``.
+    The boundary is ``|F_t| / mu`` with ``F_t`` the per-pad load force of that frame (Fig. 7 of the
+    paper).  The world's load force cannot exceed ``mu`` times the grip (Coulomb caps it), so a slipping
+    grasp sits *on* the boundary rather than below it: a frame counts when
+    ``grasp_force <= (1 + tol) |F_t| / mu``.  ``episode`` is an :class:`Episode` or anything with the
+    arrays ``phase``, ``grasp_force``, ``load_force`` and the scalar ``mu``.  Returns a float in [0, 1]
+    (0 when there is no load-phase frame).  Exercise ``04.stability_violations``.
     """
+    tol = _checks.non_negative("tol", tol)
     phase = np.asarray(episode.phase)
     load = phase == "load"
     if not load.any():
         return 0.0
     fg = np.asarray(episode.grasp_force, dtype=float)[load]
     ft = np.abs(np.asarray(episode.load_force, dtype=float)[load])
-    return float(np.mean(fg < ft / float(episode.mu)))
+    return float(np.mean(fg <= (1.0 + tol) * ft / float(episode.mu)))

@@ -1,0 +1,135 @@
+"""Checks for notebook 04 (the tactile simulator): the slip threshold by experiment, and how often a
+load phase dips below the stability boundary."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from . import assert_close, exercise
+
+
+def _number(value, what: str) -> float:
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
+    if out.ndim != 0:
+        raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
+    return float(out)
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_slip = exercise("04.slip_threshold", "The slip threshold by experiment: bisection over constant forces",
+                   "gentlegrasp_min.sim.episode:lowest_holding_force")
+
+
+class _Counter:
+    """A 'grasp' that holds from ``threshold`` N on, counting the calls."""
+
+    def __init__(self, threshold: float):
+        self.threshold = threshold
+        self.calls: list[float] = []
+
+    def __call__(self, force) -> bool:
+        self.calls.append(float(force))
+        return float(force) >= self.threshold
+
+
+@ex_slip.check("a known threshold (1.2345 N) is found to the requested tolerance")
+def _(f):
+    for thr, lo, hi, rtol in ((1.2345, 0.5, 3.0, 0.01), (0.3, 0.1, 0.9, 0.002), (4.0, 1.0, 10.0, 0.005)):
+        holds = _Counter(thr)
+        got = _number(f(holds, lo, hi, rtol=rtol), f"lowest_holding_force(holds, {lo}, {hi})")
+        if got < lo or got > hi:
+            raise AssertionError(f"the answer {got:.4g} N lies outside the bracket [{lo}, {hi}]")
+        if not holds(got * (1 + rtol)) and got < thr:
+            raise AssertionError(f"got {got:.4g} N for a threshold at {thr} N: is the bracket halved on the "
+                                 "right side? (holds(mid) True means the threshold is at or below mid)")
+        assert_close(got, thr, f"threshold of a grasp that holds from {thr} N (rtol={rtol})", rtol=2 * rtol)
+
+
+@ex_slip.check("bisection: few grasps (each costs a simulated episode)")
+def _(f):
+    holds = _Counter(1.2345)
+    f(holds, 0.5, 3.0, rtol=0.01)
+    n = len(holds.calls)
+    if n > 16:
+        raise AssertionError(f"{n} grasps for a 1 % answer: halve the bracket each time (about 8-10 "
+                             "grasps are enough)")
+
+
+@ex_slip.check("on the simulator: the rubber ball's threshold is F_min = m g / (2 mu) within 3 %")
+def _(f):
+    from ..objects import get_object
+    from ..sim import run_constant_force
+
+    obj = get_object(3)
+
+    def holds(force):
+        return run_constant_force(obj, float(force), load_time=2.0).success
+
+    f_min = obj.minimum_grasp_force
+    got = _number(f(holds, 0.5 * f_min, 2.0 * f_min, rtol=0.01), "lowest_holding_force(...)")
+    assert_close(got, f_min, f"slip threshold of {obj.name} (F_min = {f_min:.3f} N)", rtol=0.03)
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_viol = exercise("04.stability_violations",
+                   "Fraction of load-phase frames on or below the stability boundary F_t / mu",
+                   "gentlegrasp_min.sim.episode:stability_violations")
+
+
+def _toy_episode():
+    """A hand-made record: 7 load frames (4 at or below the boundary: one 0.5 % above it, i.e. within
+    the 1 % tolerance, two with a negative F_t) and 3 lift frames that are all below (they must not
+    count)."""
+    return SimpleNamespace(
+        mu=0.5, mass=0.1,
+        phase=np.array(["load"] * 7 + ["lift"] * 3),
+        grasp_force=np.array([1.0, 1.005, 0.8, 1.0, 0.5, 2.0, 0.9, 0.1, 0.1, 0.1]),
+        load_force=np.array([0.2, 0.5, 0.5, -0.55, 0.1, 0.3, -0.5, 0.5, 0.5, 0.5]),
+    )
+
+
+@ex_viol.check("a hand-made episode: 4 of 7 load frames are at or below |F_t| / mu (1 % tolerance)")
+def _(f):
+    ep = _toy_episode()
+    got = _number(f(ep), "stability_violations(episode)")
+    if math.isclose(got, 4.0):
+        raise AssertionError("got 4: return the fraction of load-phase frames, not the count")
+    if math.isclose(got, 7 / 10):
+        raise AssertionError("got 7/10: only the load-phase frames count (phase == 'load'); the lift "
+                             "phase holds a constant force")
+    if math.isclose(got, 2 / 7):
+        raise AssertionError("got 2/7: a negative load force (the pad pushing the object down) needs "
+                             "as much grip as a positive one; use |F_t|")
+    if math.isclose(got, 3 / 7):
+        raise AssertionError("got 3/7: a slipping pad sits ON the boundary (Coulomb caps F_t at mu F); "
+                             "count grasp_force <= (1 + tol) |F_t| / mu")
+    assert_close(got, 4 / 7, "fraction of load frames at or below the boundary", rtol=1e-12)
+
+
+@ex_viol.check("the boundary is the current load over mu, not the constant F_min")
+def _(f):
+    ep = SimpleNamespace(mu=0.5, mass=0.1, phase=np.array(["load"] * 4),
+                         grasp_force=np.array([0.5, 0.8, 1.0, 1.2]),
+                         load_force=np.array([0.1, 0.2, 0.3, 0.45]))
+    # F_min = 0.981 N would flag 2 frames; |F_t|/mu = 0.2, 0.4, 0.6, 0.9 flags none
+    got = _number(f(ep), "stability_violations(episode)")
+    assert_close(got, 0.0, "fraction at or below |F_t|/mu (F_min would give 0.5)", atol=1e-12)
+
+
+@ex_viol.check("a simulated grasp at 0.8 F_min slips for much of its load phase, 1.3 F_min never")
+def _(f):
+    from ..control import ConstantForce
+    from ..objects import get_object
+    from ..sim.episode import run_episode, stability_violations
+
+    obj = get_object(3)
+    for factor in (0.8, 1.3):
+        ep = run_episode(obj, ConstantForce(factor * obj.minimum_grasp_force), record_frames=False)
+        got = _number(f(ep), "stability_violations(episode)")
+        assert_close(got, stability_violations(ep), f"violations of the {factor} F_min grasp", atol=1e-12)
