@@ -68,6 +68,7 @@ as the world's forces (up to quadrature, tested).  Without contact (``P`` below
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field as dc_field
 from functools import cached_property
@@ -163,6 +164,12 @@ class TactileReading:
         return self.frame.to_tac3d_dict(units)
 
 
+@functools.lru_cache(maxsize=64)
+def _E_star(E_object: float, nu_object: float) -> float:
+    """Hertz effective modulus of the default gel against an object (cached per object)."""
+    return effective_modulus(E_object=E_object, nu_object=nu_object)
+
+
 #: Largest extent (m) of a flat or line contact on the crowned gel (module docstring).
 DEFAULT_PATCH = 8.0e-3
 
@@ -184,7 +191,7 @@ def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_o
     pad = GelPad() if pad is None else pad
     patch = _checks.positive("patch", patch)
     half_w, half_h = pad.cols * pad.pitch / 2.0, pad.rows * pad.pitch / 2.0
-    E_star = effective_modulus(E_object=obj.E, nu_object=obj.nu)
+    E_star = _E_star(obj.E, obj.nu)
     kw = dict(E_object=obj.E, nu_object=obj.nu)
     if obj.shape == "sphere":
         a, _ = hertz_sphere(P, obj.curvature_radius, E_star)
@@ -199,8 +206,9 @@ def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_o
         sx, sy = min(obj.depth, patch, 2.0 * half_w), min(obj.height, patch, 2.0 * half_h)
         hx, hy = sx / 2.0, sy / 2.0
         kw.update(shape="block", size=(sx, sy), edge=min(1.5e-3, hx, hy))
-    cx = float(np.clip(grasp_offset, -max(0.0, half_w - hx), max(0.0, half_w - hx)))
-    cy = float(np.clip(offset, -max(0.0, half_h - hy), max(0.0, half_h - hy)))
+    mx, my = max(0.0, half_w - hx), max(0.0, half_h - hy)
+    cx = min(max(grasp_offset, -mx), mx)
+    cy = min(max(offset, -my), my)
     kw["center"] = (cx, cy)
     return kw
 
@@ -258,6 +266,7 @@ class TactileSensor:
         self.block = _checks.integer("block", block, 1, 100_000)
         self.min_contact_force = _checks.non_negative("min_contact_force", min_contact_force)
         self.patch = _checks.positive("patch", patch)
+        self._default_pad = pad == GelPad()
         self.reference = marker_grid(pad.rows, pad.cols, pad.pitch)
         self.reference.flags.writeable = False
         self._K = np.ascontiguousarray(force_map.stiffness)
@@ -302,7 +311,7 @@ class TactileSensor:
                                patch=self.patch)
         q = obj.mu * P if slipping else min(abs(Q), obj.mu * P)
         direction = (0.0, -1.0) if Q >= 0 else (0.0, 1.0)
-        grid = None if self.pad == GelPad() else self.reference
+        grid = None if self._default_pad else self.reference
         res = analytic_contact(geo.pop("shape"), P, q, obj.mu, grid=grid, direction=direction,
                                n_sub=self.n_sub, **geo)
         # the contact lies on the pad: rescale the quadrature's sums to the world's P and Q exactly
