@@ -62,6 +62,21 @@ def _cmd_notebooks(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_stage_commands(sub) -> None:
+    """Commands that the pipeline stages register themselves (``add_cli(subparsers)``)."""
+    import importlib
+
+    for module in ("gentlegrasp_min.demos", "gentlegrasp_min.model"):
+        try:
+            mod = importlib.import_module(module)
+        except ImportError as exc:
+            if exc.name and exc.name.startswith("gentlegrasp_min"):
+                continue  # stage not written yet
+            raise
+        if hasattr(mod, "add_cli"):
+            mod.add_cli(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m gentlegrasp_min",
@@ -78,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
                                         "print its validation summary")
     p.add_argument("--no-cache", action="store_true", help="build from scratch, ignore the cache")
     p.set_defaults(func=_cmd_forcemap)
+
+    _add_stage_commands(sub)
 
     p = sub.add_parser("student", help="generate the student notebooks (solutions removed)")
     p.add_argument("--out", type=Path, default=None, help="default: notebooks/student")
