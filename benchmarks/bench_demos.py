@@ -35,11 +35,12 @@ def main(argv=None) -> None:
     t_mu = time.perf_counter() - t0
     print(f"friction measurement, {len(objs)} objects, 5 s holds, in process: {t_mu:.1f} s "
           f"({t_mu / len(objs):.2f} s per object)")
+    generate_demos([objs[0].id], 1, mu={objs[0].id: mu[objs[0].id]}, progress=False)  # warm-up
     t0 = time.perf_counter()
-    one = generate_demos([objs[0].id], 2, mu={objs[0].id: mu[objs[0].id]}, progress=False)
-    t_one = (time.perf_counter() - t0) / 2
+    one = generate_demos([objs[0].id], 4, mu={objs[0].id: mu[objs[0].id]}, progress=False)
+    t_one = (time.perf_counter() - t0) / 4
     print(f"one demonstration episode in process: {t_one * 1e3:.0f} ms, "
-          f"{len(one) / 2:.0f} kept frames per episode")
+          f"{len(one) / 4:.0f} kept frames per episode ({t_one / (len(one) / 4) * 1e3:.2f} ms per kept frame)")
 
     t0 = time.perf_counter()
     ds = generate_demos(args.objects, args.grasps, seed=0, workers=args.workers, progress=True)
@@ -49,6 +50,7 @@ def main(argv=None) -> None:
     print(f"\nPAPER-SCALE SET: {len(ds)} frames from {ds.n_episodes} episodes "
           f"({len(ds.metadata['skipped'])} skipped) in {elapsed:.1f} s with {args.workers} workers "
           f"(incl. friction measurement) -> {len(ds) / elapsed:.0f} frames/s; {verdict} the 60 s budget")
+    print(f"at this rate the paper's 81,371 frames would take {81371 / (len(ds) / elapsed):.0f} s")
     if ds.metadata["skipped"]:
         reasons = {}
         for s in ds.metadata["skipped"]:

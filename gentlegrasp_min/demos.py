@@ -35,7 +35,7 @@ Choices we made (the paper does not say) and why
   (the paper's Dual-CNN learns the load phase).  For the demonstrations the load phase has a fixed
   length drawn from U[3, 4] s (paper: "lifted slowly at a speed of 1 mm/s for 3 or 4 seconds"; the
   online protocol's 0.2 s steadiness stop is switched off), i.e. 90-120 frames as the paper's
-  "90-120 tactile frames" per grasp; a 0.5 s lift at 10 mm/s then decides success.  Grasps that
+  "90-120 tactile frames" per grasp; the 1 s lift at 10 mm/s then decides success.  Grasps that
   fail (drop, no lift, a controller error) are **skipped** and listed with their reason in
   ``metadata["skipped"]``; they are not demonstrations of the ideal law.
 * **Diversity.**  Preload ~ U[0.3, 0.5] N (the paper's range); the grasp position varies by
@@ -78,7 +78,7 @@ import threading
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -401,8 +401,9 @@ def run_demo_episode(obj, *, mu: float | None = None, preload: float = 0.4, seed
 
     ``mu`` is the friction the controller believes (default: the object's truth; pass the measured
     value as :func:`generate_demos` does).  ``episode_kwargs`` go to ``sim.run_episode`` (e.g.
-    ``max_load_time``, ``lift_time``, ``record_frames``).  Returns the ``Episode``; notebook 05's
-    sliders call this and ``Episode.plot_forces``.
+    ``record_frames``); the defaults are the demonstrations' protocol: a fixed 4 s load phase
+    (``max_load_time=4.0, steady_tol=0.0``) and a 1 s lift.  Returns the ``Episode``; notebook
+    05's sliders call this and ``Episode.plot_forces``.
     """
     from .sim.episode import run_episode
 
@@ -411,7 +412,12 @@ def run_demo_episode(obj, *, mu: float | None = None, preload: float = 0.4, seed
     preload = _checks.positive("preload", preload)
     ctrl = DemoController(beta_max=beta_max, beta_min=beta_min, k=k, t_bias=t_bias, t_m=t_m,
                           margin=margin, preload=preload)
-    return run_episode(obj, _MeasuredMuController(ctrl, mu), preload=preload, seed=seed,
+    episode_kwargs.setdefault("max_load_time", 4.0)
+    episode_kwargs.setdefault("steady_tol", 0.0)
+    episode_kwargs.setdefault("lift_time", 1.0)
+    if "sensor" not in episode_kwargs:
+        episode_kwargs["sensor"] = _thread_sensor(episode_kwargs.pop("noise_sigma", None))
+    return run_episode(obj, _MeasuredMuController(ctrl, mu, scalars=True), preload=preload, seed=seed,
                        grasp_offset=grasp_offset, **episode_kwargs)
 
 
@@ -633,7 +639,8 @@ class DemoDataset:
         return DemoDataset(**{k: v[index] for k, v in self.arrays().items()},
                            metadata=copy.deepcopy(self.metadata))
 
-    def split(self, test_fraction: float = 0.2, *, by: str = "frame", seed=0) -> tuple["DemoDataset", "DemoDataset"]:
+    def split(self, test_fraction: float = 0.2, *, by: str = "frame",
+              seed=0) -> tuple["DemoDataset", "DemoDataset"]:
         """A random ``(train, test)`` split: ``by="frame"`` (the paper's 80/20 over frames) or
         ``by="episode"`` (whole grasps on one side, so the test frames come from unseen grasps)."""
         test_fraction = _checks.in_range("test_fraction", test_fraction, 0.0, 1.0, lo_open=True, hi_open=True)
@@ -839,7 +846,8 @@ def _probe_controller(controller) -> None:
 def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1, progress: bool = True,
                    mu: dict | None = None, controller=None, preload_range=(0.3, 0.5),
                    offset_range: float = 3e-3, height_range: float = 5e-3, resample=(1.0, 1.25),
-                   load_time=(3.0, 4.0), lift_time: float = 0.5, friction_hold_time: float = 5.0, friction_rtol: float = 0.005,
+                   load_time=(3.0, 4.0), lift_time: float = 1.0, friction_hold_time: float = 5.0,
+                   friction_rtol: float = 0.005,
                    keep_failed: bool = False, episode_kwargs: dict | None = None) -> DemoDataset:
     """Generate a demonstration dataset (paper, section II-B) in the simulator.
 
@@ -865,7 +873,8 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     load_time : ``(low, high)`` s, each grasp's load phase lasts U[low, high] (paper: "lifted slowly
         at a speed of 1 mm/s for 3 or 4 seconds"; the steadiness stop is off, ``steady_tol=0``), so
         90-120 load frames as the paper's "90-120 tactile frames".
-    lift_time : s of lift at 10 mm/s after the load phase; it only decides success (frames dropped).
+    lift_time : s of lift at 10 mm/s after the load phase (paper: 1 s); it only decides success, its
+        frames are not kept.  Shorter lifts fail heavy objects that leave the ground late (< 5 mm).
     keep_failed : keep frames of failed grasps (default: skip them, with the reason in metadata).
     episode_kwargs : further keyword arguments for ``run_episode`` (e.g. ``noise_sigma``).
 
@@ -885,7 +894,8 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     friction_hold_time = _checks.positive("friction_hold_time", friction_hold_time)
     controller = DemoController() if controller is None else controller
     if not callable(controller) or not callable(getattr(controller, "reset", None)):
-        raise TypeError("controller must have reset(**episode_info) and __call__(obs) (see control.Controller)")
+        raise TypeError("controller must have reset(**episode_info) and __call__(obs) "
+                        "(see control.Controller)")
     _probe_controller(controller)
     mu = {} if mu is None else dict(mu)
     for k, v in mu.items():
@@ -893,8 +903,12 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     if episode_kwargs is not None and not isinstance(episode_kwargs, dict):
         raise TypeError("episode_kwargs must be a dict")
     params = {"preload_range": preload_range, "offset_range": offset_range, "resample": resample,
-              "load_time": load_time, "height_range": height_range, "lift_time": lift_time, "keep_failed": bool(keep_failed),
+              "load_time": load_time, "height_range": height_range, "lift_time": lift_time,
+              "keep_failed": bool(keep_failed),
               "episode_kwargs": dict(episode_kwargs or {})}
+    if isinstance(workers, numbers.Integral) and not isinstance(workers, bool) and workers > 1 and \
+            "sensor" not in params["episode_kwargs"]:
+        _thread_sensor(params["episode_kwargs"].get("noise_sigma"))  # forked workers inherit it
     executor, owned = _executor(workers)
     from tqdm.auto import tqdm
 
@@ -902,7 +916,9 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     try:
         to_measure = [o for o in objs if o.id not in mu]
         total = len(to_measure) + len(objs) * grasps
-        with tqdm(total=total, desc="demonstrations", unit="task", disable=not progress) as bar:
+        # progress=True leaves tqdm's default, so TQDM_DISABLE=1 still switches the bar off
+        bar_kwargs = {} if progress else {"disable": True}
+        with tqdm(total=total, desc="demonstrations", unit="task", **bar_kwargs) as bar:
             futs = {executor.submit(_friction_task, o.id, _int_seed(np.random.SeedSequence(
                 [seed, o.id, FRICTION_TAG])), friction_hold_time, friction_rtol): o.id for o in to_measure}
             for fut in as_completed(futs):
@@ -984,7 +1000,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--grasps", type=int, default=100, help="grasps per object (default 100, the paper's)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     p.add_argument("--workers", type=int, default=0, help="processes (default 0: one per core)")
-    p.add_argument("--out", default="demos.npz", help="output .npz path (a .json sidecar is written beside it)")
+    p.add_argument("--out", default="demos.npz",
+                   help="output .npz path (a .json sidecar is written beside it)")
     p.add_argument("--fast", action="store_true", help="1 s friction holds instead of the paper's 5 s")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_generate)

@@ -296,7 +296,8 @@ def test_generate_is_identical_whatever_runs_it(tmp_path):
 
 @needs_episode
 def test_generate_measures_friction_and_records_failing_episodes():
-    ds = generate_demos([1, 3], 2, seed=1, controller=NaNLater(), progress=False, load_time=(1.0, 1.2), lift_time=1.0,
+    ds = generate_demos([1, 3], 2, seed=1, controller=NaNLater(), progress=False, load_time=(1.0, 1.2),
+                        lift_time=1.0,
                         friction_hold_time=0.3)
     # object 1 (mu < 1) fails from frame 3 on: skipped with its reason, object 3 kept
     assert set(ds.object_id.tolist()) == {3}
@@ -330,6 +331,27 @@ def test_cli_registers_generate():
     demos.add_cli(sub)
     args = parser.parse_args(["generate"])
     assert args.objects == "train" and args.grasps == 100 and args.seed == 0
+
+
+@needs_episode
+@pytest.mark.parametrize("params", [
+    {},                                                     # the paper's eq. 14
+    {"beta_max": 3.0, "beta_min": 1.5, "preload": 0.3},
+    {"beta_max": 1.2, "beta_min": 1.0, "k": 0.0, "preload": 0.5},
+    {"t_bias": 150.0, "t_m": 60, "k": 0.3},
+])
+def test_run_demo_episode_at_slider_values(params):
+    obj = get_object(1)
+    ep = demos.run_demo_episode(obj, mu=0.55, record_frames=False, max_load_time=2.0, **params)
+    load = ep.phase == "load"
+    assert load.sum() == 60  # fixed-length load phase (steadiness stop off)
+    assert np.all(np.isfinite(ep.command)) and np.all(ep.command[load] >= ep.preload - 1e-12)
+    beta_max = params.get("beta_max", 2.0)
+    # the target never exceeds beta_max / mu times the largest measured F_MER,t (plus the gel's slack)
+    assert ep.command[load].max() <= beta_max / 0.55 * np.nanmax(ep.f_mer_t[load]) * 1.3 + ep.preload
+    assert ep.plot_forces() is not None
+    with pytest.raises(ValueError, match="beta_min"):
+        demos.run_demo_episode(obj, beta_max=1.0, beta_min=2.0)
 
 
 # ---------------------------------------------------------------------------------------- exercises

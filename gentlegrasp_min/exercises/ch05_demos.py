@@ -82,7 +82,8 @@ def _(f):
     got = _indices(f, 6, 1.0)
     assert got.tolist() == [0, 1, 2, 3, 4, 5], f"resample_indices(6, 1.0) should be 0..5, got {got.tolist()}"
     got = _indices(f, 7, 2.0)
-    assert got.tolist() == [0, 2, 4, 6], f"resample_indices(7, 2.0) should be [0, 2, 4, 6], got {got.tolist()}"
+    assert got.tolist() == [0, 2, 4, 6], (f"resample_indices(7, 2.0) should be [0, 2, 4, 6], "
+                                          f"got {got.tolist()}")
 
 
 @ex_rs.check("a fractional factor: positions 0, s, 2s, ... rounded to the nearest frame, halves up")
