@@ -75,7 +75,7 @@ import numbers
 import os
 import sys
 import threading
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Sequence
@@ -773,8 +773,6 @@ class _InProcess(Executor):
     """A trivial executor that runs each task at ``submit`` (workers = 1)."""
 
     def submit(self, fn, /, *args, **kwargs):
-        from concurrent.futures import Future
-
         fut: Future = Future()
         try:
             fut.set_result(fn(*args, **kwargs))
@@ -796,6 +794,14 @@ def _executor(workers):
     raise TypeError(f"workers must be a number of processes (int >= 1) or an executor with a submit() "
                     f"method (concurrent.futures.Executor, dask.distributed's client.get_executor()), "
                     f"got {type(workers).__name__}")
+
+
+def _completed(futures):
+    """``as_completed`` for ``concurrent.futures`` futures; submission order for other kinds."""
+    futures = list(futures)
+    if all(isinstance(f, Future) for f in futures):
+        return as_completed(futures)
+    return iter(futures)
 
 
 def _resolve_objects(objects) -> list[GraspObject]:
@@ -921,18 +927,28 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
         with tqdm(total=total, desc="demonstrations", unit="task", **bar_kwargs) as bar:
             futs = {executor.submit(_friction_task, o.id, _int_seed(np.random.SeedSequence(
                 [seed, o.id, FRICTION_TAG])), friction_hold_time, friction_rtol): o.id for o in to_measure}
-            for fut in as_completed(futs):
-                measured[futs[fut]] = float(fut.result())
+            for fut in _completed(futs):
+                try:
+                    measured[futs[fut]] = float(fut.result())
+                except Exception as exc:
+                    raise RuntimeError(f"generate_demos: the friction measurement of object {futs[fut]} "
+                                       f"failed ({type(exc).__name__}: {exc}); pass mu={{id: value}} "
+                                       f"to skip it") from exc
                 bar.update(1)
             mu_used = {o.id: float(mu.get(o.id, measured.get(o.id, math.nan))) for o in objs}
-            futs = []
+            futs = {}
             for i, o in enumerate(objs):
                 for g in range(grasps):
-                    futs.append(executor.submit(_demo_episode_task, o.id, g, i * grasps + g, seed,
-                                                mu_used[o.id], controller, params))
+                    e = i * grasps + g
+                    fut = executor.submit(_demo_episode_task, o.id, g, e, seed, mu_used[o.id], controller,
+                                          params)
+                    futs[fut] = {"object_id": o.id, "grasp": g, "episode": e}
             results = []
-            for fut in as_completed(futs):
-                results.append(fut.result())
+            for fut in _completed(futs):
+                try:
+                    results.append(fut.result())
+                except Exception as exc:  # e.g. a controller that does not pickle for the workers
+                    results.append({"ok": False, **futs[fut], "reason": f"{type(exc).__name__}: {exc}"})
                 bar.update(1)
     finally:
         if owned:

@@ -310,6 +310,34 @@ def test_generate_measures_friction_and_records_failing_episodes():
         generate_demos([1], 1, controller=NaNLater(), **{**SMALL, "mu": {1: 0.5}})
 
 
+class _Deferred:
+    """A minimal non-concurrent.futures 'future' (what a home-made executor might return)."""
+
+    def __init__(self, fn, args, kwargs):
+        self.fn, self.args, self.kwargs = fn, args, kwargs
+
+    def result(self):
+        return self.fn(*self.args, **self.kwargs)
+
+
+class _LazyExecutor:
+    """Any object with submit() is accepted as workers."""
+
+    def submit(self, fn, *args, **kwargs):
+        return _Deferred(fn, args, kwargs)
+
+
+@needs_episode
+def test_generate_on_any_executor_and_unpicklable_controller():
+    a = generate_demos([1], 1, seed=3, **SMALL)
+    b = generate_demos([1], 1, seed=3, workers=_LazyExecutor(), **SMALL)
+    _assert_same(a, b)
+    ctrl = DemoController()
+    ctrl.hook = lambda x: x  # lambdas do not pickle: the worker processes cannot receive it
+    with pytest.raises(RuntimeError, match="(?i)pickl"):
+        generate_demos([1], 1, workers=2, controller=ctrl, **SMALL)
+
+
 @needs_episode
 def test_cli_generate(tmp_path, capsys):
     parser = argparse.ArgumentParser()
