@@ -210,6 +210,42 @@ class Episode:
         ax.legend(fontsize=7, loc="upper left", ncol=2)
         return ax
 
+    def plot_frame(self, k: int, axes=None, *, arrow_scale: float | None = None,
+                   vmax: float | None = None):
+        """The sensor's view of row ``k`` in three panels: the in-plane marker displacements (arrows,
+        coloured by ``u_z``), the reconstructed force field (``-f_z`` with tangential arrows), and the
+        per-marker friction use ``|f_t| / (mu |f_n|)`` of eq. 4 on the contact region (0 outside; 1 = the marker
+        slides: the slip zone grows inward from the edge as the load approaches ``mu P``).
+        Needs ``record_frames=True``.  ``arrow_scale``/``vmax`` (N) fix the force panel's scales to
+        compare rows.  Returns the three axes."""
+        import matplotlib.pyplot as plt
+
+        from ..contact import local_friction_ratio
+        from ..fem import plot_force_field
+        from ..markers import plot_heatmap, plot_quiver
+
+        if self.coords is None or self.forces is None:
+            raise ValueError("plot_frame: this episode was run with record_frames=False")
+        k = range(len(self))[k]
+        new = axes is None
+        if new:
+            _, axes = plt.subplots(1, 3, figsize=(13.5, 3.8))
+        ref = self.reference
+        plot_quiver(self.coords[k] - ref, ref, ax=axes[0], colorbar=False,
+                    title=f"markers, t = {self.t[k]:.2f} s (arrows magnified)")
+        plot_force_field(self.forces[k], ax=axes[1], arrow_scale=arrow_scale, vmax=vmax,
+                         title=f"forces: F_MER,n = {self.f_mer_n[k]:.2f} N, F_MER,t = {self.f_mer_t[k]:.2f} N")
+        use = local_friction_ratio(self.forces[k], self.coords[k]) / self.mu
+        contact = self.forces[k][..., 2] != 0
+        plot_heatmap(np.where(contact, np.minimum(use, 1.2), 0.0), ax=axes[2], vmin=0.0, vmax=1.2,
+                     cmap="magma", label="|f_t| / (μ |f_n|)",
+                     title=f"friction use, cf = {self.contact_factor[k]:.2f}")
+        for ax in axes:
+            ax.title.set_fontsize(8)
+        if new:
+            axes[0].figure.tight_layout()
+        return axes
+
     def object_outline(self, k: int) -> np.ndarray:
         """(m, 2) world outline (m) of the object at row ``k`` (from ``object_pose``)."""
         shape, size = self.params["shape"], self.params["size"]
@@ -234,12 +270,13 @@ class Episode:
         return ax
 
     def animate(self, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
-                figsize=(7.5, 3.6), with_forces: bool = True):
+                figsize=(7.5, 3.6), with_forces: bool = True, dpi: float | None = None):
         """A matplotlib ``FuncAnimation`` of the world (object, pads, arm rise) next to the force curves.
 
-        ``step`` shows every ``step``-th row (default: about 40 frames in fast mode, 75 otherwise);
-        ``interval`` is ms per shown frame (default real time).  Show it in a notebook with
-        ``HTML(anim.to_jshtml())``.  Returns the animation (its figure is ``anim._fig``).
+        ``step`` shows every ``step``-th row (default: about 30 frames in fast mode, 75 otherwise);
+        ``interval`` is ms per shown frame (default real time); ``dpi`` of the frames (default 60 in
+        fast mode, 80 otherwise: ``to_jshtml`` embeds every frame as an image).  Show it in a notebook
+        with ``HTML(anim.to_jshtml())``.  Returns the animation (its figure is ``anim._fig``).
         """
         import matplotlib.pyplot as plt
         from matplotlib.animation import FuncAnimation
@@ -248,19 +285,21 @@ class Episode:
 
         n = len(self)
         if step is None:
-            step = max(1, int(math.ceil(n / (40 if fast_mode() else 75))))
+            step = max(1, int(math.ceil(n / (30 if fast_mode() else 75))))
         step = _checks.integer("step", step, 1)
         rows = list(range(0, n, step))
         if rows[-1] != n - 1:
             rows.append(n - 1)
         interval = 1000.0 * step / FRAME_RATE if interval is None else _checks.positive("interval", interval)
+        dpi = (60 if fast_mode() else 80) if dpi is None else _checks.positive("dpi", dpi)
         if with_forces:
-            fig, (ax, ax2) = plt.subplots(1, 2, figsize=figsize, gridspec_kw=dict(width_ratios=[1, 1.6]))
+            fig, (ax, ax2) = plt.subplots(1, 2, figsize=figsize, dpi=dpi,
+                                          gridspec_kw=dict(width_ratios=[1, 1.6]))
             self.plot_forces(ax2, measured=False)
             ax2.legend(fontsize=6, loc="upper left", ncol=2)
             cursor = ax2.axvline(self.t[0], color="k", lw=0.8)
         else:
-            fig, ax = plt.subplots(figsize=(figsize[1], figsize[1]))
+            fig, ax = plt.subplots(figsize=(figsize[1], figsize[1]), dpi=dpi)
             cursor = None
         artists = _draw_world(ax, self, rows[0], scale)
 
