@@ -70,8 +70,9 @@ def test_fast_path_equals_contact_tactile_path_on_the_same_noise(oid):
     ref = tactile_path(res, sensor.force_map, noise_sigma=DEFAULT_NOISE_SIGMA, seed=np.random.default_rng(7),
                        contact_threshold=sensor.contact_threshold)
     np.testing.assert_allclose(r.positions, ref.positions, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(r.raw_forces, ref.forces, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(r.raw_forces, ref.forces, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(r.mask, ref.mask)
+    np.testing.assert_allclose(r.forces, np.where(ref.mask[..., None], ref.forces, 0.0), rtol=0, atol=1e-8)
     # F_MER uses the normals of the measured surface, so the float32 compliance product shows at 1e-9
     assert r.f_mer_n == pytest.approx(ref.f_mer_n, rel=1e-6)
     assert r.f_mer_t == pytest.approx(ref.f_mer_t, rel=1e-6)
@@ -89,6 +90,10 @@ def test_batched_noise_bank_equals_per_frame_products():
         np.testing.assert_allclose(r.raw_forces.reshape(-1), K @ n, rtol=0, atol=1e-8)  # float32
     u = np.stack([r.displacements for r in idle])
     assert np.std(u) == pytest.approx(DEFAULT_NOISE_SIGMA, rel=0.05)
+    raw = np.stack([r.raw_forces for r in idle])[..., 2]
+    assert np.abs(raw).max() < s.contact_threshold             # noise alone stays under the mask
+    assert s.contact_threshold / s.noise_force_std.max() > 6   # ... by six noise sigmas
+    assert np.std(raw) == pytest.approx(np.sqrt(np.mean(s.noise_force_std ** 2)), rel=0.1)
 
 
 def test_noise_is_seeded_and_reset_restarts_it():
@@ -226,7 +231,7 @@ def test_mask_is_the_papers_contact_region():
     r = s.sense_contact(s.contact(obj, 1.0, 0.2))
     outside = ~r.mask
     np.testing.assert_array_equal(r.forces[outside], 0.0)
-    np.testing.assert_array_equal(r.forces[r.mask], r.raw_forces[r.mask])
+    np.testing.assert_allclose(r.forces[r.mask], r.raw_forces[r.mask], rtol=0, atol=1e-8)  # float32 K n
     assert np.all(np.abs(r.raw_forces[..., 2][r.mask]) > s.contact_threshold)
     assert 5 < r.mask.sum() < 150
 

@@ -23,12 +23,14 @@ This is the same chain as :func:`gentlegrasp_min.contact.tactile_path`, computed
 to it on the same noise, to rounding):
 
 * linearity: ``K (C f + n) = f + K n`` (``K C = I``), so the reconstructed force is the analytic
-  traction plus ``K n``; the noise of many frames is drawn in one block and multiplied by ``K`` in one
-  batched float32 matmul (rounding ~1e-9 N, against a force noise of ~1e-3 N) — the draws come from
-  one seeded generator in a fixed order, so the same seed gives bit-identical frames;
-* ``C f`` is only needed for the marker positions and ``f`` is non-zero only inside the contact's
-  bounding box, so ``u`` is summed from the compliance rows of those markers only, in float32 (the
-  rounding, below 1e-10 m, is four orders of magnitude under the 3 µm marker noise);
+  traction plus ``K n``; the noise of a block of frames (an episode's worth in ``run_episode``) is
+  drawn at once from one seeded generator and multiplied by ``K`` in one batched float32 matmul
+  (about 0.035 ms per frame, against 0.07-0.15 ms for the product restricted to the contact rows of
+  each frame and 0.2 ms for a per-frame matvec; rounding ~1e-9 N, six orders under the ~1e-3 N noise
+  force); the same seed and the same sequence of calls give bit-identical frames;
+* ``C f`` is only needed for the marker positions and ``f`` is non-zero only on the contact markers
+  (and only along z and the load direction), so ``u`` is summed from those compliance rows only,
+  in float32 (rounding ~1e-10 m, four orders under the 3 µm noise);
 * ``analytic_contact(..., n_sub=4)`` (4 x 4 sub-samples per cell) instead of the default 8, and the
   nodal forces rescaled so that they sum to ``-P`` and ``Q`` exactly (the contact lies on the pad, so
   the only loss is quadrature error: up to 15 % of ``Q`` for a thin cylinder strip at small
@@ -272,6 +274,9 @@ class TactileSensor:
         self._K = np.ascontiguousarray(force_map.stiffness)
         self._K32 = self._K.astype(np.float32)
         self._C32 = np.ascontiguousarray(force_map.compliance, dtype=np.float32)
+        # std (N) of the noise force K n on every marker's z (the mask threshold is ~6 of them)
+        self.noise_force_std = np.sqrt((self._K[2::3] ** 2) @ self._sigma ** 2)
+
         self.reset(seed)
 
     # ------------------------------------------------------------------ noise
@@ -285,13 +290,13 @@ class TactileSensor:
         self._pos = 0
 
     def _next_noise(self) -> tuple[np.ndarray, np.ndarray]:
-        """(n, K n) for the next frame, flat (3M,), from the pre-drawn bank."""
+        """``(n, K n)`` of the next frame, flat (3M,), from the pre-drawn bank (m, N)."""
         if self._bank_n is None or self._pos >= len(self._bank_n):
             size = self._first if self._bank_n is None else self.block
             n = self._gen.standard_normal((size, len(self._sigma))) * self._sigma
-            # K symmetric: (K n_k)^T = n_k^T K; float32 halves the cost, rounding ~1e-10 N
-            kn = (n.astype(np.float32) @ self._K32).astype(np.float64)
-            self._bank_n, self._bank_kn = n, kn
+            # K symmetric: (K n_k)^T = n_k^T K, one batched float32 product for the whole block
+            self._bank_kn = (n.astype(np.float32) @ self._K32).astype(np.float64)
+            self._bank_n = n
             self._pos = 0
         k = self._pos
         self._pos += 1
@@ -373,18 +378,11 @@ class TactileSensor:
             f_true = contact.forces
             stick_ratio, macro, center = contact.stick_ratio, contact.macro_slip, contact.center
             mu = contact.mu if mu is None else mu
-            fz = f_true[..., 2]
-            r_nz = np.flatnonzero(fz.any(axis=1))
-            if len(r_nz):
-                c_nz = np.flatnonzero(fz.any(axis=0))
-                ff = f_true.reshape(M3)
-                f32 = ff.astype(np.float32)
-                C = self._C32
-                j0, j1 = 3 * int(c_nz[0]), 3 * (int(c_nz[-1]) + 1)
-                for i in range(int(r_nz[0]), int(r_nz[-1]) + 1):   # u += C[:, dofs] f[dofs] (C = C^T)
-                    a, b = 3 * i * cols + j0, 3 * i * cols + j1
-                    u += f32[a:b] @ C[a:b]
-                f_rec += ff
+            ff = f_true.reshape(M3)
+            nz = np.flatnonzero(ff)
+            if len(nz):
+                u += ff[nz].astype(np.float32) @ self._C32[nz]      # C f from the loaded DOFs (C = C^T)
+            f_rec += ff
         u = u.reshape(rows, cols, 3)
         f_rec = f_rec.reshape(rows, cols, 3)
         pos = self.reference + u
@@ -398,8 +396,8 @@ class TactileSensor:
         else:
             fmn = fmt = cf = gf = lf = math.nan
         return TactileReading(
-            index=int(index), time=float(t), positions=pos, displacements=u, forces=f_s, raw_forces=f_rec,
-            true_forces=f_true, mask=mask, f_mer_n=float(fmn), f_mer_t=float(fmt), grasp_force=gf,
+            index=int(index), time=float(t), positions=pos, displacements=u, forces=f_s,
+            raw_forces=f_rec, true_forces=f_true, mask=mask, f_mer_n=float(fmn), f_mer_t=float(fmt), grasp_force=gf,
             load_force=lf, contact_factor=float(cf), stick_ratio=float(stick_ratio), macro_slip=bool(macro),
             in_contact=contact is not None, P=math.nan if P is None else float(P),
             Q=math.nan if Q is None else float(Q), center=np.asarray(center, dtype=float),
