@@ -267,6 +267,11 @@ def test_plots_and_animation(demo_episodes):
         assert out.shape[1] == 2 and np.allclose(out[0], out[-1])
     s = ep.summary()
     assert s["success"] is True and s["frames"] == len(ep)
+    axes = ep.plot_frame(20)
+    assert len(axes) == 3 and "cf" in axes[2].get_title()
+    plt.close("all")
+    with pytest.raises(ValueError, match="record_frames"):
+        run_episode(3, ConstantForce(1.0), record_frames=False).plot_frame(0)
 
 
 def test_lowest_holding_force_bisects():
