@@ -26,9 +26,12 @@ Choices we made (the paper does not say) and why
   ``method="steps"`` is the paper's literal staircase: lower the force by ``step`` (relative) per
   trial until the grasp slips.  Either way the estimate is ``Q / P`` at the **lowest holding force**,
   averaged over the last second of the hold, taken at the pad with the larger ratio (with a sideways
-  centre of mass that pad carries more of the weight and slips first).  P and Q are the world's
-  contact forces at the pads (what Tac3D's resultant force measures); as the lowest holding force
-  lies at most ``rtol`` above the threshold, the estimate is at most ``rtol`` below the truth.  A
+  centre of mass that pad carries more of the weight and slips first).  P and Q are what the robot
+  sees: each pad's simulated Tac3D frame (eq. 11's grasp force and the tangential resultant, with
+  the sensor's noise) averaged over the last second of the hold; ``measure="contact"`` takes the
+  world's noise-free contact forces instead.  As the lowest holding force lies at most ``rtol``
+  above the threshold, the contact-force estimate is at most ``rtol`` below the truth; the sensor
+  adds about 1 % of reconstruction error.  A
   trial *holds* when the object is lifted, never dropped, touched by both pads at the end, and the
   pad-object slip accumulated during the hold stays below ``slip_tol`` (0.5 mm: "no noticeable slip").
 * **Which frames.**  Only **load-phase** frames are kept: the lift phase replays the final command
@@ -107,8 +110,10 @@ class HoldTrial:
 
     ``force`` the constant grasp force (N); ``held`` whether the object was lifted and held for the
     whole hold without noticeable slip; ``reason`` why not ("" when held); ``normal_force`` and
-    ``tangential_force`` (2,) the pads' P and Q (N) averaged over the last second of the hold (NaN
-    when the object did not reach the hold); ``slip`` the largest pad-object slip (m) during the hold.
+    ``tangential_force`` (2,) the pads' P and Q (N) averaged over the last second of the hold, as
+    measured by the pads' tactile sensors (or the world's contact forces, see :func:`hold_trial`;
+    NaN when the object did not reach the hold); ``slip`` the largest pad-object slip (m) during the
+    hold; ``source`` ``"sensor"`` or ``"contact"``; ``states`` the world states of that last second.
     """
 
     force: float
@@ -117,6 +122,8 @@ class HoldTrial:
     normal_force: np.ndarray
     tangential_force: np.ndarray
     slip: float
+    source: str = "contact"
+    states: tuple = field(default=(), repr=False, compare=False)
 
     @property
     def ratio(self) -> float:
@@ -135,12 +142,19 @@ def _as_object(obj) -> GraspObject:
 
 
 def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: float = 5e-4,
-               load_time: float = 4.0, lift_time: float = 1.0, **world_kwargs) -> HoldTrial:
+               load_time: float = 4.0, lift_time: float = 1.0, measure: str = "sensor", sensor=None,
+               **world_kwargs) -> HoldTrial:
     """Grasp ``obj`` with a constant ``force`` (N), lift it, hold it ``hold_time`` s in the air.
 
     The paper's trial of the friction measurement (section II-B): the pads press with ``force`` from
     the start (preload = force), the arm loads at 1 mm/s (until the load force is steady or
-    ``load_time`` s), lifts at 10 mm/s for ``lift_time`` s, then stops for the hold.  Returns a
+    ``load_time`` s), lifts at 10 mm/s for ``lift_time`` s, then stops for the hold.
+
+    ``measure`` says where P and Q come from, averaged over the last second of the hold:
+    ``"sensor"`` (default, what the robot sees): each pad's simulated Tac3D frame, P = eq. 11's grasp
+    force and Q = the magnitude of the tangential resultant; ``"contact"``: the world's pad-object
+    contact forces (the noise-free truth).  ``sensor``: a ``sim.sensor.TactileSensor`` to use
+    (default: one private to the thread, its noise restarted from ``seed``).  Returns a
     :class:`HoldTrial`.  ``world_kwargs`` go to :class:`~gentlegrasp_min.sim.GraspWorld`.
     """
     from .sim import GraspWorld, LoadLiftProtocol, simulate
@@ -149,6 +163,8 @@ def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: f
     force = _checks.positive("force", force)
     hold_time = _checks.positive("hold_time", hold_time)
     slip_tol = _checks.positive("slip_tol", slip_tol)
+    if measure not in ("sensor", "contact"):
+        raise ValueError(f"measure must be 'sensor' or 'contact', got {measure!r}")
     world = GraspWorld(obj, preload=force, seed=seed, **world_kwargs)
     protocol = LoadLiftProtocol(max_load_time=load_time, lift_time=lift_time)
     traj = simulate(world, lambda state: force, protocol)
@@ -160,19 +176,42 @@ def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: f
     start = world.state.slip_displacement.copy()
     n = max(1, int(round(hold_time * _FPS)))
     last = max(1, min(n, int(_FPS)))
-    p_sum, q_sum = np.zeros(2), np.zeros(2)
+    window = []
     for k in range(n):
         state = world.step_frame(force)
         if state.dropped or not state.contact.all():
             return HoldTrial(force, False, f"dropped after {state.t:.2f} s", nan2, nan2, math.nan)
         if k >= n - last:
-            p_sum += state.normal_force
-            q_sum += state.tangential_force
+            window.append(state)
     slip = float(np.max(np.abs(world.state.slip_displacement - start)))
-    p, q = p_sum / last, q_sum / last
-    if slip > slip_tol:
+    if slip > slip_tol:  # no need to read the sensor: this force does not count
+        p = np.mean([s.normal_force for s in window], axis=0)
+        q = np.mean([s.tangential_force for s in window], axis=0)
         return HoldTrial(force, False, f"slipped {slip * 1e3:.2f} mm in the hold", p, q, slip)
-    return HoldTrial(force, True, "", p, q, slip)
+    p = np.mean([s.normal_force for s in window], axis=0)
+    q = np.mean([s.tangential_force for s in window], axis=0)
+    trial = HoldTrial(force, True, "", p, q, slip, "contact", tuple(window))
+    return _sensed(trial, obj, seed, sensor) if measure == "sensor" else trial
+
+
+def _sensed(trial: HoldTrial, obj: GraspObject, seed, sensor=None) -> HoldTrial:
+    """``trial`` with P and Q read from both pads' simulated tactile frames over its stored states:
+    P = eq. 11's grasp force, Q = the magnitude of the tangential resultant, averaged."""
+    from .sim import LEFT, RIGHT
+
+    if not trial.states:
+        return trial
+    sensor = _thread_sensor() if sensor is None else sensor
+    sensor.reset(seed if not isinstance(seed, np.random.Generator) else int(seed.integers(2 ** 63)),
+                 frames=2 * len(trial.states))
+    p, q = np.zeros(2), np.zeros(2)
+    for state in trial.states:
+        for pad in (LEFT, RIGHT):
+            rd = sensor.sense(state, obj, pad)
+            p[pad] += rd.grasp_force
+            q[pad] += rd.load_force
+    n = len(trial.states)
+    return dataclasses.replace(trial, normal_force=p / n, tangential_force=q / n, source="sensor")
 
 
 @dataclass(frozen=True)
@@ -236,7 +275,7 @@ def estimate_mu(trials: Sequence[HoldTrial]) -> float:
 def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str = "bisection",
                              rtol: float = 0.005, step: float = 0.05, start: float | None = None,
                              mu_guess: float = 0.5, max_trials: int = 60, slip_tol: float = 5e-4,
-                             **world_kwargs) -> FrictionMeasurement:
+                             measure: str = "sensor", **world_kwargs) -> FrictionMeasurement:
     """The paper's friction measurement in the simulator, with every trial (see the module docstring).
 
     Parameters
@@ -250,10 +289,16 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
     start : first force (N); default 3 x ``m g / (2 mu_guess)`` (the robot can weigh the object, it
         does not know mu), doubled until it holds (up to the gripper's 20 N).
     max_trials : safety limit on the number of trials.
+    measure : ``"sensor"`` (default: P and Q from the pads' simulated tactile frames, what the robot
+        sees) or ``"contact"`` (the world's contact forces), see :func:`hold_trial`.  Only the trial
+        that decides (the lowest holding force) is read through the sensor; the others keep their
+        contact forces (``HoldTrial.source``).
 
     Returns a :class:`FrictionMeasurement`; ``.mu`` is the estimate.
     """
     obj = _as_object(obj)
+    if measure not in ("sensor", "contact"):
+        raise ValueError(f"measure must be 'sensor' or 'contact', got {measure!r}")
     if method not in ("bisection", "steps"):
         raise ValueError(f"method must be 'bisection' or 'steps', got {method!r}")
     hold_time = _checks.positive("hold_time", hold_time)
@@ -270,7 +315,8 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
         if len(trials) >= max_trials:
             raise RuntimeError(f"measure_friction: no answer for {obj.name} within max_trials = "
                                f"{max_trials} trials; raise max_trials or rtol")
-        t = hold_trial(obj, f, hold_time=hold_time, seed=seed, slip_tol=slip_tol, **world_kwargs)
+        t = hold_trial(obj, f, hold_time=hold_time, seed=seed, slip_tol=slip_tol, measure="contact",
+                       **world_kwargs)
         trials.append(t)
         return t
 
@@ -302,6 +348,9 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
                 best = t
             else:
                 lo = t.force
+    if measure == "sensor":  # read the tactile frames of the trial that decides (the lowest holding)
+        i = trials.index(best)
+        trials[i] = best = _sensed(best, obj, seed)
     return FrictionMeasurement(object_id=obj.id, mu=estimate_mu(trials), mu_true=obj.mu, force=best.force,
                                f_min=obj.minimum_grasp_force, trials=tuple(trials), method=method,
                                hold_time=hold_time, rtol=rtol)
@@ -313,10 +362,14 @@ def measure_friction(obj, *, seed=0, hold_time: float = 5.0, method: str = "bise
 
     Constant grasp force, lift, hold ``hold_time`` s (paper: 5 s), lower the force until the grasp
     slips; ``mu = Q / P`` at the lowest holding force.  Keywords as in
-    :func:`measure_friction_details`, which also returns every trial.  Within 1 % of the truth for
-    the catalog objects 1-16 except the pivoting object 9 (-2 %: it tilts between the pads before the
-    heavier-loaded pad reaches Coulomb's limit); tested within the issue's 5 %.  A sideways centre of
-    mass (objects 4, 5, 9) is handled by taking the pad with the larger Q/P.  Taught in notebook 05.
+    :func:`measure_friction_details`, which also returns every trial.  By default P and Q are read
+    from the pads' simulated tactile frames (what the robot sees): within 2 % of the truth for the
+    catalog objects 1-15 except the pivoting object 9 (-2.2 %: it tilts between the pads before the
+    heavier-loaded pad reaches Coulomb's limit); tested within the issue's 5 %.  The plush toy (16,
+    softer than the gel, out of distribution) comes out about 30 % low through the sensor, the
+    paper's failure case for soft objects; ``measure="contact"`` (the world's contact forces) gives
+    it within 1 %.  A sideways centre of mass (objects 4, 5, 9) is handled by taking the pad with
+    the larger Q/P.  Taught in notebook 05.
     """
     return measure_friction_details(obj, seed=seed, hold_time=hold_time, method=method, rtol=rtol,
                                     **kwargs).mu
@@ -542,8 +595,9 @@ class DemoDataset:
     * ``object_id``, ``episode`` (global index ``object position x grasps + grasp``), ``grasp``
       (within the object), ``frame_index`` (load-phase frame, eq. 13's t), ``time`` (s in the
       episode), ``command`` (= target), ``grasp_force`` (actual, N), ``measured_grasp_force``
-      (eq. 11), ``load_force``, ``f_mer_n``, ``f_mer_t`` (eqs. 9-10), ``contact_factor`` (eq. 8),
-      ``stick_ratio``, ``slip`` (bool), ``mu_measured``, ``mu_true``, ``f_min``, ``preload``,
+      (eq. 11), ``load_force``, ``f_mer_n``, ``f_mer_t`` (eqs. 9-10), ``contact_factor`` (eq. 8 with
+      the *true* mu, as ``Episode`` records it for plots; the controller never sees it),
+      ``stick_ratio`` (analytic stick area fraction), ``slip`` (bool), ``mu_measured``, ``mu_true``, ``f_min``, ``preload``,
       ``speed_factor`` (the time-resampling factor of the episode).
 
     ``metadata``: seed, parameters, package version, the measured mu per object, one entry per
@@ -882,7 +936,9 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     lift_time : s of lift at 10 mm/s after the load phase (paper: 1 s); it only decides success, its
         frames are not kept.  Shorter lifts fail heavy objects that leave the ground late (< 5 mm).
     keep_failed : keep frames of failed grasps (default: skip them, with the reason in metadata).
-    episode_kwargs : further keyword arguments for ``run_episode`` (e.g. ``noise_sigma``).
+    episode_kwargs : further keyword arguments for ``run_episode`` (e.g. ``noise_sigma``; by default
+        every thread gets its own tactile sensor; a ``sensor`` passed here is shared, so do not
+        combine it with a thread pool).
 
     Returns a :class:`DemoDataset`.  Raises ValueError/TypeError for bad input and RuntimeError if
     every episode failed (with the first reasons).
