@@ -506,7 +506,8 @@ class TactileCNN(nn.Module):
         if c is not None and f is not None and c.shape != f.shape:
             raise ValueError(f"coords {c.shape} and forces {f.shape} must have the same shape")
         was_training = self.training
-        self.eval()
+        if was_training:  # Module.train()/eval() walk every submodule: ~0.1 ms, only when needed
+            self.eval()
         out = np.empty(ref.shape[0])
         try:
             with torch.inference_mode():
@@ -516,7 +517,8 @@ class TactileCNN(nn.Module):
                     xf = torch.from_numpy(norm.transform_forces(f[sl])) if self.uses_forces else None
                     out[sl] = self(xc, xf).numpy()
         finally:
-            self.train(was_training)
+            if was_training:
+                self.train()
         return norm.inverse_target(out)
 
     def extra_repr(self) -> str:
@@ -1201,7 +1203,11 @@ def _cmd_train(args) -> int:
 
 
 def add_cli(subparsers) -> None:
-    """Register ``train`` on an argparse sub-parsers object (``python -m gentlegrasp_min train --help``)."""
+    """Register ``train`` and ``table1`` (:mod:`gentlegrasp_min.ablation`) on an argparse sub-parsers
+    object (``python -m gentlegrasp_min train --help``)."""
+    from . import ablation
+
+    ablation.add_cli(subparsers)
     p = subparsers.add_parser("train", help="train the Dual-CNN (or a Table I variant) on a demo dataset (notebook 06)",
                               description="Train a network on a demonstration dataset and save "
                               "<out>.pt + <out>.json.")

@@ -527,3 +527,28 @@ def test_train_on_a_demo_dataset_and_cli(demo_file, tmp_path):
     assert args.func(args) == 0
     back = load_model(out)
     assert type(back) is CoordCNN and back.sidecar["metadata"]["data_file"] == str(path)
+
+
+# ---------------------------------------------------------------------------------- Table I
+def test_table1_on_the_same_frames(data, tmp_path):
+    from gentlegrasp_min.ablation import run_table1
+
+    tiny = {"coord_cnn": ArchConfig(branches=("coords",), channels=(4, 8), hidden=16), "dual_3x3": TINY}
+    table = run_table1(data, variants=tiny, epochs=2, batch_size=64, progress=False)
+    assert len(table.rows) == 4 and table.splits == ["random", "grasp"]
+    for s in table.splits:
+        rows = [table.row(s, v) for v in tiny]
+        assert rows[0]["n_test"] == rows[1]["n_test"] and rows[0]["n_train"] == rows[1]["n_train"]
+        assert table.ratio(s) == pytest.approx(rows[0]["test_mse"] / rows[1]["test_mse"])
+        assert np.asarray(table.confusion[s]["dual_3x3"]).sum() == rows[1]["n_test"]
+    md, js = table.save(tmp_path / "table1")
+    text = md.read_text()
+    assert "Dual-CNN (3x3 kernels)" in text and "0.0037" in text and "ratio" in text
+    d = json.loads(js.read_text())
+    assert d["paper"]["ratio"] == pytest.approx(0.0236 / 0.0037) and set(d["ratio"]) == {"random", "grasp"}
+    axes = table.plot_confusions("grasp")
+    assert len(axes) == 2
+    with pytest.raises(ValueError, match="unknown variant"):
+        run_table1(data, variants=["vgg"], progress=False)
+    with pytest.raises(ValueError, match="split"):
+        run_table1(data, splits=["object"], progress=False)

@@ -1,0 +1,218 @@
+"""Table I of the paper by measurement: the five networks trained and tested on the same data.
+
+Taught in ``notebooks/06_dual_cnn.ipynb``; run from the shell with ``python -m gentlegrasp_min table1``.
+
+:func:`run_table1` trains every row of :data:`gentlegrasp_min.model.VARIANTS` (CNN on the
+deformation only, Dual-CNN with 3 x 3 and 5 x 5 kernels, one layer fewer, one layer more) on the
+*same* training, validation and test frames, for each requested split:
+
+* ``"random"`` — the paper's 80/20 split of frames.  Neighbouring frames of one grasp (33 ms apart,
+  nearly the same image and label) fall on both sides, so the test MSE measures how well a network
+  interpolates between frames it has almost seen.  This is the number comparable with the paper's.
+* ``"grasp"`` — whole grasps on one side: the test frames come from grasps never seen in training
+  (same objects).  This is the honest estimate of the error the closed loop meets on a new grasp.
+
+The result (:class:`Table1`) holds per row and split the test MSE (N^2), RMSE and MAE (N), the
+Fig. 6(d) confusion-matrix accuracy, training epochs and time, and the CoordCNN / Dual-CNN error
+ratio (the paper's is 0.0236 / 0.0037 = 6.4); :meth:`Table1.to_markdown` and :meth:`Table1.save`
+write it as markdown and JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, _checks
+from .model import (TABLE1_LABELS, TABLE1_PAPER, VARIANTS, _as_data, _split, build_model, data_checksum,
+                    evaluate, plot_confusion, train)
+
+__all__ = ["Table1", "run_table1", "add_cli"]
+
+
+@dataclass
+class Table1:
+    """Measured Table I.  ``rows``: one dict per (split, variant) with ``variant``, ``label``,
+    ``split``, ``test_mse`` (N^2), ``rmse``, ``mae`` (N), ``accuracy``, ``within_one`` (Fig. 6(d)),
+    ``best_epoch``, ``epochs_run``, ``stopped``, ``train_s``, ``n_parameters``, ``paper_mse``;
+    ``confusion[split][variant]`` the counts; ``params`` how it was run."""
+
+    rows: list = field(default_factory=list)
+    confusion: dict = field(default_factory=dict)
+    edges: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+
+    def row(self, split: str, variant: str) -> dict:
+        for r in self.rows:
+            if r["split"] == split and r["variant"] == variant:
+                return r
+        raise KeyError(f"no row for split {split!r}, variant {variant!r}")
+
+    @property
+    def splits(self) -> list[str]:
+        return list(dict.fromkeys(r["split"] for r in self.rows))
+
+    def ratio(self, split: str) -> float:
+        """CoordCNN / Dual-CNN (3x3) test-MSE ratio on ``split`` (paper: 6.4)."""
+        return self.row(split, "coord_cnn")["test_mse"] / self.row(split, "dual_3x3")["test_mse"]
+
+    def to_dict(self) -> dict:
+        out = {"rows": self.rows, "confusion": self.confusion, "edges": self.edges, "params": self.params,
+               "paper": {"mse": TABLE1_PAPER, "ratio": TABLE1_PAPER["coord_cnn"] / TABLE1_PAPER["dual_3x3"]}}
+        out["ratio"] = {}
+        for s in self.splits:
+            try:
+                out["ratio"][s] = self.ratio(s)
+            except KeyError:
+                pass
+        return out
+
+    def to_markdown(self) -> str:
+        splits = self.splits
+        variants = list(dict.fromkeys(r["variant"] for r in self.rows))
+        head = "| Models | paper MSE / N² | " + " | ".join(
+            f"MSE / N² ({'random frames' if s == 'random' else 'unseen grasps'})" for s in splits) + " |"
+        lines = [head, "|" + " --- |" * (2 + len(splits))]
+        for v in variants:
+            cells = []
+            for s in splits:
+                try:
+                    r = self.row(s, v)
+                    cells.append(f"{r['test_mse']:.4f} (acc {r['accuracy']:.2f})")
+                except KeyError:
+                    cells.append("–")
+            lines.append(f"| {TABLE1_LABELS.get(v, v)} | {TABLE1_PAPER.get(v, math.nan):.4f} | " + " | ".join(cells) + " |")
+        d = self.to_dict()
+        if d["ratio"]:
+            lines.append("")
+            lines.append("CoordCNN / Dual-CNN test-MSE ratio: paper " f"{d['paper']['ratio']:.1f}; measured " +
+                         ", ".join(f"{v:.2f} ({'random frames' if s == 'random' else 'unseen grasps'})"
+                                   for s, v in d["ratio"].items()) + ".")
+        p = self.params
+        lines.append(f"{p.get('n_frames', '?')} frames; test fraction {p.get('test_fraction')}, validation "
+                     f"{p.get('val_fraction')} of the rest; Adam lr {p.get('lr')}, batch {p.get('batch_size')}, "
+                     f"at most {p.get('epochs')} epochs (early stopping, patience {p.get('patience')}), "
+                     f"seed {p.get('seed')}; acc = Fig. 6(d) confusion accuracy (10 intervals).")
+        return "\n".join(lines)
+
+    def save(self, path) -> tuple[Path, Path]:
+        """Write ``<path>.md`` and ``<path>.json``; returns both paths."""
+        from .io import _atomic_write_bytes
+
+        p = Path(path)
+        p = p.with_suffix("") if p.suffix in (".md", ".json") else p
+        md, js = p.with_name(p.name + ".md"), p.with_name(p.name + ".json")
+        _atomic_write_bytes(md, lambda fh: fh.write((self.to_markdown() + "\n").encode()))
+        _atomic_write_bytes(js, lambda fh: fh.write(json.dumps(self.to_dict(), indent=1).encode()))
+        return md, js
+
+    def plot_confusions(self, split: str = "random", axes=None):
+        """Fig. 6(d): Dual-CNN (left) and CoordCNN (right) confusion matrices; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        from .model import ConfusionMatrix
+
+        if axes is None:
+            _, axes = plt.subplots(1, 2, figsize=(8.5, 3.6))
+        for ax, v in zip(axes, ("dual_3x3", "coord_cnn")):
+            cm = ConfusionMatrix(np.asarray(self.confusion[split][v]), np.asarray(self.edges[split]))
+            plot_confusion(cm, ax, title=f"{TABLE1_LABELS[v].split(' (')[0]}: acc {cm.accuracy:.2f}")
+        return axes
+
+
+def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), epochs: int = 30,
+               batch_size: int = 128, lr: float = 1e-3, patience: int = 5, test_fraction: float = 0.2,
+               val_fraction: float = 0.1, max_time_per_model: float | None = None, seed: int = 0,
+               threads: int | None = None, progress: bool = True) -> Table1:
+    """Train and test every variant on the same frames for each split; returns a :class:`Table1`.
+
+    ``data`` as for :func:`gentlegrasp_min.model.train`; ``variants`` names of
+    :data:`~gentlegrasp_min.model.VARIANTS` or a mapping ``name -> ArchConfig`` (e.g. smaller
+    networks for a quick run; the names still label the rows).  Each network starts from the same seed,
+    sees the same train/validation/test frames of a split, and is trained with the same optimiser
+    settings; ``max_time_per_model`` (s) caps each training (None: no cap).
+    """
+    configs = dict(variants) if isinstance(variants, dict) else {}
+    for v in variants:
+        if v not in VARIANTS:
+            raise ValueError(f"unknown variant {v!r}; known: {', '.join(VARIANTS)}")
+        configs.setdefault(v, VARIANTS[v])
+    if not configs:
+        raise ValueError("variants is empty")
+    variants = list(configs)
+    for s in splits:
+        if s not in ("random", "grasp"):
+            raise ValueError(f"split must be 'random' or 'grasp', got {s!r}")
+    seed = _checks.integer("seed", seed, 0)
+    d = _as_data(data)
+    n = len(d)
+    table = Table1(params={"n_frames": n, "epochs": epochs, "batch_size": batch_size, "lr": lr,
+                           "patience": patience, "test_fraction": test_fraction, "val_fraction": val_fraction,
+                           "max_time_per_model": max_time_per_model, "seed": seed, "threads": threads,
+                           "variants": {v: c.to_dict() for v, c in configs.items()}, "splits": list(splits), "package_version": __version__,
+                           "data_checksum": data_checksum(d)})
+    from tqdm.auto import tqdm
+
+    with tqdm(total=len(splits) * len(variants), desc="Table I", unit="model", disable=not progress) as bar:
+        for s in splits:
+            trval, te = _split(s, n, d.episode, test_fraction, np.random.SeedSequence([seed, 1]))
+            tr, va = _split(s, n, d.episode, val_fraction, np.random.SeedSequence([seed, 2]), pool=trval)
+            table.confusion[s] = {}
+            top = float(d.target[te].max())
+            table.edges[s] = np.linspace(0.0, top, 11).tolist()
+            for v in variants:
+                model = build_model(configs[v], seed=seed)
+                t0 = time.perf_counter()
+                res = train(model, d, epochs=epochs, batch_size=batch_size, lr=lr, patience=patience,
+                            split=s, seed=seed, max_time=max_time_per_model, threads=threads,
+                            train_index=tr, val_index=va, test_index=te, progress=False)
+                ev = evaluate(model, d, te, max_value=top)
+                table.rows.append({
+                    "variant": v, "label": TABLE1_LABELS[v], "split": s, "test_mse": ev.mse, "rmse": ev.rmse,
+                    "mae": ev.mae, "accuracy": ev.confusion.accuracy, "within_one": ev.confusion.within_one,
+                    "best_epoch": res.best_epoch, "epochs_run": res.epochs_run, "stopped": res.stopped,
+                    "train_s": time.perf_counter() - t0, "samples_per_s": res.samples_per_s,
+                    "n_parameters": model.n_parameters(), "paper_mse": TABLE1_PAPER[v],
+                    "n_train": int(tr.size), "n_val": int(va.size), "n_test": int(te.size),
+                    "history": res.history})
+                table.confusion[s][v] = ev.confusion.counts.tolist()
+                bar.set_postfix(split=s, model=v, mse=f"{ev.mse:.4f}")
+                bar.update(1)
+    return table
+
+
+def _cmd_table1(args) -> int:
+    from .demos import DemoDataset
+
+    ds = DemoDataset.load(args.data)
+    splits = ("random", "grasp") if args.split == "both" else (args.split,)
+    t0 = time.perf_counter()
+    table = run_table1(ds, splits=splits, epochs=args.epochs, patience=args.patience, seed=args.seed,
+                       max_time_per_model=None if args.max_minutes <= 0 else 60.0 * args.max_minutes,
+                       threads=args.threads, progress=not args.no_progress)
+    print(table.to_markdown())
+    md, js = table.save(args.out)
+    print(f"\n{len(table.rows)} trainings in {time.perf_counter() - t0:.0f} s; wrote {md} and {js}")
+    return 0
+
+
+def add_cli(subparsers) -> None:
+    """Register ``table1`` (``python -m gentlegrasp_min table1 --help``)."""
+    p = subparsers.add_parser("table1", help="reproduce the paper's Table I by measurement (notebook 06)",
+                              description="Train the five Table I networks on the same frames and write "
+                              "<out>.md and <out>.json.")
+    p.add_argument("--data", required=True, help="dataset .npz written by 'generate'")
+    p.add_argument("--out", default="table1", help="output stem (default table1)")
+    p.add_argument("--split", default="both", choices=["random", "grasp", "both"])
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--patience", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: up to 2)")
+    p.add_argument("--max-minutes", type=float, default=5.0, help="cap per network (default 5; 0: none)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_cmd_table1)
