@@ -13,7 +13,9 @@ Printed:
   F_MER from the fields itself), the same with ``observe_mer=False``, and without recording frames;
 * the sensor alone per frame: ``TactileSensor.sense`` with the scalars (load-phase frames) and without
   them (lift-phase frames, whose eqs. 8-11 are computed batched);
-* frames per second, and ``os.cpu_count()``.
+* frames per second, ``os.cpu_count()`` and the load average.  Times are the best CPU time
+  (``time.process_time``) of a few repetitions: on a shared machine wall time mostly measures the
+  neighbours.  BLAS threads: run with ``OPENBLAS_NUM_THREADS=1`` for the per-worker figure.
 """
 
 from __future__ import annotations
@@ -26,11 +28,13 @@ import numpy as np
 
 
 def best(fn, repeat: int) -> float:
+    """Best CPU time (s) of this process over ``repeat`` runs (wall time is printed once at the end:
+    on a shared 2-core machine the CPU time is the figure that does not depend on the neighbours)."""
     t = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        t = min(t, time.perf_counter() - t0)
+        t = min(t, time.process_time() - t0)
     return t
 
 
@@ -44,7 +48,10 @@ def main(argv=None) -> None:
     from gentlegrasp_min.objects import get_object
     from gentlegrasp_min.sim import GraspWorld, LoadLiftProtocol, TactileSensor, run_episode, simulate
 
-    print(f"cores available: {os.cpu_count()}   (OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')})")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"cores available: {os.cpu_count()}, load average {load:.2f} "
+          f"(OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}); CPU times of this process")
+    wall0 = time.perf_counter()
     run_episode(1, ConstantForce(1.0))  # warm up: force map, caches
     rows = []
     for oid in args.objects:
@@ -85,6 +92,7 @@ def main(argv=None) -> None:
         what = "with eqs. 8-11 (load frames)" if scalars else "without eqs. 8-11 (lift frames)"
         print(f"sensor alone, {what}: {t / len(states) * 1e3:.3f} ms per frame "
               f"({len(states) / t:,.0f} frames/s)")
+    print(f"(wall time of the whole benchmark {time.perf_counter() - wall0:.1f} s)")
 
 
 if __name__ == "__main__":

@@ -219,8 +219,13 @@ def test_reading_is_a_frame():
     np.testing.assert_allclose(r.resultant_force, r.forces.sum(axis=(0, 1)))
     assert set(TAC3D_KEYS) <= set(r.to_tac3d_dict())
     assert r.rows == r.cols == 20
-    fmn, fmt = mer_forces(r.forces, r.positions)
-    assert (fmn, fmt) == (r.f_mer_n, r.f_mer_t)
+    fmn, fmt = mer_forces(r.forces, r.positions)                  # the reading's sums on a crop
+    assert r.f_mer_n == pytest.approx(fmn, rel=1e-12) and r.f_mer_t == pytest.approx(fmt, rel=1e-12)
+    # a contact on the pad's border: the crop keeps the border's one-sided normals
+    for off in ((9e-3, 0.0), (0.0, -9e-3), (9e-3, 9e-3)):
+        e = s.sense_contact(analytic_contact("sphere", 1.0, 0.3, 0.8, center=off))
+        fmn, fmt = mer_forces(e.forces, e.positions)
+        assert e.f_mer_n == pytest.approx(fmn, rel=1e-12) and e.f_mer_t == pytest.approx(fmt, rel=1e-12)
     n = s.sense_contact(None, scalars=False)
     assert np.isnan(n.f_mer_n) and np.isnan(n.grasp_force)
 

@@ -15,7 +15,7 @@ principle run forward, with the pieces of the earlier stages:
 5. a :class:`~gentlegrasp_min.markers.Frame` with ``positions = reference + u_meas`` and ``forces`` =
    the **masked** reconstructed field (what the Dual-CNN is trained on), plus the scalars
    ``F_MER,n``, ``F_MER,t`` (eqs. 9-10, :func:`gentlegrasp_min.contact.mer_forces` on the masked
-   field and the measured surface), the grasp force (eq. 11), the measured load force (magnitude of
+   field and the measured surface, evaluated on the contact's bounding box: the same sums, cheaper), the grasp force (eq. 11), the measured load force (magnitude of
    the in-plane resultant) and the contact factor (eq. 8, with the true ``mu``: for plots only).
    The unmasked field is kept as ``raw_forces``.
 
@@ -215,6 +215,25 @@ def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_o
     return kw
 
 
+def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
+    """``contact.mer_forces`` (eqs. 9-10) on the contact region's bounding box plus one marker.
+
+    The forces are zero outside the mask, and the normals of eq. 1 at a masked marker only use its
+    neighbours (central differences; one-sided on the pad's border, which the box keeps), so the sums
+    equal the full field's (to rounding) at about 80 % of the cost.
+    """
+    r = np.flatnonzero(mask.any(axis=1))
+    if len(r) == 0:
+        return 0.0, 0.0
+    c = np.flatnonzero(mask.any(axis=0))
+    rows, cols = mask.shape
+    i0, i1 = max(int(r[0]) - 1, 0), min(int(r[-1]) + 2, rows)
+    j0, j1 = max(int(c[0]) - 1, 0), min(int(c[-1]) + 2, cols)
+    if i1 - i0 < 2 or j1 - j0 < 2:
+        return mer_forces(forces, positions)
+    return mer_forces(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
+
+
 class TactileSensor:
     """The simulated Tac3D: contact state → noisy markers → FEM forces (module docstring).
 
@@ -389,7 +408,7 @@ class TactileSensor:
         mask = np.abs(f_rec[..., 2]) > self.contact_threshold
         f_s = f_rec * mask[..., None]
         if scalars:
-            fmn, fmt = mer_forces(f_s, pos)
+            fmn, fmt = _mer_on_contact(f_s, pos, mask)
             cf = 1.0 - fmt / (mu * fmn) if fmn > 0 and mu > 0 else math.nan
             gf = -float(f_s[..., 2].sum())
             lf = float(math.hypot(f_s[..., 0].sum(), f_s[..., 1].sum()))
