@@ -265,8 +265,7 @@ class Episode:
         if ax is None:
             _, ax = plt.subplots(figsize=(3.6, 4))
         k = range(len(self))[k]
-        artists = _draw_world(ax, self, k, scale)
-        _ = artists
+        _draw_world(ax, self, k, scale)
         return ax
 
     def animate(self, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
@@ -327,7 +326,6 @@ def _pad_arcs(ep: Episode, k: int, scale: float):
 
 
 def _draw_world(ax, ep: Episode, k: int, scale: float) -> dict:
-    size = ep.params["size"]
     w = max(ep.params["width"], ep.params["height"])
     outline = ep.object_outline(k) * scale
     ax.axhspan(-0.1 * w * scale, 0.0, color="0.8", zorder=0)
@@ -336,7 +334,6 @@ def _draw_world(ax, ep: Episode, k: int, scale: float) -> dict:
     (left,) = ax.plot(arcs[0][:, 0], arcs[0][:, 1], color="tab:blue", lw=2.5)
     (right,) = ax.plot(arcs[1][:, 0], arcs[1][:, 1], color="tab:blue", lw=2.5)
     txt = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8)
-    _ = size
     ax.set_aspect("equal")
     span = 0.5 * ep.params["width"] + 0.012
     ax.set_xlim(-span * scale, span * scale)
