@@ -407,6 +407,8 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     record_frames : keep ``coords`` and ``forces`` per row (else None).  ``record_raw``: keep the
         unmasked forces too.
     sensor : a :class:`~gentlegrasp_min.sim.sensor.TactileSensor` (its noise is reseeded from ``seed``).
+        Without it a default sensor shared within the process is used: it is stateful, so threads
+        running episodes concurrently must each pass their own.
     max_load_time, lift_time, steady_tol : the protocol's 4 s load limit, 1 s lift and the steadiness
         tolerance (N) over 0.2 s.
     strict : raise a ValueError (:class:`EpisodeError`) when the controller fails, instead of stopping
