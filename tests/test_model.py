@@ -552,3 +552,43 @@ def test_table1_on_the_same_frames(data, tmp_path):
         run_table1(data, variants=["vgg"], progress=False)
     with pytest.raises(ValueError, match="split"):
         run_table1(data, splits=["object"], progress=False)
+
+
+# ---------------------------------------------------------------------------------- exercises
+def test_exercises_pass_on_the_reference_and_fail_on_wrong_answers():
+    from gentlegrasp_min.exercises import get_exercise, run_checks
+
+    cm = get_exercise("06.confusion_matrix")
+    assert run_checks(cm, confusion_matrix).passed
+
+    def transposed(t, p, n_bins=10):
+        return confusion_matrix(t, p, n_bins).counts.T
+
+    def max_of_pred(t, p, n_bins=10):  # intervals from the predictions' maximum
+        return confusion_matrix(t, p, n_bins, max_value=float(np.max(p))).counts
+
+    def unclipped(t, p, n_bins=10):  # drops frames outside [0, max)
+        top = float(np.max(t))
+        i, j = np.floor(t / top * n_bins).astype(int), np.floor(p / top * n_bins).astype(int)
+        out = np.zeros((n_bins, n_bins), dtype=int)
+        for a, b in zip(i, j):
+            if 0 <= a < n_bins and 0 <= b < n_bins:
+                out[a, b] += 1
+        return out
+
+    for wrong in (transposed, max_of_pred, unclipped):
+        assert not run_checks(cm, wrong).passed, wrong.__name__
+
+    sp = get_exercise("06.split_by_grasp")
+    assert run_checks(sp, split_by_grasp).passed
+
+    def by_frame(ep, frac, seed=0):
+        return split_random(len(ep), frac, seed=seed)
+
+    def first_grasps(ep, frac, seed=0):
+        ids = np.unique(ep)
+        test = np.isin(ep, ids[: round(frac * ids.size)])
+        return np.flatnonzero(~test), np.flatnonzero(test)
+
+    for wrong in (by_frame, first_grasps):
+        assert not run_checks(sp, wrong).passed, wrong.__name__
