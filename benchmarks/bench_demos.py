@@ -14,7 +14,15 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import time
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (the worker processes)."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def main(argv=None) -> None:
@@ -42,15 +50,22 @@ def main(argv=None) -> None:
     print(f"one demonstration episode in process: {t_one * 1e3:.0f} ms, "
           f"{len(one) / 4:.0f} kept frames per episode ({t_one / (len(one) / 4) * 1e3:.2f} ms per kept frame)")
 
-    t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), _cpu()
     ds = generate_demos(args.objects, args.grasps, seed=0, workers=args.workers, progress=True)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, _cpu() - c0
     print(ds.summary_text())
-    verdict = "within" if elapsed <= 60 else "OVER"
-    print(f"\nPAPER-SCALE SET: {len(ds)} frames from {ds.n_episodes} episodes "
-          f"({len(ds.metadata['skipped'])} skipped) in {elapsed:.1f} s with {args.workers} workers "
-          f"(incl. friction measurement) -> {len(ds) / elapsed:.0f} frames/s; {verdict} the 60 s budget")
+    paper = args.objects == "train" and args.grasps == 100
+    verdict = ("; " + ("within" if elapsed <= 60 else "OVER") + " the 60 s budget") if paper else ""
+    print(f"\n{'PAPER-SCALE SET' if paper else 'SET'} ({args.objects} x {args.grasps} grasps): {len(ds)} "
+          f"frames from {ds.n_episodes} episodes ({len(ds.metadata['skipped'])} skipped) in {elapsed:.1f} s "
+          f"with {args.workers} workers (incl. friction measurement) -> {len(ds) / elapsed:.0f} frames/s"
+          f"{verdict}")
     print(f"at this rate the paper's 81,371 frames would take {81371 / (len(ds) / elapsed):.0f} s")
+    print(f"CPU time {cpu:.1f} s ({cpu / ds.n_episodes * 1e3:.0f} ms per episode, "
+          f"{cpu / len(ds) * 1e3:.2f} ms per kept frame): on {args.workers} otherwise idle cores about "
+          f"{cpu / args.workers:.0f} s; load average before the run {load0:.1f} (other processes share "
+          f"the cores when it exceeds the core count)")
     if ds.metadata["skipped"]:
         reasons = {}
         for s in ds.metadata["skipped"]:
