@@ -22,16 +22,15 @@ Choices we made (the paper does not say) and why
 * **Friction search.**  ``method="bisection"`` (default): start from a force that holds (3 x the force
   an initial guess mu = 0.5 would need, doubled until it holds), halve until a grasp slips, then
   bisect between the lowest holding and the highest slipping force until they are within ``rtol``
-  (0.5 %) of each other: about 10 hold trials instead of the ~50 of a 1 % staircase.
+  (0.5 %) of each other: about 10 hold trials instead of the ~100 of a 1 % staircase from 3 F_min.
   ``method="steps"`` is the paper's literal staircase: lower the force by ``step`` (relative) per
   trial until the grasp slips.  Either way the estimate is ``Q / P`` at the **lowest holding force**,
-  averaged over the last second of the hold, taken at the pad with the larger ratio (with a sideways
-  centre of mass that pad carries more of the weight and slips first).  P and Q are what the robot
-  sees: each pad's simulated Tac3D frame (eq. 11's grasp force and the tangential resultant, with
-  the sensor's noise) averaged over the last second of the hold; ``measure="contact"`` takes the
-  world's noise-free contact forces instead.  As the lowest holding force lies at most ``rtol``
-  above the threshold, the contact-force estimate is at most ``rtol`` below the truth; the sensor
-  adds about 1 % of reconstruction error.  A
+  taken at the pad with the larger ratio (with a sideways centre of mass that pad carries more of the
+  weight and slips first).  P and Q are what the robot sees: each pad's simulated Tac3D frame (eq.
+  11's grasp force and the tangential resultant, with the sensor's noise) averaged over the last
+  second of the hold; ``measure="contact"`` takes the world's noise-free contact forces instead.  As
+  the lowest holding force lies at most ``rtol`` above the threshold, the contact-force estimate is
+  at most ``rtol`` below the truth; the sensor adds up to about 1.5 % of reconstruction error.  A
   trial *holds* when the object is lifted, never dropped, touched by both pads at the end, and the
   pad-object slip accumulated during the hold stays below ``slip_tol`` (0.5 mm: "no noticeable slip").
 * **Which frames.**  Only **load-phase** frames are kept: the lift phase replays the final command
@@ -62,6 +61,11 @@ Choices we made (the paper does not say) and why
   grasp])`` and each object's friction measurement from ``SeedSequence([seed, object_id,
   FRICTION_TAG])``; results are sorted by (object, grasp) before concatenation, so the dataset is
   bit-identical for a given seed whatever executes it (in process, processes, threads, a cluster).
+
+Paper scale.  The paper trained on 81,371 frames from 100 grasps of each of its 7 training objects
+(:func:`paper_scale_spec`; the issue's "14 objects x 100 grasps" is loose).  With the choices above,
+``generate_demos("train", 100)`` gives about 66,000 frames (94 per grasp: 90-120 load frames thinned
+by the resampling; ``resample=None`` gives about 74,000).
 
 Scaling out.  ``workers`` is 1 (in process), a number of processes, or any object with the
 ``concurrent.futures.Executor`` ``submit`` method, e.g. dask.distributed's ``client.get_executor()``;
