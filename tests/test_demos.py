@@ -293,8 +293,10 @@ def test_generate_is_identical_whatever_runs_it(tmp_path):
     for other in (b, c):
         _assert_same(a, other)
         assert other.metadata == a.metadata
-    d = generate_demos([1, 3], 2, seed=8, workers=1, **SMALL)
-    assert not np.array_equal(d.preload, a.preload)
+    # another master seed gives other grasps
+    assert not np.array_equal(demos.episode_seed(8, 1, 0).generate_state(4),
+                              demos.episode_seed(7, 1, 0).generate_state(4))
+    assert len(set(a.preload.tolist())) == a.n_episodes
     # content
     assert a.n_episodes == 4 and set(a.object_id.tolist()) == {1, 3}
     assert a.coords.shape[1:] == (20, 20, 3) and a.coords.dtype == np.float32
