@@ -207,16 +207,19 @@ class Observation:
         return None
 
     def mer(self) -> tuple[float, float]:
-        """``(F_MER,n, F_MER,t)`` (N): from the measured fields (eqs. 1, 9-10) when present, else the
-        scalar ``f_mer_n``/``f_mer_t``; ValueError if neither is available."""
-        flds = self.fields()
-        if flds is not None:
+        """``(F_MER,n, F_MER,t)`` (N), eqs. 1 and 9-10 on the measured frame.
+
+        The sensor's own ``f_mer_n``/``f_mer_t`` when it gave them (computed from the same measured
+        fields, so there is no need to compute them twice per frame), else computed here from the
+        force/position fields or the frame; ValueError if neither is available."""
+        if self.f_mer_n is None or self.f_mer_t is None:
+            flds = self.fields()
+            if flds is None:
+                raise ValueError("obs: the observation has neither force/position fields nor f_mer_n and f_mer_t")
             from .contact import mer_forces
 
             fmn, fmt = mer_forces(*flds)
             return float(fmn), float(fmt)
-        if self.f_mer_n is None or self.f_mer_t is None:
-            raise ValueError("obs: the observation has neither force/position fields nor f_mer_n and f_mer_t")
         return non_negative("f_mer_n", self.f_mer_n), non_negative("f_mer_t", self.f_mer_t)
 
 

@@ -120,8 +120,11 @@ def test_protocol_and_constant_force():
 def test_observation_computes_mer_from_fields_or_frame():
     r = analytic_contact("sphere", 2.0, 0.4, 0.5)
     want = mer_forces(r.forces, r.grid)
-    o = Observation(frame_index=3, forces=r.forces, positions=r.grid, f_mer_n=99.0, f_mer_t=99.0)
+    o = Observation(frame_index=3, forces=r.forces, positions=r.grid)
     assert o.mer() == pytest.approx(want)
+    # the sensor's own scalars, when given, are used as they are (not computed a second time)
+    given = Observation(frame_index=3, forces=r.forces, positions=r.grid, f_mer_n=1.5, f_mer_t=0.25)
+    assert given.mer() == (1.5, 0.25)
     fr = Frame.from_fields(np.zeros_like(r.forces), r.forces, reference=r.grid)
     assert Observation(frame_index=0, frame=fr).mer() == pytest.approx(want)
     assert _obs(0, 1.0, 0.2).mer() == (1.0, 0.2)

@@ -131,8 +131,9 @@ def test_record_frames_false_and_observe_mer_false():
         b.frames
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    # DemoController computes F_MER from the fields itself: the same episode
-    np.testing.assert_array_equal(a.command, c.command)
+    # DemoController computes F_MER from the fields itself: the same episode (to rounding: the sensor's
+    # own F_MER and the controller's recomputation sum in a different order)
+    np.testing.assert_allclose(a.command, c.command, rtol=1e-12)
     np.testing.assert_allclose(a.f_mer_n, c.f_mer_n, rtol=1e-12)
     np.testing.assert_allclose(a.f_mer_t, c.f_mer_t, rtol=1e-12)
     r = run_episode(3, ConstantForce(1.0), record_raw=True)

@@ -80,14 +80,35 @@ def surface_normals(points) -> np.ndarray:
     p = field("points", points)
     if p.shape[-3] < 2 or p.shape[-2] < 2:
         raise ValueError(f"points needs at least 2 rows and 2 cols, got shape {p.shape}")
-    t_x = np.gradient(p, axis=-2)
-    t_y = np.gradient(p, axis=-3)
-    n = np.cross(t_x, t_y)
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
+    n, norm = _normals_and_norm(p)
     if np.any(norm <= 1e-12 * np.max(np.abs(p)) ** 2) or np.any(norm == 0):
         raise ValueError("points describe a degenerate surface (zero-area cell: coincident or "
                          "collinear neighbouring markers)")
     return n / norm
+
+
+def _grid_tangent(p: np.ndarray, axis: int) -> np.ndarray:
+    """``np.gradient(p, axis=axis)`` with unit spacing (central inside, one-sided at the borders),
+    written out: the per-frame hot path of the simulator calls it twice per frame."""
+    t = np.empty_like(p)
+    a = np.moveaxis(p, axis, 0)
+    b = np.moveaxis(t, axis, 0)
+    b[1:-1] = 0.5 * (a[2:] - a[:-2])
+    b[0] = a[1] - a[0]
+    b[-1] = a[-1] - a[-2]
+    return t
+
+
+def _normals_and_norm(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unnormalised normals ``t_x × t_y`` of a validated marker surface and their norms (keepdims)."""
+    tx = _grid_tangent(p, -2)
+    ty = _grid_tangent(p, -3)
+    n = np.empty_like(p)
+    n[..., 0] = tx[..., 1] * ty[..., 2] - tx[..., 2] * ty[..., 1]
+    n[..., 1] = tx[..., 2] * ty[..., 0] - tx[..., 0] * ty[..., 2]
+    n[..., 2] = tx[..., 0] * ty[..., 1] - tx[..., 1] * ty[..., 0]
+    norm = np.sqrt(np.einsum("...i,...i->...", n, n))[..., None]
+    return n, norm
 
 
 def decompose(forces, normals) -> tuple[np.ndarray, np.ndarray]:
@@ -137,9 +158,10 @@ def mer_forces(forces, points):
     f = field("forces", forces)
     n = surface_normals(points)
     _broadcast_fields(f, n)
-    fn, ft = decompose(f, n)
-    return (_scalar_or_array(np.linalg.norm(fn, axis=-1).sum(axis=(-2, -1))),
-            _scalar_or_array(np.linalg.norm(ft, axis=-1).sum(axis=(-2, -1))))
+    fdotn = np.einsum("...i,...i->...", f, n)          # decompose() without re-validating the normals
+    ft = f - fdotn[..., None] * n
+    return (_scalar_or_array(np.abs(fdotn).sum(axis=(-2, -1))),
+            _scalar_or_array(np.sqrt(np.einsum("...i,...i->...", ft, ft)).sum(axis=(-2, -1))))
 
 
 def contact_factor(forces, points, mu, *, empty=None):
