@@ -84,7 +84,8 @@ __all__ = ["ArchConfig", "VARIANTS", "TABLE1_LABELS", "TABLE1_PAPER", "variant",
            "TactileCNN", "DualCNN", "CoordCNN", "build_model", "TrainResult", "train", "evaluate",
            "EvalResult", "split_random", "split_by_grasp", "ConfusionMatrix", "confusion_matrix",
            "plot_confusion", "data_checksum", "save_model", "load_model", "load_pretrained",
-           "PRETRAINED_PATH", "MODEL_KIND", "add_cli"]
+           "PRETRAINED_PATH", "MODEL_KIND", "save_check_batch", "verify_check_batch", "read_sidecar",
+           "add_cli"]
 
 #: ``kind`` of a saved model in its JSON sidecar.
 MODEL_KIND = "gentlegrasp_min.model.TactileCNN"
@@ -1175,6 +1176,32 @@ def load_pretrained(path=None) -> TactileCNN:
     return load_model(pt)
 
 
+CHECK_KIND = "gentlegrasp_min.model.check_batch"
+
+
+def save_check_batch(model: TactileCNN, coords, forces, path) -> Path:
+    """Store a fixed batch of frames (N, rows, cols, 3) with the model's predictions (N,) in N, so that
+    a later load of the model can be verified against them (:func:`verify_check_batch`).  Written
+    with :func:`gentlegrasp_min.io.save_arrays` (npz + JSON sidecar with checksums)."""
+    from .io import save_arrays
+
+    c = np.asarray(coords, dtype=np.float32)
+    f = np.asarray(forces, dtype=np.float32)
+    pred = model.predict(c, f if model.uses_forces else None)
+    return save_arrays(path, CHECK_KIND, {"coords": c, "forces": f, "predictions": pred},
+                       {"model": model.config.describe(), "torch_version": torch.__version__})
+
+
+def verify_check_batch(model: TactileCNN, path) -> float:
+    """Largest absolute difference (N) between the model's predictions on a stored check batch and
+    the predictions stored with it."""
+    from .io import load_arrays
+
+    arrays, _ = load_arrays(path, CHECK_KIND)
+    pred = model.predict(arrays["coords"], arrays["forces"] if model.uses_forces else None)
+    return float(np.max(np.abs(pred - arrays["predictions"])))
+
+
 # ------------------------------------------------------------------------------------------------
 # 8. command line
 
@@ -1198,7 +1225,9 @@ def _cmd_train(args) -> int:
     path = save_model(model, args.out, result=res,
                       metadata={"data_file": str(args.data), "split": args.split,
                                 "test_eval": ev.summary()})
-    print(f"saved {path} and {path.with_suffix('.json').name}")
+    check = save_check_batch(model, ds.coords[res.test_index[:8]], ds.forces[res.test_index[:8]],
+                             path.with_name(path.stem + "_check.npz"))
+    print(f"saved {path}, {path.with_suffix('.json').name} and the check batch {check.name}")
     return 0
 
 

@@ -527,6 +527,19 @@ def test_train_on_a_demo_dataset_and_cli(demo_file, tmp_path):
     assert args.func(args) == 0
     back = load_model(out)
     assert type(back) is CoordCNN and back.sidecar["metadata"]["data_file"] == str(path)
+    assert M.verify_check_batch(back, tmp_path / "cli_model_check.npz") == 0.0
+
+
+@pytest.mark.skipif(not M.PRETRAINED_PATH.with_suffix(".pt").exists(), reason="no data/dual_cnn.pt shipped yet")
+def test_pretrained_model_reproduces_its_stored_predictions():
+    net = load_pretrained()
+    assert type(net) is DualCNN and net.config == variant("dual_3x3")
+    size = M.PRETRAINED_PATH.with_suffix(".pt").stat().st_size
+    assert size < 5e6, f"the shipped weights are {size / 1e6:.1f} MB"
+    check = M.PRETRAINED_PATH.with_name("dual_cnn_check.npz")
+    # float32 convolutions may round differently on other CPUs: 1e-4 N is far below the model's error
+    assert M.verify_check_batch(net, check) < 1e-4
+    assert net.sidecar["training"]["test_mse"] < 0.1
 
 
 # ---------------------------------------------------------------------------------- Table I
