@@ -117,6 +117,11 @@ def hertz_sphere(P: float, R: float, E_star: float) -> tuple[float, float]:
     """Hertz sphere on a flat: contact radius ``a = (3PR/(4E*))^(1/3)`` (m) and peak pressure
     ``p0 = 3P/(2πa²)`` (Pa) for normal load ``P`` (N), radius ``R`` (m) and effective modulus ``E*``."""
     P, R, E_star = positive("P", P), positive("R", R), positive("E_star", E_star)
+    return _hertz_sphere(P, R, E_star)
+
+
+def _hertz_sphere(P: float, R: float, E_star: float) -> tuple[float, float]:
+    """:func:`hertz_sphere` without validating its (already validated) inputs."""
     a = (3.0 * P * R / (4.0 * E_star)) ** (1.0 / 3.0)
     return a, 3.0 * P / (2.0 * math.pi * a * a)
 
@@ -125,6 +130,11 @@ def hertz_cylinder(P: float, L: float, R: float, E_star: float) -> tuple[float, 
     """Hertz line contact of a cylinder (radius ``R``, length ``L``) on a flat: half-width
     ``b = sqrt(4P'R/(πE*))`` (m) with ``P' = P/L``, and peak pressure ``p0 = 2P'/(πb)`` (Pa)."""
     P, L, R, E_star = positive("P", P), positive("L", L), positive("R", R), positive("E_star", E_star)
+    return _hertz_cylinder(P, L, R, E_star)
+
+
+def _hertz_cylinder(P: float, L: float, R: float, E_star: float) -> tuple[float, float]:
+    """:func:`hertz_cylinder` without validating its (already validated) inputs."""
     Pl = P / L
     b = math.sqrt(4.0 * Pl * R / (math.pi * E_star))
     return b, 2.0 * Pl / (math.pi * b)
@@ -334,27 +344,12 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
     d = _unit2("direction", direction)
     g, dx, dy = _default_geometry() if grid is None else _grid_geometry(grid)
     E_star = effective_modulus(E_gel, nu_gel, E_object, nu_object)
-    ratio = Q / (mu * P)
-    macro = ratio >= 1.0
-    params = dict(E_star=E_star, n_sub=n_sub, orientation=orientation)
-
+    R = L = hx = hy = w = None
     if shape == "sphere":
         R = positive("radius", 0.02 if radius is None else radius)
-        a, p0 = hertz_sphere(P, R, E_star)
-        c = 0.0 if macro else a * (1.0 - ratio) ** (1.0 / 3.0)
-        model: _Shape = _Sphere(a, p0, c)
-        contact_radius, stick_radius = a, c
-        stick_ratio = (c / a) ** 2
-        params.update(radius=R, p0=p0)
     elif shape == "cylinder":
         R = positive("radius", 0.015 if radius is None else radius)
         L = positive("length", length)
-        b, p0 = hertz_cylinder(P, L, R, E_star)
-        c = 0.0 if macro else b * math.sqrt(1.0 - ratio)
-        model = _Cylinder(b, p0, c, L)
-        contact_radius, stick_radius = b, c
-        stick_ratio = c / b
-        params.update(radius=R, length=L, p0=p0)
     else:
         sz = finite_array("size", size, ndim=1)
         if sz.shape != (2,) or np.any(sz <= 0):
@@ -363,58 +358,127 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
         w = positive("edge", edge)
         if w > min(hx, hy):
             raise ValueError(f"edge must be <= half the smaller side ({min(hx, hy)} m), got {w}")
-        s = 0.0 if macro else (1.0 - ratio) ** (1.0 / 3.0)
-        model = _Block(P, hx, hy, w, s)
-        contact_radius, stick_radius = min(hx, hy), s * min(hx, hy)
-        stick_ratio = s * s
-        params.update(size=(2 * hx, 2 * hy), edge=w, p_c=model.pc)
+    model, macro, scal, extra = _contact_model(shape, P, Q, mu, E_star, R, L, hx, hy, w)
+    maps = _contact_fields(model, g, dx, dy, c_xy, d, mu, macro, orientation, n_sub, maps=True)
+    forces, pressure, traction, contact, stick = maps
+    params = dict(E_star=E_star, n_sub=n_sub, orientation=orientation)
+    params.update(extra)
+    stick_ratio, contact_radius, stick_radius = scal
+    return ContactResult(shape=shape, P=P, Q=Q, mu=mu, center=c_xy, direction=d, grid=g, forces=forces,
+                         pressure=pressure, traction=traction, contact=contact, stick=stick,
+                         stick_ratio=float(stick_ratio), contact_radius=float(contact_radius),
+                         stick_radius=float(stick_radius), macro_slip=bool(macro), params=params)
 
+
+def _contact_model(shape: str, P: float, Q: float, mu: float, E_star: float, R, L, hx, hy, w):
+    """The local pressure model of a validated contact (internal, no input checks).
+
+    Returns ``(model, macro, (stick_ratio, contact_radius, stick_radius), extra_params)``; ``R``
+    (radius, sphere/cylinder), ``L`` (cylinder length), ``hx, hy, w`` (block half sides and edge)."""
+    ratio = Q / (mu * P)
+    macro = ratio >= 1.0
+    if shape == "sphere":
+        a, p0 = _hertz_sphere(P, R, E_star)
+        c = 0.0 if macro else a * (1.0 - ratio) ** (1.0 / 3.0)
+        model: _Shape = _Sphere(a, p0, c)
+        return model, macro, ((c / a) ** 2, a, c), dict(radius=R, p0=p0)
+    if shape == "cylinder":
+        b, p0 = _hertz_cylinder(P, L, R, E_star)
+        c = 0.0 if macro else b * math.sqrt(1.0 - ratio)
+        model = _Cylinder(b, p0, c, L)
+        return model, macro, (c / b, b, c), dict(radius=R, length=L, p0=p0)
+    s = 0.0 if macro else (1.0 - ratio) ** (1.0 / 3.0)
+    model = _Block(P, hx, hy, w, s)
+    return (model, macro, (s * s, min(hx, hy), s * min(hx, hy)),
+            dict(size=(2 * hx, 2 * hy), edge=w, p_c=model.pc))
+
+
+_OFFSETS: dict = {}
+
+
+def _sub_offsets(n_sub: int) -> np.ndarray:
+    """Midpoint sub-sample offsets ``(k + 0.5)/n_sub - 0.5`` of a cell (cached, read-only)."""
+    off = _OFFSETS.get(n_sub)
+    if off is None:
+        off = (np.arange(n_sub) + 0.5) / n_sub - 0.5
+        off.flags.writeable = False
+        _OFFSETS[n_sub] = off
+    return off
+
+
+def _contact_fields(model: _Shape, g: np.ndarray, dx: float, dy: float, c_xy, d, mu: float, macro: bool,
+                    orientation: float, n_sub: int, *, maps: bool = True):
+    """Nodal forces (and, with ``maps``, the marker maps) of a validated contact (internal).
+
+    ``g`` is a validated regular grid with pitch ``dx, dy``, ``c_xy`` the centre, ``d`` the unit
+    direction (2-vectors; tuples or arrays).  Returns ``(forces, pressure, traction, contact, stick)``
+    (the last four None without ``maps``).  For ``orientation == 0`` on a grid whose x (y) is the same
+    down every column (row), the sub-samples are evaluated broadcast (one row of x sub-samples, one
+    column of y sub-samples): the same numbers as the full 4-D evaluation, elementwise, fewer of them.
+    """
     cos_o, sin_o = math.cos(orientation), math.sin(orientation)
+    cx, cy = float(c_xy[0]), float(c_xy[1])
+    d0, d1 = float(d[0]), float(d[1])
 
     def local(x, y):  # sensor-frame (x, y) -> object frame (u along (cos, sin), v along (-sin, cos))
-        X, Y = x - c_xy[0], y - c_xy[1]
+        X, Y = x - cx, y - cy
         return X * cos_o + Y * sin_o, -X * sin_o + Y * cos_o
 
     rows, cols = g.shape[:2]
     xm, ym = g[..., 0], g[..., 1]
     forces = np.zeros((rows, cols, 3))
-    pressure = np.zeros((rows, cols))
-    traction = np.zeros((rows, cols, 2))
-    contact = np.zeros((rows, cols), dtype=bool)
-    stick = np.zeros((rows, cols), dtype=bool)
+    if maps:
+        pressure = np.zeros((rows, cols))
+        traction = np.zeros((rows, cols, 2))
+        contact = np.zeros((rows, cols), dtype=bool)
+        stick = np.zeros((rows, cols), dtype=bool)
+    else:
+        pressure = traction = contact = stick = None
     # only the cells that can touch the contact zone (its bounding box) are evaluated
     x0, y0 = g[0, 0, 0], g[0, 0, 1]
     rx = abs(model.half_u * cos_o) + abs(model.half_v * sin_o)
     ry = abs(model.half_u * sin_o) + abs(model.half_v * cos_o)
-    j0 = max(0, int(math.floor((c_xy[0] - rx - x0) / dx + 0.5)) - 1)
-    j1 = min(cols, int(math.floor((c_xy[0] + rx - x0) / dx + 0.5)) + 2)
-    i0 = max(0, int(math.floor((c_xy[1] - ry - y0) / dy + 0.5)) - 1)
-    i1 = min(rows, int(math.floor((c_xy[1] + ry - y0) / dy + 0.5)) + 2)
+    j0 = max(0, int(math.floor((cx - rx - x0) / dx + 0.5)) - 1)
+    j1 = min(cols, int(math.floor((cx + rx - x0) / dx + 0.5)) + 2)
+    i0 = max(0, int(math.floor((cy - ry - y0) / dy + 0.5)) - 1)
+    i1 = min(rows, int(math.floor((cy + ry - y0) / dy + 0.5)) + 2)
     if i1 > i0 and j1 > j0:
         box = (slice(i0, i1), slice(j0, j1))
-        # maps at the markers
-        um, vm = local(xm[box], ym[box])
-        pm = model.p(um, vm)
-        pressure[box] = pm
-        traction[box] = (mu * (pm - (0.0 if macro else model.p_star(um, vm))))[..., None] * d
-        contact[box] = model.in_contact(um, vm)
-        if not macro:
-            stick[box] = model.in_stick(um, vm) & contact[box]
+        dvec = np.array((d0, d1))
+        xb, yb = xm[box], ym[box]
+        if maps:
+            um, vm = local(xb, yb)
+            pm = model.p(um, vm)
+            pressure[box] = pm
+            traction[box] = (mu * (pm - (0.0 if macro else model.p_star(um, vm))))[..., None] * dvec
+            contact[box] = model.in_contact(um, vm)
+            if not macro:
+                stick[box] = model.in_stick(um, vm) & contact[box]
         # nodal forces: n_sub x n_sub midpoint sub-samples per cell
-        off = (np.arange(n_sub) + 0.5) / n_sub - 0.5
-        xs = xm[box][:, :, None, None] + off[None, None, None, :] * dx
-        ys = ym[box][:, :, None, None] + off[None, None, :, None] * dy
-        us, vs = local(xs, ys)
-        ps = model.p(us, vs)
+        off = _sub_offsets(n_sub)
+        if orientation == 0.0 and (xb == xb[:1]).all() and (yb == yb[:, :1]).all():
+            # u = X, v = Y exactly (X*1 + Y*0 = X up to the sign of a zero, which p ignores)
+            xs = xb[:1, :, None, None] + off[None, None, None, :] * dx
+            ys = yb[:, :1, None, None] + off[None, None, :, None] * dy
+            us, vs = local(xs, ys)
+            ps = np.broadcast_to(model.p(us, vs), (i1 - i0, j1 - j0, n_sub, n_sub))
+        else:
+            xs = xb[:, :, None, None] + off[None, None, None, :] * dx
+            ys = yb[:, :, None, None] + off[None, None, :, None] * dy
+            us, vs = local(xs, ys)
+            ps = model.p(us, vs)
         dA = dx * dy / n_sub ** 2
         sum_p = ps.sum(axis=(-2, -1))
-        sum_q = sum_p if macro else sum_p - model.p_star(us, vs).sum(axis=(-2, -1))
+        if macro:
+            sum_q = sum_p
+        else:
+            pst = model.p_star(us, vs)
+            if pst.shape != ps.shape:
+                pst = np.broadcast_to(pst, ps.shape)
+            sum_q = sum_p - pst.sum(axis=(-2, -1))
         forces[box + (2,)] = -sum_p * dA
-        forces[box + (slice(0, 2),)] = (mu * dA * sum_q)[..., None] * d
-    return ContactResult(shape=shape, P=P, Q=Q, mu=mu, center=c_xy, direction=d, grid=g, forces=forces,
-                         pressure=pressure, traction=traction, contact=contact, stick=stick,
-                         stick_ratio=float(stick_ratio), contact_radius=float(contact_radius),
-                         stick_radius=float(stick_radius), macro_slip=bool(macro), params=params)
+        forces[box + (slice(0, 2),)] = (mu * dA * sum_q)[..., None] * dvec
+    return forces, pressure, traction, contact, stick
 
 
 def hertz_sphere_deflection(points_xy, P: float, R: float = 0.02, center=(0.0, 0.0),

@@ -158,10 +158,23 @@ def mer_forces(forces, points):
     f = field("forces", forces)
     n = surface_normals(points)
     _broadcast_fields(f, n)
-    fdotn = np.einsum("...i,...i->...", f, n)          # decompose() without re-validating the normals
+    return _mer_sums(f, n)
+
+
+def _mer_sums(f: np.ndarray, n: np.ndarray):
+    """Eqs. 9-10 from validated forces and unit normals (decompose() without re-validating them)."""
+    fdotn = np.einsum("...i,...i->...", f, n)
     ft = f - fdotn[..., None] * n
     return (_scalar_or_array(np.abs(fdotn).sum(axis=(-2, -1))),
             _scalar_or_array(np.sqrt(np.einsum("...i,...i->...", ft, ft)).sum(axis=(-2, -1))))
+
+
+def _mer_forces_unchecked(forces: np.ndarray, points: np.ndarray):
+    """:func:`mer_forces` for float64 fields of the same shape, finite, on a non-degenerate surface,
+    without checking any of it (internal: the simulator's per-frame path, whose fields the sensor
+    built itself).  Same operations, so the same numbers as :func:`mer_forces`."""
+    n, norm = _normals_and_norm(points)
+    return _mer_sums(forces, n / norm)
 
 
 def contact_factor(forces, points, mu, *, empty=None):

@@ -78,8 +78,10 @@ from functools import cached_property
 import numpy as np
 
 from .. import _checks
-from ..contact import analytic_contact, hertz_cylinder, hertz_sphere, mer_forces
-from ..contact.analytic import ContactResult, effective_modulus
+from ..contact import analytic_contact, mer_forces
+from ..contact.analytic import (ContactResult, _contact_fields, _contact_model, _default_geometry,
+                                _grid_geometry, _hertz_cylinder, _hertz_sphere, effective_modulus)
+from ..contact.measures import _mer_forces_unchecked
 from ..fem import DEFAULT_FORCE_THRESHOLD, ForceMap, GelPad, build_force_map, normal_force_threshold
 from ..markers import Frame, marker_grid
 from ..objects import GraspObject
@@ -193,26 +195,41 @@ def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_o
     pad = GelPad() if pad is None else pad
     patch = _checks.positive("patch", patch)
     half_w, half_h = pad.cols * pad.pitch / 2.0, pad.rows * pad.pitch / 2.0
+    shape, center, R, L, hx, hy, w = _geometry(obj, P, offset, grasp_offset, half_w, half_h, patch)
+    kw = dict(E_object=obj.E, nu_object=obj.nu, shape=shape)
+    if shape == "sphere":
+        kw.update(radius=R)
+    elif shape == "cylinder":
+        kw.update(radius=R, length=L)
+    else:
+        kw.update(size=(2.0 * hx, 2.0 * hy), edge=w)
+    kw["center"] = center
+    return kw
+
+
+def _geometry(obj: GraspObject, P: float, offset: float, grasp_offset: float, half_w: float,
+              half_h: float, patch: float):
+    """:func:`contact_geometry` on validated inputs (internal, the per-frame path):
+    ``(shape, (cx, cy), radius, length, hx, hy, edge)`` (unused entries None)."""
     E_star = _E_star(obj.E, obj.nu)
-    kw = dict(E_object=obj.E, nu_object=obj.nu)
+    R = L = w = None
     if obj.shape == "sphere":
-        a, _ = hertz_sphere(P, obj.curvature_radius, E_star)
+        R = obj.curvature_radius
+        a, _ = _hertz_sphere(P, R, E_star)
         hx = hy = a
-        kw.update(shape="sphere", radius=obj.curvature_radius)
     elif obj.shape == "cylinder":
-        length = min(obj.size[1], patch, 2.0 * half_h)
-        b, _ = hertz_cylinder(P, length, obj.curvature_radius, E_star)
-        hx, hy = b, length / 2.0
-        kw.update(shape="cylinder", radius=obj.curvature_radius, length=length)
+        R = obj.curvature_radius
+        L = min(obj.size[1], patch, 2.0 * half_h)
+        b, _ = _hertz_cylinder(P, L, R, E_star)
+        hx, hy = b, L / 2.0
     else:
         sx, sy = min(obj.depth, patch, 2.0 * half_w), min(obj.height, patch, 2.0 * half_h)
         hx, hy = sx / 2.0, sy / 2.0
-        kw.update(shape="block", size=(sx, sy), edge=min(1.5e-3, hx, hy))
+        w = min(1.5e-3, hx, hy)
     mx, my = max(0.0, half_w - hx), max(0.0, half_h - hy)
     cx = min(max(grasp_offset, -mx), mx)
     cy = min(max(offset, -my), my)
-    kw["center"] = (cx, cy)
-    return kw
+    return obj.shape, (cx, cy), R, L, hx, hy, w
 
 
 def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
@@ -230,8 +247,22 @@ def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray)
     i0, i1 = max(int(r[0]) - 1, 0), min(int(r[-1]) + 2, rows)
     j0, j1 = max(int(c[0]) - 1, 0), min(int(c[-1]) + 2, cols)
     if i1 - i0 < 2 or j1 - j0 < 2:
-        return mer_forces(forces, positions)
-    return mer_forces(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
+        return _mer_forces_unchecked(forces, positions)
+    return _mer_forces_unchecked(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
+
+
+def _rescale(f: np.ndarray, P: float, q: float, mu: float, dir_y: float) -> bool:
+    """Rescale the quadrature's nodal forces ``f`` in place so that they sum to ``-P`` and ``q``
+    (along the load direction, whose y component is ``dir_y``) exactly: the contact lies on the
+    pad.  False (``f`` untouched) without normal force."""
+    sz = -f[..., 2].sum()
+    st = f[..., 1].sum() * dir_y          # = Σ f·direction
+    if sz > 0:
+        f[..., 2] *= P / sz
+        if q > 0 and st > 0:
+            f[..., :2] *= min(q, mu * P) / st
+        return True
+    return False
 
 
 class TactileSensor:
@@ -290,6 +321,9 @@ class TactileSensor:
         self._default_pad = pad == GelPad()
         self.reference = marker_grid(pad.rows, pad.cols, pad.pitch)
         self.reference.flags.writeable = False
+        # the contact grid and its pitch, validated once (the per-frame path skips the checks)
+        self._geom = _default_geometry() if self._default_pad else _grid_geometry(self.reference)
+        self._half = (pad.cols * pad.pitch / 2.0, pad.rows * pad.pitch / 2.0)
         self._K = np.ascontiguousarray(force_map.stiffness)
         self._K32 = self._K.astype(np.float32)
         self._C32 = np.ascontiguousarray(force_map.compliance, dtype=np.float32)
@@ -307,11 +341,24 @@ class TactileSensor:
         self._first = self.block if frames is None else _checks.integer("frames", frames, 1)
         self._bank_n = self._bank_kn = None
         self._pos = 0
+        self._drawn = 0
 
     def _next_noise(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(n, K n)`` of the next frame, flat (3M,), from the pre-drawn bank (m, N)."""
+        """``(n, K n)`` of the next frame, flat (3M,), from the pre-drawn bank (m, N).
+
+        Frame ``k`` after :meth:`reset` always gets row ``k`` of the generator's normal stream,
+        whatever the bank sizes: the first ``frames`` rows are drawn in growing banks (``block``,
+        then doubling, at least 8 rows so the float32 product stays a matrix product), so an episode
+        that stops early does not pay for the noise of the frames it never reaches."""
         if self._bank_n is None or self._pos >= len(self._bank_n):
-            size = self._first if self._bank_n is None else self.block
+            if self._drawn < self._first:
+                left = self._first - self._drawn
+                size = min(left, self.block if self._bank_n is None else max(self.block, 2 * len(self._bank_n)))
+                if left - size < 8:
+                    size = left
+            else:
+                size = self.block
+            self._drawn += size
             n = self._gen.standard_normal((size, len(self._sigma))) * self._sigma
             # K symmetric: (K n_k)^T = n_k^T K, one batched float32 product for the whole block
             self._bank_kn = (n.astype(np.float32) @ self._K32).astype(np.float64)
@@ -338,17 +385,27 @@ class TactileSensor:
         grid = None if self._default_pad else self.reference
         res = analytic_contact(geo.pop("shape"), P, q, obj.mu, grid=grid, direction=direction,
                                n_sub=self.n_sub, **geo)
-        # the contact lies on the pad: rescale the quadrature's sums to the world's P and Q exactly
-        f = res.forces
-        sz = -f[..., 2].sum()
-        st = f[..., 1].sum() * direction[1]           # = Σ f·direction
-        if sz > 0:
-            f = f.copy()
-            f[..., 2] *= P / sz
-            if q > 0 and st > 0:
-                f[..., :2] *= min(q, obj.mu * P) / st
+        f = res.forces.copy()
+        if _rescale(f, P, q, obj.mu, direction[1]):
             res = dataclasses.replace(res, forces=f)
         return res
+
+    def _contact_forces(self, obj: GraspObject, P: float, Q: float, offset: float, grasp_offset: float,
+                        slipping: bool):
+        """The per-frame path of :meth:`contact` on validated inputs: ``(forces, stick_ratio,
+        macro_slip, center)`` of the same contact (the same numbers, without the marker maps of a
+        :class:`ContactResult`), or None below ``min_contact_force``."""
+        if P <= self.min_contact_force:
+            return None
+        mu = obj.mu
+        shape, center, R, L, hx, hy, w = _geometry(obj, P, offset, grasp_offset, *self._half, self.patch)
+        q = mu * P if slipping else min(abs(Q), mu * P)
+        direction = (0.0, -1.0) if Q >= 0 else (0.0, 1.0)
+        model, macro, scal, _ = _contact_model(shape, P, q, mu, _E_star(obj.E, obj.nu), R, L, hx, hy, w)
+        g, dx, dy = self._geom
+        f = _contact_fields(model, g, dx, dy, center, direction, mu, macro, 0.0, self.n_sub, maps=False)[0]
+        _rescale(f, P, q, mu, direction[1])
+        return f, float(scal[0]), bool(macro), np.array(center, dtype=float)
 
     def sense(self, state: WorldState, obj: GraspObject, pad: int = LEFT, *, t: float | None = None,
               index: int | None = None, grasp_offset: float = 0.0, noise=None,
@@ -363,13 +420,15 @@ class TactileSensor:
             raise TypeError(f"state must be a sim.WorldState, got {type(state).__name__}")
         if pad not in (LEFT, RIGHT):
             raise ValueError(f"pad must be LEFT (0) or RIGHT (1), got {pad!r}")
-        P = float(state.normal_force[pad]) if state.contact[pad] else 0.0
-        Q = float(state.tangential_force[pad]) if state.contact[pad] else 0.0
-        res = self.contact(obj, P, Q, offset=float(state.contact_offset[pad]), grasp_offset=grasp_offset,
-                           slipping=bool(state.slipping[pad]))
-        return self.sense_contact(res, mu=obj.mu, t=state.t if t is None else t,
-                                  index=state.frame if index is None else index, noise=noise, P=P, Q=Q,
-                                  scalars=scalars)
+        if not isinstance(obj, GraspObject):
+            raise TypeError(f"obj must be a GraspObject, got {type(obj).__name__}")
+        touching = bool(state.contact[pad])
+        P = _checks.real("P", state.normal_force[pad]) if touching else 0.0
+        Q = _checks.real("Q", state.tangential_force[pad]) if touching else 0.0
+        c = self._contact_forces(obj, P, Q, _checks.real("offset", state.contact_offset[pad]),
+                                 _checks.real("grasp_offset", grasp_offset), bool(state.slipping[pad]))
+        return self._read(c, obj.mu, state.t if t is None else t, state.frame if index is None else index,
+                          noise, P, Q, scalars)
 
     def sense_contact(self, contact: ContactResult | None, *, mu: float | None = None, t: float = 0.0,
                       index: int = 0, noise=None, P: float | None = None, Q: float | None = None,
@@ -380,6 +439,16 @@ class TactileSensor:
         skips eqs. 8-11 (NaN; compute them batched later, as :func:`~gentlegrasp_min.sim.run_episode`
         does for frames no controller sees).
         """
+        if contact is None:
+            c = None
+        else:
+            c = (contact.forces, contact.stick_ratio, contact.macro_slip, contact.center)
+            mu = contact.mu if mu is None else mu
+        return self._read(c, mu, t, index, noise, P, Q, scalars)
+
+    def _read(self, c, mu, t, index, noise, P, Q, scalars: bool) -> TactileReading:
+        """Compliance, noise, reconstruction, mask and scalars of ``c = (forces, stick_ratio,
+        macro_slip, center)`` or None (idle)."""
         M3 = len(self._sigma)
         rows, cols = self.pad.rows, self.pad.cols
         if noise is None:
@@ -389,14 +458,12 @@ class TactileSensor:
             kn = self._K @ n
         u = n.copy()
         f_rec = kn.copy()
-        if contact is None:
+        if c is None:
             f_true = np.zeros((rows, cols, 3))
             stick_ratio, macro, center = 0.0, False, np.full(2, np.nan)
             mu = math.nan if mu is None else mu
         else:
-            f_true = contact.forces
-            stick_ratio, macro, center = contact.stick_ratio, contact.macro_slip, contact.center
-            mu = contact.mu if mu is None else mu
+            f_true, stick_ratio, macro, center = c
             ff = f_true.reshape(M3)
             nz = np.flatnonzero(ff)
             if len(nz):
@@ -418,7 +485,7 @@ class TactileSensor:
             index=int(index), time=float(t), positions=pos, displacements=u, forces=f_s,
             raw_forces=f_rec, true_forces=f_true, mask=mask, f_mer_n=float(fmn), f_mer_t=float(fmt), grasp_force=gf,
             load_force=lf, contact_factor=float(cf), stick_ratio=float(stick_ratio), macro_slip=bool(macro),
-            in_contact=contact is not None, P=math.nan if P is None else float(P),
+            in_contact=c is not None, P=math.nan if P is None else float(P),
             Q=math.nan if Q is None else float(Q), center=np.asarray(center, dtype=float),
             reference=self.reference)
 

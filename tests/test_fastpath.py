@@ -1,0 +1,128 @@
+"""The simulator's internal validation-free fast paths give the same numbers as the public functions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gentlegrasp_min.contact import analytic_contact, mer_forces
+from gentlegrasp_min.contact.analytic import (_contact_fields, _contact_model, _default_geometry,
+                                              effective_modulus)
+from gentlegrasp_min.contact.measures import _mer_forces_unchecked
+from gentlegrasp_min.markers import marker_grid
+from gentlegrasp_min.objects import get_object
+from gentlegrasp_min.sim import GraspWorld, TactileSensor
+
+
+def _random_contacts(seed, n=12):
+    gen = np.random.default_rng(seed)
+    for k in range(n):
+        shape = ("sphere", "cylinder", "block")[k % 3]
+        P = float(gen.uniform(0.05, 8.0))
+        mu = float(gen.uniform(0.2, 1.2))
+        Q = float(gen.uniform(0.0, 1.3)) * mu * P          # includes macro slip
+        center = tuple(gen.uniform(-3e-3, 3e-3, 2))
+        yield shape, P, Q, mu, center
+
+
+@pytest.mark.parametrize("n_sub", [3, 4, 8])
+def test_contact_fields_without_maps_equal_the_public_forces(n_sub):
+    g, dx, dy = _default_geometry()
+    E_star = effective_modulus()
+    for shape, P, Q, mu, center in _random_contacts(n_sub):
+        r = analytic_contact(shape, P, Q, mu, center=center, direction=(0.0, -1.0), n_sub=n_sub)
+        R = {"sphere": 0.02, "cylinder": 0.015}.get(shape)
+        L = 0.012 if shape == "cylinder" else None
+        hx = hy = 0.005 if shape == "block" else None
+        w = 0.0015 if shape == "block" else None
+        model, macro, scal, _ = _contact_model(shape, P, Q, mu, E_star, R, L, hx, hy, w)
+        f = _contact_fields(model, g, dx, dy, center, (0.0, -1.0), mu, macro, 0.0, n_sub, maps=False)
+        assert f[1] is None and f[4] is None
+        np.testing.assert_array_equal(f[0], r.forces)
+        assert (macro, float(scal[0])) == (r.macro_slip, r.stick_ratio)
+
+
+def test_broadcast_quadrature_at_orientation_zero_equals_the_full_evaluation():
+    """orientation 0 takes the broadcast sub-sample path; a vanishing rotation takes the 4-D one."""
+    for shape, P, Q, mu, center in _random_contacts(7):
+        a = analytic_contact(shape, P, Q, mu, center=center, direction=(0.3, -1.0))
+        b = analytic_contact(shape, P, Q, mu, center=center, direction=(0.3, -1.0), orientation=1e-300)
+        np.testing.assert_array_equal(a.forces, b.forces)
+        np.testing.assert_array_equal(a.pressure, b.pressure)
+        np.testing.assert_array_equal(a.stick, b.stick)
+
+
+def test_broadcast_quadrature_on_a_slightly_irregular_grid_falls_back():
+    g = marker_grid(20, 20, 1e-3)
+    g[3, :, 0] += 1e-12                       # within the regular-grid tolerance, not exactly equal
+    r = analytic_contact("sphere", 2.0, 0.3, 0.5, grid=g)
+    ref = analytic_contact("sphere", 2.0, 0.3, 0.5)
+    np.testing.assert_allclose(r.forces, ref.forces, rtol=1e-6, atol=1e-12)
+
+
+def test_mer_forces_unchecked_equals_mer_forces():
+    gen = np.random.default_rng(1)
+    ref = marker_grid(20, 20, 1e-3)
+    for _ in range(5):
+        pos = ref + gen.normal(0.0, 5e-5, ref.shape)
+        f = gen.normal(0.0, 0.05, ref.shape)
+        assert _mer_forces_unchecked(f, pos) == mer_forces(f, pos)
+        assert _mer_forces_unchecked(f[2:9, 4:12], pos[2:9, 4:12]) == mer_forces(f[2:9, 4:12], pos[2:9, 4:12])
+    fb, pb = gen.normal(0.0, 0.05, (4,) + ref.shape), ref + gen.normal(0.0, 5e-5, (4,) + ref.shape)
+    for a, b in zip(_mer_forces_unchecked(fb, pb), mer_forces(fb, pb)):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("oid", [1, 2, 3])
+def test_sensor_fast_contact_equals_the_public_contact(oid):
+    obj = get_object(oid)
+    s = TactileSensor()
+    world = GraspWorld(obj, preload=1.0)
+    world.set_arm_speed(1e-3)
+    for k in range(40):
+        st = world.step_frame(1.0 + 0.05 * k)
+        P, Q = float(st.normal_force[0]), float(st.tangential_force[0])
+        for slipping, off, goff in ((False, float(st.contact_offset[0]), 0.0), (True, 4e-3, -2e-3),
+                                    (False, -9e-3, 9e-3)):
+            c = s.contact(obj, P, Q, offset=off, grasp_offset=goff, slipping=slipping)
+            fast = s._contact_forces(obj, P, Q, off, goff, slipping)
+            if c is None:
+                assert fast is None
+                continue
+            np.testing.assert_array_equal(fast[0], c.forces)
+            assert (fast[1], fast[2]) == (c.stick_ratio, c.macro_slip)
+            np.testing.assert_array_equal(fast[3], c.center)
+
+
+def test_sense_equals_sense_contact_of_the_public_contact():
+    obj = get_object(2)
+    world = GraspWorld(obj, preload=1.0)
+    world.set_arm_speed(1e-3)
+    states = [world.step_frame(1.5) for _ in range(10)]
+    a, b = TactileSensor(seed=4), TactileSensor(seed=4)
+    for st in states:
+        ra = a.sense(st, obj)
+        c = b.contact(obj, float(st.normal_force[0]), float(st.tangential_force[0]),
+                      offset=float(st.contact_offset[0]), slipping=bool(st.slipping[0]))
+        rb = b.sense_contact(c, mu=obj.mu, t=st.t, index=st.frame,
+                             P=float(st.normal_force[0]), Q=float(st.tangential_force[0]))
+        for name in ("positions", "forces", "raw_forces", "true_forces", "mask"):
+            np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))
+        for name in ("f_mer_n", "f_mer_t", "grasp_force", "load_force", "stick_ratio"):
+            x, y = getattr(ra, name), getattr(rb, name)
+            assert x == y or (math.isnan(x) and math.isnan(y))
+
+
+@pytest.mark.parametrize("frames", [5, 40, 151])
+def test_noise_banks_of_any_size_give_the_same_stream(frames):
+    """Frame k gets row k of the normal stream whether it is drawn in one bank or in growing banks."""
+    a = TactileSensor(seed=0, block=frames)              # one bank of `frames` rows
+    b = TactileSensor(seed=0)                            # banks of 32, 64, ... up to `frames`
+    b.reset(0, frames=frames)
+    a.reset(0)
+    for _ in range(frames + 3):                          # and past the first bank
+        ra, rb = a.sense_contact(None), b.sense_contact(None)
+        np.testing.assert_array_equal(ra.displacements, rb.displacements)
+        np.testing.assert_allclose(ra.raw_forces, rb.raw_forces, rtol=0, atol=1e-9)
