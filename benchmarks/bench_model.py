@@ -12,8 +12,8 @@ and 2 torch threads:
   transposition) in ms per frame — budget <= 1 ms (the camera gives 33 ms);
 * batched ``predict`` in frames/s;
 * training throughput (Adam, batch 128) in samples/s for every Table I variant, and the implied time
-  per epoch and for 20 epochs on the paper-scale set (81,371 frames, 80 % train, 10 % of that for
-  validation).
+  per epoch and for 10 epochs (where early stopping ended the shipped model's training) on the
+  paper-scale set (81,371 frames, 80 % train, 10 % of that for validation).
 
 With ``--data`` it trains the Dual-CNN on the dataset as the CLI does (random split, early stopping,
 5-minute guard) and prints the test MSE, epochs and wall time — budget <= 5 min on 2 cores.
@@ -100,7 +100,7 @@ def main(argv=None) -> int:
         for name, cfg in VARIANTS.items():
             sps = bench_training(cfg, (coords, forces, target), threads)
             print(f"  train {name:<11} {sps:8.0f} samples/s -> {n_train / sps:6.1f} s/epoch on the paper-scale "
-                  f"set, {20 * n_train / sps / 60:5.1f} min for 20 epochs")
+                  f"set, {10 * n_train / sps / 60:5.1f} min for 10 epochs")
     torch.set_num_threads(prev)
 
     if args.data:
