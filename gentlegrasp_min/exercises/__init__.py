@@ -185,6 +185,19 @@ def check(exercise_id: str, obj: Any, *, quiet: bool = False) -> CheckReport:
     return report
 
 
+def as_number(value: Any, what: str) -> float:
+    """The student's answer as one float; ``AssertionError`` naming ``what`` for anything else."""
+    import numpy as np
+
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
+    if out.ndim != 0:
+        raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
+    return float(out)
+
+
 def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, atol: float = 0.0) -> None:
     """``AssertionError`` with a readable message unless ``actual`` ≈ ``expected`` (numpy allclose)."""
     import numpy as np
@@ -199,4 +212,4 @@ def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, a
 
 
 __all__ = ["Exercise", "CheckReport", "CheckResult", "check", "exercise", "get_exercise",
-           "all_exercises", "run_checks", "assert_close", "REPORT_ENV"]
+           "all_exercises", "run_checks", "assert_close", "as_number", "REPORT_ENV"]

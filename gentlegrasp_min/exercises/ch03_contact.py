@@ -6,17 +6,9 @@ import math
 
 import numpy as np
 
-from . import assert_close, exercise
+from . import as_number, assert_close, exercise
 
 
-def _number(value, what: str) -> float:
-    try:
-        out = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
-    if out.ndim != 0:
-        raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
-    return float(out)
 
 
 def _grid():
@@ -57,7 +49,7 @@ ex_cf = exercise("03.contact_factor", "Contact factor from the micro-element res
 
 @ex_cf.check("two markers dragged in opposite directions: sums of norms, not vector resultants")
 def _(f):
-    cf = _number(f(_opposite_shear_field(), _grid(), 0.5), "contact_factor(...)")
+    cf = as_number(f(_opposite_shear_field(), _grid(), 0.5), "contact_factor(...)")
     if math.isclose(cf, 1.0, abs_tol=1e-6):
         raise AssertionError("got cf = 1: the tangential forces cancelled. F_MER,t is the sum of the "
                              "per-marker norms |f_t^i| (eq. 10), not the norm of the summed vector")
@@ -70,7 +62,7 @@ def _(f):
 
     forces, pts = _bowl()
     want = contact_factor(forces, pts, 0.5)
-    got = _number(f(forces, pts, 0.5), "contact_factor(...)")
+    got = as_number(f(forces, pts, 0.5), "contact_factor(...)")
     flat = pts.copy()
     flat[..., 2] = 0.0
     if math.isclose(got, contact_factor(forces, flat, 0.5), rel_tol=1e-6):
@@ -85,7 +77,7 @@ def _(f):
 
     for mu, ratio in ((0.8, 0.25), (0.4, 0.7)):
         r = analytic_contact("sphere", 2.0, ratio * mu * 2.0, mu)
-        got = _number(f(r.forces, r.grid, mu), f"contact_factor(..., mu={mu})")
+        got = as_number(f(r.forces, r.grid, mu), f"contact_factor(..., mu={mu})")
         assert_close(got, 1 - ratio, f"contact factor of a Hertz-Mindlin contact with Q/(mu P) = {ratio}",
                      atol=5e-3)
 
@@ -99,7 +91,7 @@ _T = np.array([0.0, 10.0, 20.0, 60.0, 179.0, 180.0, 400.0])
 
 @ex_beta.check("the paper's defaults: about 1.295 at t = 0, 1.6 at t = t_bias, beta_max from t_m on")
 def _(f):
-    got = np.array([_number(f(t), f"safety_margin({t:g})") for t in _T])
+    got = np.array([as_number(f(t), f"safety_margin({t:g})") for t in _T])
     sig = 1 / (1 + np.exp(-0.1 * (_T - 20)))
     want = np.where(_T >= 180, 2.0, 1.2 + 0.8 * sig)
     if np.allclose(got, np.where(_T >= 180, 1.2, 2.0 - 0.8 * sig)):
@@ -114,7 +106,7 @@ def _(f):
 @ex_beta.check("the parameters are used: beta_max=3, beta_min=1, k=0.5, t_bias=10, t_m=50")
 def _(f):
     kw = dict(beta_max=3.0, beta_min=1.0, k=0.5, t_bias=10.0, t_m=50)
-    got = np.array([_number(f(t, **kw), f"safety_margin({t:g}, ...)") for t in _T])
+    got = np.array([as_number(f(t, **kw), f"safety_margin({t:g}, ...)") for t in _T])
     want = np.where(_T >= 50, 3.0, 1.0 + 2.0 / (1 + np.exp(-0.5 * (_T - 10))))
     assert_close(got, want, "safety_margin with custom parameters", rtol=1e-9)
 
@@ -139,7 +131,7 @@ ex_target = exercise("03.target_normal_force", "Target normal force for the next
 def _(f):
     cases = [((0.5, 0.3, 0.5, 1.6), 1.6), ((0.2, 0.3, 0.5, 2.0), 1.2), ((0.9, 0.0, 0.6, 1.2), 1.8)]
     for args, want in cases:
-        got = _number(f(*args), f"target_normal_force{args}")
+        got = as_number(f(*args), f"target_normal_force{args}")
         fmt, fm, mu, beta = args
         if math.isclose(got, beta / mu * min(fmt, fm)) and not math.isclose(want, beta / mu * min(fmt, fm)):
             raise AssertionError(f"target_normal_force{args} = {got:.4g}: use max(F_MER,t, F_m), not min — "

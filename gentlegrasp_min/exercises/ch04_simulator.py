@@ -8,17 +8,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from . import assert_close, exercise
+from . import as_number, assert_close, exercise
 
 
-def _number(value, what: str) -> float:
-    try:
-        out = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
-    if out.ndim != 0:
-        raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
-    return float(out)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -42,7 +34,7 @@ class _Counter:
 def _(f):
     for thr, lo, hi, rtol in ((1.2345, 0.5, 3.0, 0.01), (0.3, 0.1, 0.9, 0.002), (4.0, 1.0, 10.0, 0.005)):
         holds = _Counter(thr)
-        got = _number(f(holds, lo, hi, rtol=rtol), f"lowest_holding_force(holds, {lo}, {hi})")
+        got = as_number(f(holds, lo, hi, rtol=rtol), f"lowest_holding_force(holds, {lo}, {hi})")
         if got < lo or got > hi:
             raise AssertionError(f"the answer {got:.4g} N lies outside the bracket [{lo}, {hi}]")
         if not holds(got * (1 + rtol)) and got < thr:
@@ -72,7 +64,7 @@ def _(f):
         return run_constant_force(obj, float(force), load_time=2.0).success
 
     f_min = obj.minimum_grasp_force
-    got = _number(f(holds, 0.5 * f_min, 2.0 * f_min, rtol=0.01), "lowest_holding_force(...)")
+    got = as_number(f(holds, 0.5 * f_min, 2.0 * f_min, rtol=0.01), "lowest_holding_force(...)")
     assert_close(got, f_min, f"slip threshold of {obj.name} (F_min = {f_min:.3f} N)", rtol=0.03)
 
 
@@ -97,7 +89,7 @@ def _toy_episode():
 @ex_viol.check("a hand-made episode: 4 of 7 load frames are at or below |F_t| / mu (1 % tolerance)")
 def _(f):
     ep = _toy_episode()
-    got = _number(f(ep), "stability_violations(episode)")
+    got = as_number(f(ep), "stability_violations(episode)")
     if math.isclose(got, 4.0):
         raise AssertionError("got 4: return the fraction of load-phase frames, not the count")
     if math.isclose(got, 7 / 10):
@@ -118,7 +110,7 @@ def _(f):
                          grasp_force=np.array([0.5, 0.8, 1.0, 1.2]),
                          load_force=np.array([0.1, 0.2, 0.3, 0.45]))
     # F_min = 0.981 N would flag 2 frames; |F_t|/mu = 0.2, 0.4, 0.6, 0.9 flags none
-    got = _number(f(ep), "stability_violations(episode)")
+    got = as_number(f(ep), "stability_violations(episode)")
     assert_close(got, 0.0, "fraction at or below |F_t|/mu (F_min would give 0.5)", atol=1e-12)
 
 
@@ -131,5 +123,5 @@ def _(f):
     obj = get_object(3)
     for factor in (0.8, 1.3):
         ep = run_episode(obj, ConstantForce(factor * obj.minimum_grasp_force), record_frames=False)
-        got = _number(f(ep), "stability_violations(episode)")
+        got = as_number(f(ep), "stability_violations(episode)")
         assert_close(got, stability_violations(ep), f"violations of the {factor} F_min grasp", atol=1e-12)

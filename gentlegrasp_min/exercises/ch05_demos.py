@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import assert_close, exercise
+from . import as_number, assert_close, exercise
 
 
 def _trial(force, held, q, p):
@@ -28,14 +28,6 @@ def _trials():
     ]
 
 
-def _number(value, what):
-    try:
-        out = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
-    if out.ndim != 0:
-        raise AssertionError(f"{what} must be a single number, got shape {out.shape}")
-    return float(out)
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -45,21 +37,21 @@ ex_mu = exercise("05.estimate_mu", "Friction coefficient from the hold trials (s
 
 @ex_mu.check("Q/P at the lowest force that held, at the pad with the larger ratio")
 def _(f):
-    got = _number(f(_trials()), "estimate_mu(trials)")
+    got = as_number(f(_trials()), "estimate_mu(trials)")
     assert_close(got, 0.4998 / 1.02, "estimate_mu on the miniature bisection", rtol=1e-9)
 
 
 @ex_mu.check("the order of the trials does not matter")
 def _(f):
     trials = _trials()
-    got = _number(f(trials[::-1]), "estimate_mu(reversed trials)")
+    got = as_number(f(trials[::-1]), "estimate_mu(reversed trials)")
     assert_close(got, 0.4998 / 1.02, "estimate_mu on the trials in reverse order", rtol=1e-9)
 
 
 @ex_mu.check("slipping trials never count, even at a lower force")
 def _(f):
     trials = [_trial(2.0, True, [0.5, 0.5], [2.0, 2.0]), _trial(1.0, False, [0.5, 0.5], [1.0, 1.0])]
-    got = _number(f(trials), "estimate_mu with one holding trial")
+    got = as_number(f(trials), "estimate_mu with one holding trial")
     assert_close(got, 0.25, "estimate_mu([held at 2 N with Q = 0.5 N, slipped at 1 N])", rtol=1e-9)
 
 
