@@ -126,3 +126,17 @@ def test_noise_banks_of_any_size_give_the_same_stream(frames):
         ra, rb = a.sense_contact(None), b.sense_contact(None)
         np.testing.assert_array_equal(ra.displacements, rb.displacements)
         np.testing.assert_allclose(ra.raw_forces, rb.raw_forces, rtol=0, atol=1e-9)
+
+
+def test_one_blas_thread_context_restores_the_thread_count():
+    from gentlegrasp_min.sim.sensor import _ONE_BLAS_THREAD as one
+
+    with one:
+        if one._get is None:
+            pytest.skip("numpy's OpenBLAS not found: the context is a no-op")
+        before = one._saved
+        assert one._get() == 1
+        with one:                                          # nested: still one thread
+            assert one._get() == 1
+        assert one._get() == 1
+    assert one._get() == before and one._depth == 0

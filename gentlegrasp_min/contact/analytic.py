@@ -457,10 +457,10 @@ def _contact_fields(model: _Shape, g: np.ndarray, dx: float, dy: float, c_xy, d,
         # nodal forces: n_sub x n_sub midpoint sub-samples per cell
         off = _sub_offsets(n_sub)
         if orientation == 0.0 and (xb == xb[:1]).all() and (yb == yb[:, :1]).all():
-            # u = X, v = Y exactly (X*1 + Y*0 = X up to the sign of a zero, which p ignores)
-            xs = xb[:1, :, None, None] + off[None, None, None, :] * dx
-            ys = yb[:, :1, None, None] + off[None, None, :, None] * dy
-            us, vs = local(xs, ys)
+            # u = X, v = Y exactly (X*1 + Y*0 = X up to the sign of a zero, which the laws ignore:
+            # they only use u², v², |u|, |v|), kept separable: (1, cols, 1, n) and (rows, 1, n, 1)
+            us = (xb[:1, :, None, None] + off[None, None, None, :] * dx) - cx
+            vs = (yb[:, :1, None, None] + off[None, None, :, None] * dy) - cy
             ps = np.broadcast_to(model.p(us, vs), (i1 - i0, j1 - j0, n_sub, n_sub))
         else:
             xs = xb[:, :, None, None] + off[None, None, None, :] * dx

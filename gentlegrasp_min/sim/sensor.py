@@ -69,9 +69,13 @@ as the world's forces (up to quadrature, tested).  Without contact (``P`` below
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import functools
+import glob
 import math
+import os
+import threading
 from dataclasses import dataclass, field as dc_field
 from functools import cached_property
 
@@ -249,6 +253,69 @@ def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray)
     if i1 - i0 < 2 or j1 - j0 < 2:
         return _mer_forces_unchecked(forces, positions)
     return _mer_forces_unchecked(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
+
+
+class _OneBlasThread:
+    """Context: numpy's OpenBLAS at one thread while the sensor's products run (internal).
+
+    The sensor's products are small (a 1200 x 1200 float32 ``K`` times a bank of ~32-64 noise rows,
+    ``C`` times ~100-400 loaded DOFs): OpenBLAS splits them over every core and its threads then
+    busy-wait between frames, which doubled the CPU time of an episode on a 2-core machine (and the
+    2-thread reduction order changed the float32 rounding, ~1e-7 relative, with the core count).
+    One thread makes a frame's numbers the same on every machine and halves the CPU cost.
+
+    Process-wide and reference-counted under a lock: the first thread to enter sets one BLAS thread,
+    the last one to leave restores the previous count, so concurrent episodes (thread pools) all
+    run their products single-threaded.  A no-op when numpy's OpenBLAS cannot be found.
+    """
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._saved = None
+        self._get = self._set = None
+        self._loaded = False
+
+    def _load(self) -> None:
+        self._loaded = True
+        try:
+            base = os.path.dirname(os.path.dirname(np.__file__))
+            cands = []
+            for d in (os.path.join(base, "numpy.libs"), os.path.join(os.path.dirname(np.__file__), ".dylibs")):
+                cands += sorted(glob.glob(os.path.join(d, "*openblas*")))
+            for path in cands:
+                lib = ctypes.CDLL(path)
+                for prefix in ("scipy_openblas", "openblas"):
+                    for suffix in ("64_", ""):
+                        get = getattr(lib, f"{prefix}_get_num_threads{suffix}", None)
+                        set_ = getattr(lib, f"{prefix}_set_num_threads{suffix}", None)
+                        if get is not None and set_ is not None:
+                            get.restype, set_.argtypes = ctypes.c_int, [ctypes.c_int]
+                            self._get, self._set = get, set_
+                            return
+        except (OSError, AttributeError):  # pragma: no cover - another BLAS: leave it alone
+            self._get = self._set = None
+
+    def __enter__(self):
+        with self._lock:
+            if not self._loaded:
+                self._load()
+            if self._depth == 0 and self._set is not None:
+                self._saved = int(self._get())
+                if self._saved != 1:
+                    self._set(1)
+            self._depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0 and self._set is not None and self._saved not in (None, 1):
+                self._set(self._saved)
+        return False
+
+
+_ONE_BLAS_THREAD = _OneBlasThread()
 
 
 def _rescale(f: np.ndarray, P: float, q: float, mu: float, dir_y: float) -> bool:
@@ -451,24 +518,25 @@ class TactileSensor:
         macro_slip, center)`` or None (idle)."""
         M3 = len(self._sigma)
         rows, cols = self.pad.rows, self.pad.cols
-        if noise is None:
-            n, kn = self._next_noise()
-        else:
-            n = _checks.field("noise", noise, rows, cols).reshape(M3)
-            kn = self._K @ n
-        u = n.copy()
-        f_rec = kn.copy()
-        if c is None:
-            f_true = np.zeros((rows, cols, 3))
-            stick_ratio, macro, center = 0.0, False, np.full(2, np.nan)
-            mu = math.nan if mu is None else mu
-        else:
-            f_true, stick_ratio, macro, center = c
-            ff = f_true.reshape(M3)
-            nz = np.flatnonzero(ff)
-            if len(nz):
-                u += ff[nz].astype(np.float32) @ self._C32[nz]      # C f from the loaded DOFs (C = C^T)
-            f_rec += ff
+        with _ONE_BLAS_THREAD:
+            if noise is None:
+                n, kn = self._next_noise()
+            else:
+                n = _checks.field("noise", noise, rows, cols).reshape(M3)
+                kn = self._K @ n
+            u = n.copy()
+            f_rec = kn.copy()
+            if c is None:
+                f_true = np.zeros((rows, cols, 3))
+                stick_ratio, macro, center = 0.0, False, np.full(2, np.nan)
+                mu = math.nan if mu is None else mu
+            else:
+                f_true, stick_ratio, macro, center = c
+                ff = f_true.reshape(M3)
+                nz = np.flatnonzero(ff)
+                if len(nz):
+                    u += ff[nz].astype(np.float32) @ self._C32[nz]      # C f from the loaded DOFs (C = C^T)
+                f_rec += ff
         u = u.reshape(rows, cols, 3)
         f_rec = f_rec.reshape(rows, cols, 3)
         pos = self.reference + u
