@@ -334,10 +334,17 @@ class DemoController(Controller):
         self.last_target = math.nan
         self.last_gain = math.nan
         self.last_guard = ""
+        self._betas: dict = {}         # beta(frame index) of this episode, computed once per frame
 
     def beta(self, t) -> float:
         """The safety margin eq. 13 at ``t`` frames."""
         return safety_margin(t, **self.margin_params, variant=self.margin)
+
+    def _beta_at(self, k: int) -> float:
+        b = self._betas.get(k)
+        if b is None:
+            b = self._betas[k] = self.beta(k)
+        return b
 
     def __call__(self, obs: Observation) -> float:
         if self._mu is None:
@@ -345,8 +352,10 @@ class DemoController(Controller):
         fmn, fmt = obs.mer()
         if obs.command is not None:
             self._fg = real("obs.command", obs.command)
-        beta = self.beta(obs.frame_index)
-        target = target_normal_force(fmt, self._fm, self._mu, beta)
+        beta = self._beta_at(obs.frame_index)
+        # eq. 12, target_normal_force() without re-validating: fmt >= 0 (obs.mer()), F_m >= 0, mu and
+        # beta > 0 (validated at reset and construction); the same float operations
+        target = beta / self._mu * max(fmt, self._fm)
         self._fm = max(self._fm, fmt)
         self.last_target = target
         fg_k = self._fg
@@ -370,7 +379,8 @@ class DemoController(Controller):
             elif "clip" in on and not self.gain_min <= gain <= self.gain_max:  # guard 4
                 gain, guard = min(max(gain, self.gain_min), self.gain_max), "clip"
             if guard == "printed":                                 # no guard fired: eq. 15
-                new = next_grasp_force(fg_k, self._fg_prev, target, fmn, self._fmn_prev)
+                # next_grasp_force() on these already validated floats (d != 0 here unless d == 0)
+                new = fg_k if d == 0 else fg_k + (fg_k - self._fg_prev) * (target - fmn) / d
             else:
                 new = fg_k + gain * (target - fmn)
         if "finite" in on and not math.isfinite(new):              # guard 7

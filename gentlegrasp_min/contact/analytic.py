@@ -217,7 +217,7 @@ class _Shape:
 
 
 def _sqrt_cap(x):
-    return np.sqrt(np.clip(x, 0.0, None))
+    return np.sqrt(np.maximum(x, 0.0))      # = np.clip(x, 0, None), without clip's Python overhead
 
 
 class _Sphere(_Shape):
@@ -266,7 +266,7 @@ class _Cylinder(_Shape):
 
 def _smooth_edge(s, h, w):
     """1 for |s| <= h - w, a C1 smoothstep fall ``1 - 3τ² + 2τ³`` to 0 at |s| = h (integral: 2h - w)."""
-    t = np.clip((np.abs(s) - (h - w)) * (1.0 / w), 0.0, 1.0)
+    t = np.minimum(np.maximum((np.abs(s) - (h - w)) * (1.0 / w), 0.0), 1.0)   # = np.clip(., 0, 1)
     return 1.0 - t * t * (3.0 - 2.0 * t)
 
 
@@ -394,6 +394,23 @@ def _contact_model(shape: str, P: float, Q: float, mu: float, E_star: float, R, 
 
 
 _OFFSETS: dict = {}
+_SEPARABLE: dict = {}
+
+
+def _separable(g: np.ndarray) -> bool:
+    """True when the grid's x is the same down every column and its y along every row (cached for
+    read-only grids that own their data, such as the default one)."""
+    frozen = g.base is None and not g.flags.writeable
+    if frozen:
+        hit = _SEPARABLE.get(id(g))
+        if hit is not None and hit[0] is g:
+            return hit[1]
+    ok = bool((g[..., 0] == g[:1, :, 0]).all() and (g[..., 1] == g[:, :1, 1]).all())
+    if frozen:
+        if len(_SEPARABLE) > 64:
+            _SEPARABLE.clear()
+        _SEPARABLE[id(g)] = (g, ok)
+    return ok
 
 
 def _sub_offsets(n_sub: int) -> np.ndarray:
@@ -456,7 +473,7 @@ def _contact_fields(model: _Shape, g: np.ndarray, dx: float, dy: float, c_xy, d,
                 stick[box] = model.in_stick(um, vm) & contact[box]
         # nodal forces: n_sub x n_sub midpoint sub-samples per cell
         off = _sub_offsets(n_sub)
-        if orientation == 0.0 and (xb == xb[:1]).all() and (yb == yb[:, :1]).all():
+        if orientation == 0.0 and _separable(g):
             # u = X, v = Y exactly (X*1 + Y*0 = X up to the sign of a zero, which the laws ignore:
             # they only use u², v², |u|, |v|), kept separable: (1, cols, 1, n) and (rows, 1, n, 1)
             us = (xb[:1, :, None, None] + off[None, None, None, :] * dx) - cx
