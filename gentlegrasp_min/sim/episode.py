@@ -51,7 +51,7 @@ from ..grasp import SAFETY_FACTOR
 from ..markers import Frame
 from ..objects import GraspObject, get_object
 from .protocol import LoadLiftProtocol
-from .sensor import DEFAULT_NOISE_SIGMA, TactileSensor
+from .sensor import _ONE_BLAS_THREAD, DEFAULT_NOISE_SIGMA, TactileSensor
 from .world import FRAME_RATE, LEFT, GraspWorld
 
 __all__ = ["Episode", "run_episode", "EpisodeError", "lowest_holding_force", "stability_violations"]
@@ -471,73 +471,74 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     stop_reason = "completed"
     k = 0
     body, pad_bodies = world.body, world.pads
-    while True:
-        in_load = phase == "load"
-        rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset,
-                          scalars=in_load and observe_mer)
-        # row k
-        scal["t"][k] = state.t
-        scal["grasp_force"][k] = state.grasp_force
-        scal["load_force"][k] = state.load_force
-        scal["normal_force"][k] = state.normal_force[LEFT]
-        scal["tangential_force"][k] = state.tangential_force[LEFT]
-        scal["height"][k] = state.height
-        scal["arm_height"][k] = state.arm_height
-        scal["stick_ratio"][k] = rd.stick_ratio
-        slip[k] = state.macro_slip
-        phase_arr[k] = "lift" if phase == "done" else phase
-        p = body.position
-        pose[k] = (p.x, p.y, body.angle)
-        pads[k] = [tuple(pb.position) for pb in pad_bodies]
-        positions[k] = rd.positions
-        forces[k] = rd.forces
-        if raw is not None:
-            raw[k] = rd.raw_forces
-        if in_load:
-            if observe_mer:
-                scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
-                scal["contact_factor"][k] = rd.contact_factor
-                gf, lf = rd.grasp_force, rd.load_force
+    with _ONE_BLAS_THREAD:  # the sensor's small float32 products on one BLAS thread (sensor.py)
+        while True:
+            in_load = phase == "load"
+            rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset,
+                              scalars=in_load and observe_mer)
+            # row k
+            scal["t"][k] = state.t
+            scal["grasp_force"][k] = state.grasp_force
+            scal["load_force"][k] = state.load_force
+            scal["normal_force"][k] = state.normal_force[LEFT]
+            scal["tangential_force"][k] = state.tangential_force[LEFT]
+            scal["height"][k] = state.height
+            scal["arm_height"][k] = state.arm_height
+            scal["stick_ratio"][k] = rd.stick_ratio
+            slip[k] = state.macro_slip
+            phase_arr[k] = "lift" if phase == "done" else phase
+            p = body.position
+            pose[k] = (p.x, p.y, body.angle)
+            pads[k] = [tuple(pb.position) for pb in pad_bodies]
+            positions[k] = rd.positions
+            forces[k] = rd.forces
+            if raw is not None:
+                raw[k] = rd.raw_forces
+            if in_load:
+                if observe_mer:
+                    scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
+                    scal["contact_factor"][k] = rd.contact_factor
+                    gf, lf = rd.grasp_force, rd.load_force
+                else:
+                    need_batch[k] = True
+                    fs = rd.forces
+                    gf = -float(fs[..., 2].sum())
+                    lf = math.hypot(float(fs[..., 0].sum()), float(fs[..., 1].sum()))
+                scal["measured_grasp_force"][k], scal["measured_load_force"][k] = gf, lf
+                obs = Observation(frame_index=k, time=state.t, forces=rd.forces, positions=rd.positions,
+                                  frame=rd, f_mer_n=rd.f_mer_n if observe_mer else None,
+                                  f_mer_t=rd.f_mer_t if observe_mer else None, grasp_force=gf,
+                                  load_force=lf, contact_factor=None, command=last)
+                try:
+                    value = controller(obs)
+                except Exception as exc:  # noqa: BLE001 - any controller failure ends the episode
+                    reason = f"controller raised {type(exc).__name__}: {exc} at frame {k}"
+                    if strict:
+                        raise EpisodeError(reason) from exc
+                    value, reason = None, reason
+                else:
+                    value, reason = _controller_failure(value, k)
+                if value is None:
+                    if strict:
+                        raise EpisodeError(reason)
+                    stop_reason = reason
+                    scal["command"][k] = last
+                    k += 1
+                    break
+                last = value
             else:
                 need_batch[k] = True
-                fs = rd.forces
-                gf = -float(fs[..., 2].sum())
-                lf = math.hypot(float(fs[..., 0].sum()), float(fs[..., 1].sum()))
-            scal["measured_grasp_force"][k], scal["measured_load_force"][k] = gf, lf
-            obs = Observation(frame_index=k, time=state.t, forces=rd.forces, positions=rd.positions,
-                              frame=rd, f_mer_n=rd.f_mer_n if observe_mer else None,
-                              f_mer_t=rd.f_mer_t if observe_mer else None, grasp_force=gf,
-                              load_force=lf, contact_factor=None, command=last)
-            try:
-                value = controller(obs)
-            except Exception as exc:  # noqa: BLE001 - any controller failure ends the episode
-                reason = f"controller raised {type(exc).__name__}: {exc} at frame {k}"
-                if strict:
-                    raise EpisodeError(reason) from exc
-                value, reason = None, reason
-            else:
-                value, reason = _controller_failure(value, k)
-            if value is None:
-                if strict:
-                    raise EpisodeError(reason)
-                stop_reason = reason
-                scal["command"][k] = last
-                k += 1
+            scal["command"][k] = last
+            k += 1
+            if phase == "done":
                 break
-            last = value
-        else:
-            need_batch[k] = True
-        scal["command"][k] = last
-        k += 1
-        if phase == "done":
-            break
-        if stop_on_drop and state.dropped:
-            stop_reason = f"dropped at frame {k - 1}"
-            break
-        world.phase = phase
-        world.set_arm_speed(protocol.arm_speed)
-        state = world.step_frame(last)
-        phase = protocol.update(state.load_force)
+            if stop_on_drop and state.dropped:
+                stop_reason = f"dropped at frame {k - 1}"
+                break
+            world.phase = phase
+            world.set_arm_speed(protocol.arm_speed)
+            state = world.step_frame(last)
+            phase = protocol.update(state.load_force)
     world.phase = "done"
     n = k
     # eqs. 8-11 of the rows no controller saw, batched (the mer of many frames at once is cheaper)
