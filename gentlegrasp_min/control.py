@@ -71,6 +71,7 @@ notebook 03 can show each failure mode on the toy plant of :func:`simulate_toy_l
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
@@ -131,6 +132,13 @@ def safety_margin(t, beta_max=2.0, beta_min=1.2, k=0.1, t_bias=20.0, t_m=180, *,
     else:
         beta = np.where(tt >= t_m, beta_min, beta_max - (beta_max - beta_min) * sig)
     return float(beta) if beta.ndim == 0 else beta
+
+
+@functools.lru_cache(maxsize=4096)
+def _beta_cached(k: int, params: tuple, variant: str) -> float:
+    """``safety_margin(k, **dict(params), variant=variant)`` for a frame index, memoised (a pure
+    function of its arguments: every demonstration episode asks for the same frames)."""
+    return safety_margin(k, **dict(params), variant=variant)
 
 
 def safety_margin_decreasing(t, beta_max=2.0, beta_min=1.2, k=0.1, t_bias=20.0, t_m=180):
@@ -343,7 +351,11 @@ class DemoController(Controller):
     def _beta_at(self, k: int) -> float:
         b = self._betas.get(k)
         if b is None:
-            b = self._betas[k] = self.beta(k)
+            if type(self).beta is DemoController.beta:      # not overridden: the memoised eq. 13
+                b = _beta_cached(int(k), tuple(self.margin_params.items()), self.margin)
+            else:
+                b = self.beta(k)
+            self._betas[k] = b
         return b
 
     def __call__(self, obs: Observation) -> float:

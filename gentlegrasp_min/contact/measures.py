@@ -91,11 +91,15 @@ def _grid_tangent(p: np.ndarray, axis: int) -> np.ndarray:
     """``np.gradient(p, axis=axis)`` with unit spacing (central inside, one-sided at the borders),
     written out: the per-frame hot path of the simulator calls it twice per frame."""
     t = np.empty_like(p)
-    a = np.moveaxis(p, axis, 0)
-    b = np.moveaxis(t, axis, 0)
-    b[1:-1] = 0.5 * (a[2:] - a[:-2])
-    b[0] = a[1] - a[0]
-    b[-1] = a[-1] - a[-2]
+    tail = (slice(None),) * (-axis - 1) if axis < 0 else (slice(None),) * (p.ndim - axis - 1)
+    head = (Ellipsis,) if axis < 0 else (slice(None),) * axis
+
+    def at(i):  # index i (int or slice) along ``axis``
+        return head + (i,) + tail
+
+    t[at(slice(1, -1))] = 0.5 * (p[at(slice(2, None))] - p[at(slice(None, -2))])
+    t[at(0)] = p[at(1)] - p[at(0)]
+    t[at(-1)] = p[at(-1)] - p[at(-2)]
     return t
 
 
