@@ -23,11 +23,20 @@ This is the same chain as :func:`gentlegrasp_min.contact.tactile_path`, computed
 to it on the same noise, to rounding):
 
 * linearity: ``K (C f + n) = f + K n`` (``K C = I``), so the reconstructed force is the analytic
-  traction plus ``K n``; the noise of a block of frames (an episode's worth in ``run_episode``) is
-  drawn at once from one seeded generator and multiplied by ``K`` in one batched float32 matmul
-  (about 0.035 ms per frame, against 0.07-0.15 ms for the product restricted to the contact rows of
-  each frame and 0.2 ms for a per-frame matvec; rounding ~1e-9 N, six orders under the ~1e-3 N noise
-  force); the same seed and the same sequence of calls give bit-identical frames;
+  traction plus ``K n``; the noise of a block of frames is drawn from one seeded generator and
+  multiplied by ``K`` in one batched float32 matmul (about 0.035 ms per frame, against 0.07-0.15 ms
+  for the product restricted to the contact rows of each frame and 0.2 ms for a per-frame matvec;
+  rounding ~1e-9 N, six orders under the ~1e-3 N noise force).  In ``run_episode`` the blocks grow
+  (32, 64, ... frames up to the episode's maximum length), so an episode that stops early does not
+  pay for noise it never uses; frame ``k`` always gets row ``k`` of the generator's stream, so the
+  same seed and the same sequence of calls give bit-identical frames;
+* these float32 products run on **one BLAS thread** (``_OneBlasThread``, restored afterwards): split
+  over the cores they saved no CPU, their threads busy-waited between frames (twice the CPU time
+  of an episode on 2 cores) and the split changed the rounding with the machine's core count;
+* the per-frame path (:meth:`TactileSensor.sense`) computes the contact without re-validating what
+  it validated once (grid, object constants) and without the marker maps of a
+  :class:`~gentlegrasp_min.contact.ContactResult` it does not need: the same numbers as
+  :meth:`TactileSensor.contact` (tested bit-equal, ``tests/test_fastpath.py``);
 * ``C f`` is only needed for the marker positions and ``f`` is non-zero only on the contact markers
   (and only along z and the load direction), so ``u`` is summed from those compliance rows only,
   in float32 (rounding ~1e-10 m, four orders under the 3 µm noise);
