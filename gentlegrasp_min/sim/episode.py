@@ -467,6 +467,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
 
     phase = protocol.reset()
     state = world.state
+    state_load = state.load_force          # WorldState.load_force is an np.mean: once per state
     last = preload
     stop_reason = "completed"
     k = 0
@@ -479,7 +480,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
             # row k
             scal["t"][k] = state.t
             scal["grasp_force"][k] = state.grasp_force
-            scal["load_force"][k] = state.load_force
+            scal["load_force"][k] = state_load
             scal["normal_force"][k] = state.normal_force[LEFT]
             scal["tangential_force"][k] = state.tangential_force[LEFT]
             scal["height"][k] = state.height
@@ -538,7 +539,8 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
             world.phase = phase
             world.set_arm_speed(protocol.arm_speed)
             state = world.step_frame(last)
-            phase = protocol.update(state.load_force)
+            state_load = state.load_force
+            phase = protocol.update(state_load)
     world.phase = "done"
     n = k
     # eqs. 8-11 of the rows no controller saw, batched (the mer of many frames at once is cheaper)
