@@ -518,6 +518,7 @@ def _demo_episode_task(object_id: int, grasp: int, episode: int, seed: int, mu_m
         ctrl = _MeasuredMuController(copy.deepcopy(controller), mu_measured, scalars=True)
         kwargs = dict(params.get("episode_kwargs") or {})
         kwargs.setdefault("steady_tol", 0.0)  # a fixed-length load phase, as in the paper's demos
+        kwargs.setdefault("sense_lift", False)  # only load-phase frames are kept: skip the lift's sensor
         kwargs.setdefault("grasp_height", grasp_height)
         if "sensor" not in kwargs:  # one sensor per thread: run_episode's shared default is stateful
             kwargs["sensor"] = _thread_sensor(kwargs.pop("noise_sigma", None))

@@ -140,3 +140,34 @@ def test_one_blas_thread_context_restores_the_thread_count():
             assert one._get() == 1
         assert one._get() == 1
     assert one._get() == before and one._depth == 0
+
+
+def test_sense_lift_false_keeps_the_load_rows_bit_for_bit():
+    from gentlegrasp_min.control import DemoController
+    from gentlegrasp_min.sim import run_episode
+
+    a = run_episode(2, DemoController(), seed=5, max_load_time=1.0, steady_tol=0.0)
+    b = run_episode(2, DemoController(), seed=5, max_load_time=1.0, steady_tol=0.0, sense_lift=False)
+    load, lift = a.phase == "load", a.phase == "lift"
+    assert load.any() and lift.any() and (a.success, a.stop_reason) == (b.success, b.stop_reason)
+    for name in ("command", "grasp_force", "height", "load_force", "f_mer_n", "f_mer_t",
+                 "measured_grasp_force", "contact_factor", "stick_ratio", "coords", "forces"):
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_array_equal(x[load], y[load], err_msg=name)
+    for name in ("command", "grasp_force", "height", "arm_height", "object_pose"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert np.isnan(b.coords[lift]).all() and np.isnan(b.f_mer_n[lift]).all()
+    assert np.isfinite(a.coords[lift]).all() and np.isfinite(a.f_mer_n[lift]).all()
+    with pytest.raises(TypeError, match="sense_lift"):
+        run_episode(2, DemoController(), sense_lift="no")
+
+
+def test_demonstrations_are_the_same_without_the_lift_sensor():
+    from gentlegrasp_min.demos import generate_demos
+
+    kw = dict(seed=1, progress=False, mu={3: 0.5}, load_time=(1.0, 1.2))
+    a = generate_demos([3], 2, episode_kwargs={"sense_lift": True}, **kw)
+    b = generate_demos([3], 2, **kw)                       # the default skips the lift's sensor
+    assert len(a) == len(b) > 0
+    for name in ("coords", "forces", "target", "f_mer_n", "f_mer_t"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

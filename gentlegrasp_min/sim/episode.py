@@ -389,7 +389,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                 noise_sigma=None, record_frames: bool = True, sensor: TactileSensor | None = None,
                 max_load_time: float = 4.0, lift_time: float = 1.0, strict: bool = False,
                 stop_on_drop: bool = True, record_raw: bool = False, success_height: float = 5e-3,
-                observe_mer: bool = True,
+                observe_mer: bool = True, sense_lift: bool = True,
                 steady_tol: float = 0.02, **world_kwargs) -> Episode:
     """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames (module docstring).
 
@@ -419,6 +419,11 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         them None — a controller that calls ``obs.mer()`` (as :class:`~gentlegrasp_min.control.
         DemoController` does) computes them from the fields itself, so the episode is identical and
         ~0.35 ms per frame cheaper; the recorded values are then computed batched at the end.
+    sense_lift : run the sensor on the lift-phase rows (default).  ``False`` skips it: those rows'
+        ``coords``/``forces``/``raw_forces`` are NaN and their ``f_mer_n``, ``f_mer_t``,
+        ``contact_factor``, measured forces and ``stick_ratio`` NaN (the world's columns are
+        unchanged, and so are the load-phase rows, bit for bit: the lift rows come last).  For callers
+        that keep load-phase frames only, such as the demonstrations (about 0.45 ms per lift row).
     world_kwargs : passed to :class:`~gentlegrasp_min.sim.GraspWorld` (``gripper_lag``,
         ``command_delay``, ``arm_stiffness``, ``grasp_height``, ...).
 
@@ -442,6 +447,9 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     elif noise_sigma is not None:
         raise ValueError("noise_sigma: give the noise to the TactileSensor, not both sensor and noise_sigma")
     success_height = _checks.positive("success_height", success_height)
+    if not isinstance(sense_lift, (bool, np.bool_)):
+        raise TypeError(f"sense_lift must be True or False, got {type(sense_lift).__name__}")
+    sense_lift = bool(sense_lift)
     gen = _checks.rng(seed)
     world_gen, noise_gen = gen.spawn(2)
 
@@ -475,8 +483,10 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     with _ONE_BLAS_THREAD:  # the sensor's small float32 products on one BLAS thread (sensor.py)
         while True:
             in_load = phase == "load"
-            rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset,
-                              scalars=in_load and observe_mer)
+            sensed = in_load or sense_lift
+            if sensed:
+                rd = sensor.sense(state, obj, LEFT, t=state.t, index=k, grasp_offset=grasp_offset,
+                                  scalars=in_load and observe_mer)
             # row k
             scal["t"][k] = state.t
             scal["grasp_force"][k] = state.grasp_force
@@ -485,16 +495,22 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
             scal["tangential_force"][k] = state.tangential_force[LEFT]
             scal["height"][k] = state.height
             scal["arm_height"][k] = state.arm_height
-            scal["stick_ratio"][k] = rd.stick_ratio
+            if sensed:
+                scal["stick_ratio"][k] = rd.stick_ratio
             slip[k] = state.macro_slip
             phase_arr[k] = "lift" if phase == "done" else phase
             p = body.position
             pose[k] = (p.x, p.y, body.angle)
             pads[k] = [tuple(pb.position) for pb in pad_bodies]
-            positions[k] = rd.positions
-            forces[k] = rd.forces
-            if raw is not None:
-                raw[k] = rd.raw_forces
+            if sensed:
+                positions[k] = rd.positions
+                forces[k] = rd.forces
+                if raw is not None:
+                    raw[k] = rd.raw_forces
+            else:                              # sense_lift=False: no tactile frame for this row
+                positions[k] = forces[k] = np.nan
+                if raw is not None:
+                    raw[k] = np.nan
             if in_load:
                 if observe_mer:
                     scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
@@ -528,7 +544,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                     break
                 last = value
             else:
-                need_batch[k] = True
+                need_batch[k] = sensed
             scal["command"][k] = last
             k += 1
             if phase == "done":
@@ -582,7 +598,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                     pad_radius=world.pad_radius, noise_sigma=sensor.noise_sigma, n_sub=sensor.n_sub,
                     contact_threshold=sensor.contact_threshold, max_load_time=max_load_time,
                     lift_time=lift_time, steady_tol=steady_tol, success_height=success_height,
-                    controller=repr(controller), world_kwargs=dict(world_kwargs)),
+                    controller=repr(controller), world_kwargs=dict(world_kwargs), sense_lift=sense_lift),
     )
 
 
