@@ -478,7 +478,10 @@ def _contact_fields(model: _Shape, g: np.ndarray, dx: float, dy: float, c_xy, d,
             # they only use u², v², |u|, |v|), kept separable: (1, cols, 1, n) and (rows, 1, n, 1)
             us = (xb[:1, :, None, None] + off[None, None, None, :] * dx) - cx
             vs = (yb[:, :1, None, None] + off[None, None, :, None] * dy) - cy
-            ps = np.broadcast_to(model.p(us, vs), (i1 - i0, j1 - j0, n_sub, n_sub))
+            ps = model.p(us, vs)              # (rows, cols, n, n) already for every law
+            full = (i1 - i0, j1 - j0, n_sub, n_sub)
+            if ps.shape != full:
+                ps = np.broadcast_to(ps, full)
         else:
             xs = xb[:, :, None, None] + off[None, None, None, :] * dx
             ys = yb[:, :, None, None] + off[None, None, :, None] * dy
