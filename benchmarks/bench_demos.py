@@ -7,7 +7,14 @@
 The paper's set: 81,371 frames from 100 grasps of each *training* object (objects 1-7; the issue's
 "14 objects x 100 grasps" is loose).  Budget: <= 60 s on 2 cores, including the friction measurement
 of the 7 objects (5 s holds, as in the paper).  Also prints one episode's time in process and the
-friction measurement's share.
+friction measurement's share, and a projection of the paper-scale set from a reduced run (CPU per
+kept frame without the friction measurement, which does not grow with the number of grasps).
+
+Measured on the shared 2-core course machine (December 2026, ``--grasps 20``, CPU times): before the
+per-frame work 3.06 ms per kept frame (projected paper-scale set ~128 s on 2 idle cores); after it
+1.27 ms per kept frame (projected ~54 s, within the 60 s budget).  The full default run (objects
+1-7 x 100 grasps, 65,685 kept frames with the package's settings, 2 workers, load average 1.6):
+45.9 s wall, 89.5 s CPU including the friction measurement (1.29 ms per kept frame without it).
 """
 
 from __future__ import annotations
@@ -38,9 +45,9 @@ def main(argv=None) -> None:
 
     print(f"cores available: {os.cpu_count()}, workers: {args.workers}")
     objs = objects_in(args.objects)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     mu = {o.id: measure_friction(o) for o in objs}
-    t_mu = time.perf_counter() - t0
+    t_mu, c_mu = time.perf_counter() - t0, _cpu() - c0
     print(f"friction measurement, {len(objs)} objects, 5 s holds, in process: {t_mu:.1f} s "
           f"({t_mu / len(objs):.2f} s per object)")
     generate_demos([objs[0].id], 1, mu={objs[0].id: mu[objs[0].id]}, progress=False)  # warm-up
@@ -62,6 +69,11 @@ def main(argv=None) -> None:
           f"with {args.workers} workers (incl. friction measurement) -> {len(ds) / elapsed:.0f} frames/s"
           f"{verdict}")
     print(f"at this rate the paper's 81,371 frames would take {81371 / (len(ds) / elapsed):.0f} s")
+    per_frame = max(cpu - c_mu, 0.0) / len(ds)   # the set's CPU without its friction measurement
+    proj = (c_mu + 81371 * per_frame) / args.workers
+    print(f"CPU per kept frame without the friction measurement ({c_mu:.1f} s CPU): {per_frame * 1e3:.2f} ms; "
+          f"projected paper-scale set (81,371 frames + friction) on {args.workers} otherwise idle cores: "
+          f"{proj:.0f} s")
     print(f"CPU time {cpu:.1f} s ({cpu / ds.n_episodes * 1e3:.0f} ms per episode, "
           f"{cpu / len(ds) * 1e3:.2f} ms per kept frame): on {args.workers} otherwise idle cores about "
           f"{cpu / args.workers:.0f} s; load average before the run {load0:.1f} (other processes share "
