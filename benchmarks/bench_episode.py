@@ -20,8 +20,8 @@ Printed:
 
 Measured on the shared 2-core course machine (December 2026, CPU times, means over objects 1-7,
 151-row episodes): before the per-frame work 2.3-2.4 ms per frame (0.34-0.36 s per episode);
-after it 1.08-1.11 ms per frame (0.16-0.17 s per episode, within the 0.2 s budget), of which
-the pymunk mechanics 0.33 ms.
+after it 0.92-1.11 ms per frame (0.14-0.17 s per episode by the load, within the 0.2 s budget), of which
+the pymunk mechanics 0.29-0.33 ms.
 """
 
 from __future__ import annotations
