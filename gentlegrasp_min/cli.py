@@ -44,22 +44,13 @@ def _cmd_student(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from . import notebooks
 
-    result = notebooks.grade_notebook(args.notebook, fast=not args.full)
-    print(notebooks.format_grade(result))
-    return 0 if result["reports"] and all(r["passed"] for r in result["reports"]) else 1
+    return notebooks.check_notebook(args.notebook, full=args.full)
 
 
 def _cmd_notebooks(args: argparse.Namespace) -> int:
     from . import notebooks
 
-    paths = args.notebooks or notebooks.course_notebooks()
-    for path in paths:
-        t0 = time.perf_counter()
-        print(f"running {path} ({'full size' if args.full else 'fast mode'}) ...", flush=True)
-        notebooks.run_notebook(path, fast=not args.full)
-        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
-    print(f"{len(paths)} notebook(s) ran top to bottom")
-    return 0
+    return notebooks.run_all(args.notebooks, full=args.full)
 
 
 def _add_stage_commands(sub) -> None:

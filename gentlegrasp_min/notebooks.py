@@ -357,6 +357,27 @@ def _student_run(path: Path, fast: bool) -> int:
     return 1 if bad else 0
 
 
+def run_all(paths=None, *, full: bool = False) -> int:
+    """Run notebooks (default: every course notebook) top to bottom, printing each one's time."""
+    import time
+
+    paths = list(paths) if paths else course_notebooks()
+    for p in paths:
+        t0 = time.perf_counter()
+        print(f"running {p} ({'full size' if full else 'fast mode'}) ...", flush=True)
+        run_notebook(p, fast=not full)
+        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
+    print(f"{len(paths)} notebook(s) ran top to bottom")
+    return 0
+
+
+def check_notebook(path, *, full: bool = False) -> int:
+    """Grade a notebook, print the report; 0 when every exercise check passed, else 1."""
+    result = grade_notebook(path, fast=not full)
+    print(format_grade(result))
+    return 0 if result["reports"] and all(r["passed"] for r in result["reports"]) else 1
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """Register the notebook sub-commands on a parser (shared with the package CLI)."""
     p = sub.add_parser("run", help="execute notebooks top to bottom on a real kernel (fast mode)")
@@ -384,12 +405,7 @@ def dispatch(args: argparse.Namespace) -> int:
     """Run a notebook sub-command parsed by :func:`add_commands`; returns the exit code."""
     cmd = args.command
     if cmd == "run":
-        paths = args.notebooks or course_notebooks()
-        for p in paths:
-            print(f"running {p} ({'full size' if args.full else 'fast mode'}) ...", flush=True)
-            run_notebook(p, fast=not args.full)
-        print(f"{len(paths)} notebook(s) ran top to bottom")
-        return 0
+        return run_all(args.notebooks, full=args.full)
     if cmd == "student":
         for p in generate_student_notebooks(args.out):
             print(p)
@@ -397,10 +413,7 @@ def dispatch(args: argparse.Namespace) -> int:
     if cmd == "student-run":
         return _student_run(args.notebook, fast=not args.full)
     if cmd == "check":
-        result = grade_notebook(args.notebook, fast=not args.full)
-        print(format_grade(result))
-        ok = result["reports"] and all(r["passed"] for r in result["reports"])
-        return 0 if ok else 1
+        return check_notebook(args.notebook, full=args.full)
     if cmd == "strip":
         for p in args.notebooks:
             write(clean(read(p)), p)
