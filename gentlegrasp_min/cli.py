@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from . import __version__
@@ -16,11 +15,7 @@ from . import __version__
 def _cmd_forcemap(args: argparse.Namespace) -> int:
     from . import fem
 
-    t0 = time.perf_counter()
-    fm = fem.build_force_map(fem.GelPad(), cache=not args.no_cache)
-    print(fem.describe(fm))
-    print(f"ready in {time.perf_counter() - t0:.2f} s")
-    return 0
+    return fem.main(cache=not args.no_cache)
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:

@@ -54,10 +54,12 @@ def describe(force_map: ForceMap) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Build (or load) the default force map and print :func:`describe`.  Returns 0."""
+def main(argv: list[str] | None = None, *, cache: bool = True) -> int:
+    """Build (or load, with ``cache``) the default force map and print :func:`describe`.  Returns 0.
+
+    ``python -m gentlegrasp_min forcemap [--no-cache]`` calls this."""
     t0 = time.perf_counter()
-    fm = build_force_map(GelPad())
+    fm = build_force_map(GelPad(), cache=cache)
     print(describe(fm))
     print(f"  total time: {time.perf_counter() - t0:.2f} s")
     return 0
