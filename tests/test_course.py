@@ -35,7 +35,8 @@ def test_pipeline_figure_draws():
 def test_cli_lists_its_commands():
     out = subprocess.run([sys.executable, "-m", "gentlegrasp_min", "--help"], capture_output=True,
                          text=True, check=True).stdout
-    for cmd in ("prepare", "forcemap", "student", "check", "notebooks"):
+    for cmd in ("prepare", "forcemap", "student", "check", "notebooks", "reproduce", "generate", "train",
+                "table1"):
         assert cmd in out
 
 
@@ -54,6 +55,11 @@ def test_ci_runs_exactly_the_readme_commands():
     assert f"```bash\n{setup}\n{test}\n```" in readme
     ci_commands = [line.strip() for line in ci.splitlines() if line.strip().startswith("python -m")]
     assert ci_commands == [setup, test]
+
+
+def test_readme_main_command_is_reproduce():
+    readme = README.read_text()
+    assert "```bash\npython -m pip install -r environment.txt\npython -m gentlegrasp_min reproduce\n```" in readme
 
 
 def test_cli_prepare_builds_the_force_map_and_the_student_notebooks(tmp_path, capsys):

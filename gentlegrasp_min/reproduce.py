@@ -1,0 +1,394 @@
+"""The paper, end to end, with one command: ``python -m gentlegrasp_min reproduce [--fast] [--out DIR]``.
+
+:func:`reproduce` runs every stage of the pipeline from nothing but the package and its object catalog,
+and writes what it measured:
+
+1. **generate** — the human-free demonstrations (:func:`gentlegrasp_min.demos.generate_demos`) on the
+   training objects 1-7: each object's friction measured the paper's way, then the demonstration law
+   (eqs. 12-15) on many grasps.
+2. **train** — the Dual-CNN (3 x 3 kernels, the shipped model's recipe) on those frames, random 80/20
+   split (:func:`gentlegrasp_min.model.train`); this is the network the closed loop uses.
+3. **table1** — the five rows of Table I trained and tested on the same frames
+   (:func:`gentlegrasp_min.ablation.run_table1`, the paper's random split; every row capped at the same
+   time budget so the run fits its budget — ``data/table1_measured.md`` holds the uncapped reference).
+4. **online** — the trained Dual-CNN in closed loop on the unseen objects 8-12 (Fig. 7;
+   :func:`gentlegrasp_min.evaluate.evaluate_controller`).
+5. **baselines** — online friction estimation, slip detection, the oracle demonstration law with the
+   true mu and a constant force, next to the Dual-CNN, on the comparison objects 13-14 (Fig. 8).
+6. **ood** — the out-of-distribution objects of the paper's conclusion (frozen orange, plush toy).
+
+Outputs in ``DIR`` (default ``reproduction/``): ``report.md`` (tables, figures, what matches the paper
+and what does not), ``report.json`` (machine-readable: ``table1``, ``online``, ``baselines``,
+``comparison``, ``ood``, ``timings_s``, ``version``, ``seed``, ``scale``), the figures as PNG, and the
+trained model (``dual_cnn.pt`` + ``.json``).  Written atomically; nothing is downloaded.
+
+Sizes (:class:`Scale`): ``FULL`` is the paper's (100 grasps per training object, 30 trials per online
+object; budget 15 min on 2 cores), ``FAST`` a smaller run of every stage (budget 3 min) for a lab or
+a smoke test; tests pass a tiny custom :class:`Scale`.  The same seed gives the same report (timings
+aside).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, _checks
+
+__all__ = ["Scale", "FULL", "FAST", "reproduce", "write_report", "add_cli"]
+
+ONLINE_OBJECTS = (8, 9, 10, 11, 12)
+COMPARISON_OBJECTS = (13, 14)
+OOD_OBJECTS = (15, 16)
+BASELINE_NAMES = ("online_friction", "slip_detection", "oracle", "constant")
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big each stage is.  ``grasps`` per training object; ``train_epochs``/``train_minutes`` cap
+    the Dual-CNN's training (early stopping may end it sooner); ``table1_epochs``/``table1_minutes``
+    cap every Table I row alike; ``trials`` per online object, ``baseline_trials`` per comparison
+    object and method, ``ood_trials`` per out-of-distribution object; ``workers`` processes for the
+    simulations (generation and closed loop)."""
+
+    name: str
+    grasps: int
+    train_epochs: int
+    train_minutes: float
+    table1_epochs: int
+    table1_minutes: float
+    trials: int
+    baseline_trials: int
+    ood_trials: int
+    workers: int = 2
+
+    def __post_init__(self):
+        for f in ("grasps", "train_epochs", "table1_epochs", "trials", "baseline_trials", "ood_trials",
+                  "workers"):
+            _checks.integer(f, getattr(self, f), 1)
+        for f in ("train_minutes", "table1_minutes"):
+            _checks.positive(f, getattr(self, f))
+
+
+#: The paper's sizes: 7 objects x 100 grasps, 30 trials per online object (Fig. 7), budget 15 min.
+FULL = Scale("full", grasps=100, train_epochs=30, train_minutes=3.0, table1_epochs=30, table1_minutes=1.2,
+             trials=30, baseline_trials=10, ood_trials=10)
+#: Every stage, smaller: budget 3 min on 2 cores.
+FAST = Scale("fast", grasps=12, train_epochs=20, train_minutes=0.6, table1_epochs=8, table1_minutes=0.12,
+             trials=6, baseline_trials=4, ood_trials=3)
+
+
+def _per_object_fields(result) -> dict:
+    """``{"<id>": {trials, success_rate, final_force_ratio_median, load_time_median_s, ...}}``."""
+    return {str(k): dict(v) for k, v in result.per_object().items()}
+
+
+def _json_safe(x):
+    if isinstance(x, dict):
+        return {str(k): _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return _json_safe(x.tolist())
+    return x
+
+
+def _save_fig(fig, path: Path) -> str:
+    import matplotlib.pyplot as plt
+
+    from .io import _atomic_write_bytes
+
+    _atomic_write_bytes(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
+
+    plt.close(fig)
+    return path.name
+
+
+def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0, data=None,
+              progress: bool = True, log=print) -> dict:
+    """Run the whole pipeline at ``scale`` (``"full"``, ``"fast"`` or a :class:`Scale`) and write the
+    report into ``out``; returns the ``report.json`` content.
+
+    ``data``: an existing :class:`~gentlegrasp_min.demos.DemoDataset` or a path to one (skips the
+    generation stage; its timing is then reported as 0).  ``log``: where progress lines go (``print``,
+    or ``None`` for silence).
+    """
+    from .ablation import run_table1
+    from .demos import DemoDataset, generate_demos
+    from .evaluate import DualCNNController, evaluate_controller, make_controller
+    from .model import build_model, evaluate as eval_model, save_model, train, variant
+
+    if isinstance(scale, str):
+        presets = {"full": FULL, "fast": FAST}
+        if scale not in presets:
+            raise ValueError(f"scale must be 'full', 'fast' or a Scale, got {scale!r}")
+        scale = presets[scale]
+    elif not isinstance(scale, Scale):
+        raise TypeError(f"scale must be 'full', 'fast' or a Scale, got {type(scale).__name__}")
+    seed = _checks.integer("seed", seed, 0)
+    say = log or (lambda *a, **k: None)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    t_all = time.perf_counter()
+
+    # 1. demonstrations ---------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    if data is None:
+        say(f"[1/6] generating demonstrations: objects 1-7 x {scale.grasps} grasps, {scale.workers} workers")
+        ds = generate_demos("train", scale.grasps, seed=seed, workers=scale.workers, progress=progress)
+        timings["generate"] = time.perf_counter() - t0
+    else:
+        ds = data if isinstance(data, DemoDataset) else DemoDataset.load(data)
+        say(f"[1/6] demonstrations given: {len(ds)} frames")
+        timings["generate"] = 0.0
+    say(f"      {len(ds)} frames in {timings['generate']:.1f} s")
+
+    # 2. the Dual-CNN of the closed loop ----------------------------------------------------------
+    t0 = time.perf_counter()
+    say(f"[2/6] training the Dual-CNN (at most {scale.train_epochs} epochs / {scale.train_minutes:g} min)")
+    model = build_model(variant("dual_3x3"), seed=seed)
+    res = train(model, ds, epochs=scale.train_epochs, split="random", seed=seed,
+                max_time=60.0 * scale.train_minutes, progress=progress)
+    ev = eval_model(model, ds, res.test_index)
+    save_model(model, out / "dual_cnn", result=res, metadata={"split": "random", "test_eval": ev.summary(),
+                                                                "reproduce_scale": scale.name})
+    timings["train"] = time.perf_counter() - t0
+    training = {"test_mse": res.test_mse, "epochs_run": res.epochs_run, "best_epoch": res.best_epoch,
+                "stopped": res.stopped, "train_s": res.elapsed, "accuracy": ev.confusion.accuracy,
+                "n_frames": len(ds)}
+    say(f"      test MSE {res.test_mse:.4g} N^2 after {res.epochs_run} epochs in {timings['train']:.0f} s")
+
+    # 3. Table I -----------------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    say(f"[3/6] Table I: five networks, random split, each at most {scale.table1_epochs} epochs / "
+        f"{scale.table1_minutes:g} min")
+    table = run_table1(ds, splits=("random",), epochs=scale.table1_epochs, seed=seed,
+                       max_time_per_model=60.0 * scale.table1_minutes, progress=progress)
+    table.save(out / "table1")
+    timings["table1"] = time.perf_counter() - t0
+    table1_rows = [{"model": r["label"], "variant": r["variant"], "test_mse": r["test_mse"],
+                    "paper_mse": r["paper_mse"], "accuracy": r["accuracy"], "epochs_run": r["epochs_run"],
+                    "stopped": r["stopped"], "train_s": r["train_s"]} for r in table.rows]
+    say("      " + ", ".join(f"{r['variant']} {r['test_mse']:.4f}" for r in table1_rows))
+
+    # 4-6. closed loop ----------------------------------------------------------------------------
+    def controller():
+        return DualCNNController(model)
+
+    t0 = time.perf_counter()
+    say(f"[4/6] online evaluation: Dual-CNN on objects 8-12 x {scale.trials} trials")
+    online = evaluate_controller(controller, ONLINE_OBJECTS, scale.trials, seed=seed,
+                                 workers=scale.workers, progress=progress)
+    timings["online"] = time.perf_counter() - t0
+    say(f"      success {online.overall()['success_rate']:.2f}, "
+        f"median final / F_min {online.overall()['final_force_ratio_median']:.2f}")
+
+    t0 = time.perf_counter()
+    say(f"[5/6] comparison on objects 13-14 x {scale.baseline_trials} trials: Dual-CNN and "
+        f"{', '.join(BASELINE_NAMES)}")
+    comparison = {"dual_cnn": evaluate_controller(controller, COMPARISON_OBJECTS, scale.baseline_trials,
+                                                  seed=seed + 1, workers=scale.workers, progress=progress)}
+    for name in BASELINE_NAMES:
+        comparison[name] = evaluate_controller(lambda name=name: make_controller(name), COMPARISON_OBJECTS,
+                                               scale.baseline_trials, seed=seed + 1, workers=scale.workers,
+                                               progress=progress)
+    timings["baselines"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    say(f"[6/6] out of distribution: objects 15-16 x {scale.ood_trials} trials")
+    ood = evaluate_controller(controller, OOD_OBJECTS, scale.ood_trials, seed=seed + 2,
+                              workers=scale.workers, progress=progress)
+    timings["ood"] = time.perf_counter() - t0
+
+    # figures and report ---------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    figures = _figures(out, table, online, comparison, ood)
+    timings["figures"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_all
+
+    report = {
+        "version": __version__, "seed": seed, "scale": dataclasses.asdict(scale),
+        "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(),
+                    "platform": platform.platform()},
+        "data": {"n_frames": len(ds), "objects": sorted(int(i) for i in np.unique(ds.object_id))},
+        "training": training,
+        "table1": table1_rows,
+        "table1_ratio": table.ratio("random"),
+        "online": _per_object_fields(online),
+        "online_overall": online.overall(),
+        "baselines": {name: _per_object_fields(comparison[name]) for name in BASELINE_NAMES},
+        "comparison": {name: r.overall() for name, r in comparison.items()},
+        "ood": _per_object_fields(ood),
+        "failures": {name: _failures(r) for name, r in (("online", online), *comparison.items(), ("ood", ood))},
+        "figures": figures,
+        "timings_s": timings,
+    }
+    report = _json_safe(report)
+    write_report(out, report, table_md=table.to_markdown(), online_md=online.to_markdown())
+    say(f"wrote {out / 'report.md'} and {out / 'report.json'} in {timings['total']:.0f} s")
+    return report
+
+
+def _failures(result) -> list:
+    """The failed trials with their reasons (a failed trial never aborts the sweep)."""
+    return [{"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": r["stop_reason"]}
+            for r in result.records if not r["success"]]
+
+
+def _figures(out: Path, table, online, comparison, ood) -> dict:
+    import matplotlib
+
+    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
+        matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from .evaluate import plot_comparison
+
+    figs = {}
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    online.plot_force_states(ax=axes[0])
+    online.plot_force_curves(ax=axes[1])
+    online.plot_final_forces(ax=axes[2])
+    fig.suptitle("Fig. 7 (b-d): Dual-CNN closed loop on the unseen objects 8-12")
+    figs["fig7"] = _save_fig(fig, out / "fig7_online.png")
+    for obj in COMPARISON_OBJECTS:
+        fig, axes = plt.subplots(1, len(comparison), figsize=(4 * len(comparison), 3.6), sharey=True)
+        plot_comparison(comparison, obj, axes=axes)
+        fig.suptitle(f"Fig. 8: methods compared on object {obj}")
+        figs[f"fig8_{obj}"] = _save_fig(fig, out / f"fig8_object{obj}.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ood.plot_final_forces(ax=ax)
+    ax.set_title("out of distribution: frozen orange (15), plush toy (16)")
+    figs["ood"] = _save_fig(fig, out / "ood.png")
+    axes = table.plot_confusions("random")
+    figs["fig6d"] = _save_fig(axes[0].figure, out / "fig6d_confusion.png")
+    return figs
+
+
+def _md_table(header: list[str], rows: list[list]) -> str:
+    def cell(v):
+        if isinstance(v, float):
+            return f"{v:.3g}" if math.isfinite(v) else "n/a"
+        return "n/a" if v is None else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
+    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") -> tuple[Path, Path]:
+    """Write ``report.json`` and ``report.md`` (atomically) from a :func:`reproduce` report."""
+    from .io import _atomic_write_bytes
+
+    out = Path(out)
+    js = out / "report.json"
+    text = json.dumps(report, indent=2) + "\n"
+    _atomic_write_bytes(js, lambda fh: fh.write(text.encode()))
+    sc, tm, tr = report["scale"], report["timings_s"], report["training"]
+    field_rows = lambda block: [[oid, v["trials"], v["success_rate"], v["final_force_ratio_median"],  # noqa: E731
+                                 v["load_time_median_s"]] for oid, v in block.items()]
+    header = ["object", "trials", "success rate", "median final force / F_min", "median load time / s"]
+    parts = [
+        "# Reproduction of *Learning Gentle Grasping from Human-Free Force Control Demonstration*",
+        "",
+        f"gentlegrasp_min {report['version']}, seed {report['seed']}, scale `{sc['name']}` "
+        f"({sc['grasps']} grasps per training object, {sc['trials']} trials per online object), "
+        f"{report['machine']['cpu_count']} CPU cores, Python {report['machine']['python']}; "
+        f"total {tm['total']:.0f} s.",
+        "",
+        "## Demonstrations and training",
+        "",
+        f"{report['data']['n_frames']} load-phase frames from objects {report['data']['objects']} "
+        f"(no human in the loop). The closed-loop Dual-CNN reached a test MSE of {tr['test_mse']:.4g} N² "
+        f"(random 80/20 split of frames) after {tr['epochs_run']} epochs ({tr['stopped']}).",
+        "",
+        "## Table I (random split, every row trained on the same frames with the same budget)",
+        "",
+        table_md or _md_table(["model", "test MSE / N²"], [[r["model"], r["test_mse"]] for r in report["table1"]]),
+        "",
+        f"Each row was capped at {sc['table1_epochs']} epochs or {sc['table1_minutes']:g} min, so the rows "
+        "may not be converged; `data/table1_measured.md` holds the uncapped run on the paper-scale set. "
+        "The paper's CoordCNN / Dual-CNN ratio is 6.4; in this simulator the reconstructed force field is "
+        "a fixed linear map (the FEM stiffness) of the marker displacements, so the coordinate branch "
+        "already carries the information of the force branch and the ratio stays near 1 (notebook 06).",
+        "",
+        f"![Fig. 6(d) confusion matrices]({report['figures'].get('fig6d', '')})",
+        "",
+        "## Online evaluation, objects 8-12 (Fig. 7)",
+        "",
+        _md_table(header, field_rows(report["online"])),
+        "",
+        f"![Fig. 7]({report['figures'].get('fig7', '')})",
+        "",
+        "The paper reports one drop in 150 trials (object 9) and final forces mostly between F_min and "
+        "the 1.6 F_min safety boundary.",
+        "",
+        "## Comparison with the baselines, objects 13-14 (Fig. 8)",
+        "",
+        _md_table(["method", "trials", "success rate", "median final force / F_min", "median load time / s"],
+                  [[m, v["trials"], v["success_rate"], v["final_force_ratio_median"], v["load_time_median_s"]]
+                   for m, v in report["comparison"].items()]),
+        "",
+        *[f"![Fig. 8, object {o}]({report['figures'][f'fig8_{o}']})" for o in COMPARISON_OBJECTS
+          if f"fig8_{o}" in report["figures"]],
+        "",
+        "## Out of distribution: frozen orange (15), plush toy (16)",
+        "",
+        _md_table(header, field_rows(report["ood"])),
+        "",
+        f"![out of distribution]({report['figures'].get('ood', '')})",
+        "",
+        "## Failed trials",
+        "",
+        *([f"- {name}: " + "; ".join(f"object {f['object_id']} trial {f['trial']}: {f['reason']}" for f in fl)
+           for name, fl in report["failures"].items() if fl] or ["none"]),
+        "",
+        "## Timings (s)",
+        "",
+        _md_table(list(tm), [[tm[k] for k in tm]]),
+        "",
+    ]
+    md = out / "report.md"
+    _atomic_write_bytes(md, lambda fh: fh.write("\n".join(parts).encode()))
+    return md, js
+
+
+def _cmd_reproduce(args) -> int:
+    scale = "fast" if args.fast else "full"
+    if args.workers is not None:
+        base = FAST if args.fast else FULL
+        scale = dataclasses.replace(base, workers=args.workers)
+    reproduce(args.out, scale=scale, seed=args.seed, data=args.data, progress=not args.no_progress)
+    return 0
+
+
+def add_cli(subparsers) -> None:
+    """Register ``reproduce`` (``python -m gentlegrasp_min reproduce --help``)."""
+    p = subparsers.add_parser(
+        "reproduce", help="the main job: regenerate the paper's results (demonstrations, training, "
+                          "Table I, Fig. 7, Fig. 8, out-of-distribution) and write a report",
+        description="Generate the demonstrations, train, evaluate, and write DIR/report.md, "
+                    "DIR/report.json and the figures. --fast: every stage smaller (about 3 min on 2 cores); "
+                    "the full run takes about 15 min.")
+    p.add_argument("--fast", action="store_true", help="every stage smaller (a few minutes)")
+    p.add_argument("--out", type=Path, default=Path("reproduction"), help="output folder (default reproduction/)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None, help="simulation processes (default 2)")
+    p.add_argument("--data", type=Path, default=None, help="reuse a dataset written by 'generate'")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_cmd_reproduce)
