@@ -1,0 +1,194 @@
+"""Checks for notebook 07 (closed-loop grasping): the verdict of a trial, its load-phase duration, and
+the fraction of the load phase spent between the stability and safety boundaries."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from . import as_number, assert_close, exercise
+
+_DT = 1.0 / 30.0
+
+
+def _episode(*, success=True, f_min=1.0, final=1.3, n_load=12, n_lift=5, mu=0.5, grasp_force=None,
+             load_force=None):
+    """A hand-made record with an Episode's attributes: ``n_load`` load rows then ``n_lift`` lift rows
+    at 30 Hz; the commands ramp from 0.4 N to ``final`` and then hold it; the actual grasp force lags."""
+    n = n_load + n_lift
+    command = np.concatenate([np.linspace(0.4, final, n_load), np.full(n_lift, final)]) if n_load else \
+        np.full(n, final)
+    fg = np.concatenate([[0.4], command[:-1]]) if grasp_force is None else np.asarray(grasp_force, float)
+    ft = np.linspace(0.0, 0.5 * 9.81 * 0.1, n) if load_force is None else np.asarray(load_force, float)
+    phase = np.array(["load"] * n_load + ["lift"] * n_lift)
+    t = np.arange(n) * _DT
+    ep = SimpleNamespace(success=success, stop_reason="completed" if success else "dropped at frame 9",
+                         f_min=f_min, mu=mu, mass=2 * mu * f_min / 9.81, t=t, frame_index=np.arange(n),
+                         phase=phase, command=command, grasp_force=fg, load_force=ft,
+                         load_end_frame=n_load if n_lift else None)
+    ep.final_force = float(command[-1])
+    ep.final_ratio = ep.final_force / f_min
+    return ep
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_verdict = exercise("07.grasp_verdict", "The Fig. 7(d) verdict of one trial: dropped, below F_min, "
+                      "gentle or too firm", "gentlegrasp_min.trials:grasp_verdict")
+
+
+def _verdict(f, ep, what):
+    got = f(ep)
+    if not isinstance(got, str):
+        raise AssertionError(f"{what} must return a string, got {type(got).__name__}")
+    return got
+
+
+@ex_verdict.check("a held grasp: 'below F_min' under 1, 'gentle' in [1, 1.6], 'too firm' above")
+def _(f):
+    for final, want in ((0.9, "below F_min"), (1.3, "gentle"), (2.2, "too firm")):
+        got = _verdict(f, _episode(final=final), "grasp_verdict(episode)")
+        if got != want:
+            raise AssertionError(f"a held grasp ending at {final} F_min: expected {want!r}, got {got!r}")
+
+
+@ex_verdict.check("both boundaries belong to 'gentle'; the ratio is final force / F_min, not the force")
+def _(f):
+    for final, f_min in ((1.0, 1.0), (1.6, 1.0), (3.2, 2.0), (2.5, 2.5)):
+        got = _verdict(f, _episode(final=final, f_min=f_min), "grasp_verdict(episode)")
+        if got != "gentle":
+            hint = (" (compare final / F_min with 1.6, not the force in N)" if final > 1.6 else
+                    " (the boundaries are inclusive: F_min <= F <= 1.6 F_min)")
+            raise AssertionError(f"final force {final} N with F_min = {f_min} N (ratio {final / f_min:g}) "
+                                 f"is 'gentle', got {got!r}{hint}")
+
+
+@ex_verdict.check("a dropped trial is 'dropped' whatever its final force")
+def _(f):
+    for final in (0.8, 1.3, 2.0):
+        got = _verdict(f, _episode(success=False, final=final), "grasp_verdict(episode)")
+        if got != "dropped":
+            raise AssertionError(f"episode.success is False (final force {final} F_min): expected "
+                                 f"'dropped', got {got!r}; check success first")
+
+
+@ex_verdict.check("the factor argument moves the safety boundary")
+def _(f):
+    ep = _episode(final=1.8)
+    got = f(ep, factor=2.0)
+    if got != "gentle":
+        raise AssertionError(f"grasp_verdict(episode ending at 1.8 F_min, factor=2.0) should be 'gentle', got {got!r}")
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_load = exercise("07.load_time", "How long the load phase lasted (s)", "gentlegrasp_min.trials:load_time")
+
+
+@ex_load.check("12 load frames at 30 Hz last 0.4 s (the first lift row's time minus the first row's)")
+def _(f):
+    got = as_number(f(_episode(n_load=12, n_lift=5)), "load_time(episode)")
+    if math.isclose(got, 11 * _DT, rel_tol=1e-9):
+        raise AssertionError(f"got {got:.4f} s = 11 frames: the load phase ends when the lift starts, "
+                             "one frame after the last load row")
+    if math.isclose(got, 12.0, rel_tol=1e-9):
+        raise AssertionError("got 12: return seconds, not the number of frames")
+    assert_close(got, 12 * _DT, "load time of 12 load frames + 5 lift frames", rtol=1e-9)
+
+
+@ex_load.check("the 4 s timeout (120 load frames) gives 4 s; the time axis need not start at 0")
+def _(f):
+    ep = _episode(n_load=120, n_lift=30)
+    assert_close(as_number(f(ep), "load_time(episode)"), 4.0, "load time at the timeout", rtol=1e-9)
+    ep.t = ep.t + 7.0
+    assert_close(as_number(f(ep), "load_time(episode with t starting at 7 s)"), 4.0,
+                 "load time with t[0] = 7 s (subtract the first row's time)", rtol=1e-9)
+
+
+@ex_load.check("an episode that never reached the lift returns NaN")
+def _(f):
+    ep = _episode(success=False, n_load=9, n_lift=0)
+    got = as_number(f(ep), "load_time(episode dropped in the load phase)")
+    if not math.isnan(got):
+        raise AssertionError(f"no lift row: the load phase never ended, expected nan, got {got}")
+
+
+@ex_load.check("a simulated grasp: the load time equals load_end_frame / 30 Hz")
+def _(f):
+    from ..control import ConstantForce
+    from ..objects import get_object
+    from ..sim import run_episode
+
+    obj = get_object(8)
+    ep = run_episode(obj, ConstantForce(1.3 * obj.minimum_grasp_force), record_frames=False,
+                     sense_lift=False)
+    got = as_number(f(ep), "load_time(episode)")
+    assert_close(got, ep.load_end_frame * _DT, f"load time of a constant-force grasp of object 8 "
+                 f"({ep.load_end_frame} load frames)", rtol=1e-9)
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_band = exercise("07.band_fraction", "Fraction of the load phase between the stability and safety "
+                   "boundaries (Fig. 7b)", "gentlegrasp_min.trials:band_fraction")
+
+
+def _band_episode():
+    """10 load frames (mu 0.5, F_min 1 N, so the safety boundary is 1.6 N) and 2 lift frames.
+
+    frame:       0    1      2    3    4     5    6     7     8    9  | lift
+    |F_t|/mu:  0.2  0.6    1.0  1.0  1.0   1.0  1.0   1.0   1.0  0.4 | 1.2  1.2
+    F_t sign:    +    +      +    +    +     +    +     -     -    +  |  +    +
+    F_g:       0.4  0.7  1.005  1.2  1.6  1.61  2.0   0.9   0.8  0.3 | 1.2  1.2
+    in band:   yes  yes     no  yes  yes    no   no    no    no   no
+    (frame 2 is within the 1 % tolerance of the stability boundary; frame 4 sits on the safety
+    boundary, which counts; frames 7-8 have a negative load, whose magnitude counts)
+    """
+    ft = 0.5 * np.array([0.2, 0.6, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, -1.0, 0.4, 1.2, 1.2])
+    fg = np.array([0.4, 0.7, 1.005, 1.2, 1.6, 1.61, 2.0, 0.9, 0.8, 0.3, 1.2, 1.2])
+    return _episode(n_load=10, n_lift=2, f_min=1.0, mu=0.5, grasp_force=fg, load_force=ft)
+
+
+@ex_band.check("a hand-made load phase: 4 of 10 frames lie between the boundaries")
+def _(f):
+    got = as_number(f(_band_episode()), "band_fraction(episode)")
+    hints = {4.0: "return the fraction of load-phase frames, not the count",
+             4 / 12: "only the load-phase rows count (phase == 'load')",
+             5 / 10: "frame 2 is within 1 % of the stability boundary: count F_g > (1 + tol) |F_t| / mu",
+             6 / 10: "a negative load force needs as much grip as a positive one: use |F_t| / mu",
+             3 / 10: "the safety boundary itself is acceptable: F_g <= factor * F_min",
+             2 / 10: "the stability boundary follows the current load, |F_t| / mu, not the constant F_min"}
+    for value, hint in hints.items():
+        if math.isclose(got, value, rel_tol=1e-9):
+            raise AssertionError(f"got {got:g}: {hint}")
+    assert_close(got, 4 / 10, "fraction of the 10 load frames between the boundaries", rtol=1e-12)
+
+
+@ex_band.check("the factor and tol arguments move the boundaries")
+def _(f):
+    ep = _band_episode()
+    assert_close(as_number(f(ep, factor=2.0), "band_fraction(episode, factor=2.0)"), 6 / 10,
+                 "with the safety boundary at 2 F_min (frames 5 and 6 join)", rtol=1e-12)
+    assert_close(as_number(f(ep, tol=0.0), "band_fraction(episode, tol=0.0)"), 5 / 10,
+                 "with tol = 0 (frame 2, 0.5 % above the boundary, joins)", rtol=1e-12)
+
+
+@ex_band.check("the safety boundary is 1.6 F_min, not 1.6 N")
+def _(f):
+    fg = np.array([0.5, 1.0, 2.5, 3.3])
+    ft = np.array([0.1, 0.2, 0.5, 0.5])      # |F_t|/mu = 0.2, 0.4, 1.0, 1.0 with mu = 0.5
+    ep = _episode(n_load=4, n_lift=1, f_min=2.0, mu=0.5, grasp_force=np.r_[fg, 3.3], load_force=np.r_[ft, 0.5])
+    got = as_number(f(ep), "band_fraction(episode)")
+    if math.isclose(got, 0.25, rel_tol=1e-9):
+        raise AssertionError("got 0.25: the safety boundary is factor * F_min = 3.2 N here")
+    assert_close(got, 0.75, "F_min = 2 N, frames at 0.5, 1.0, 2.5, 3.3 N", rtol=1e-12)
+
+
+@ex_band.check("a simulated grasp: the same fraction as the reference")
+def _(f):
+    from ..control import DemoController
+    from ..sim import run_episode
+    from ..trials import band_fraction
+
+    ep = run_episode(9, DemoController(), record_frames=False, sense_lift=False)
+    got = as_number(f(ep), "band_fraction(episode)")
+    assert_close(got, band_fraction(ep), "band fraction of a demonstration grasp of object 9", atol=1e-12)
