@@ -6,7 +6,8 @@ attributes) that say how a grasp went in the paper's terms (Section III-C, Fig. 
 * :func:`grasp_verdict` — ``"dropped"``, ``"below F_min"``, ``"gentle"`` or ``"too firm"``: the
   success criteria (no drop; final force in ``[F_min, 1.6 F_min]``);
 * :func:`load_time` — seconds from the first load frame to the start of the lift (the paper: "the
-  robot can quickly complete the load phase ... within 2~3 seconds");
+  robot can quickly complete the load phase ... within 2~3 seconds"), as
+  :func:`gentlegrasp_min.evaluate.evaluate_controller` records it (``load_time_s``);
 * :func:`band_fraction` — the fraction of load-phase frames whose grasp force lies strictly above the
   stability boundary ``|F_t| / mu`` and at most at the safety boundary ``1.6 F_min`` (Fig. 7b: "in most
   cases, the force state can be maintained between the safety and stability boundaries").
@@ -23,6 +24,7 @@ import numpy as np
 
 from . import _checks
 from .grasp import SAFETY_FACTOR
+from .sim.world import FRAME_RATE
 
 __all__ = ["VERDICTS", "grasp_verdict", "load_time", "band_fraction"]
 
@@ -54,15 +56,17 @@ def load_time(episode) -> float:
 
     The rows of an episode are camera frames (``episode.t``, s; ``episode.phase`` ``"load"``/``"lift"``)
     and row 0 is the first load frame, so a load phase of ``n`` frames lasts ``n / 30`` s (the 4 s
-    timeout is 120 frames).  NaN when the episode never reached the lift (dropped or failed during
-    the load phase).  Exercise ``07.load_time``.
+    timeout is 120 frames).  An episode that stopped during the load phase (a drop or a failing
+    controller) has no lift row: its load phase lasted through its last load row, one frame interval
+    past that row's time.  0 without load rows.  Exercise ``07.load_time``.
     """
     phase = np.asarray(episode.phase)
     t = np.asarray(episode.t, dtype=float)
     lift = np.flatnonzero(phase == "lift")
-    if not len(lift):
-        return math.nan
-    return float(t[lift[0]] - t[0])
+    if len(lift):
+        return float(t[lift[0]] - t[0])
+    load = np.flatnonzero(phase == "load")
+    return float(t[load[-1]] - t[0] + 1.0 / FRAME_RATE) if len(load) else 0.0
 
 
 def band_fraction(episode, factor: float = SAFETY_FACTOR, tol: float = 0.01) -> float:

@@ -45,7 +45,8 @@ def test_verdict_is_monotone_in_the_final_force(ratio, factor):
 
 def test_load_time_and_band_fraction_on_records():
     assert trials.load_time(_episode(n_load=30, n_lift=3)) == pytest.approx(1.0)
-    assert math.isnan(trials.load_time(_episode(n_load=5, n_lift=0)))
+    assert trials.load_time(_episode(n_load=5, n_lift=0)) == pytest.approx(5 / 30)
+    assert trials.load_time(_episode(n_load=0, n_lift=3)) == 0.0
     assert trials.band_fraction(_band_episode()) == pytest.approx(0.4)
     assert trials.band_fraction(_episode(n_load=0, n_lift=4)) == 0.0
     with pytest.raises(ValueError, match="tol"):
@@ -100,10 +101,11 @@ def test_load_time_checks_catch_wrong_answers():
         lift = np.flatnonzero(np.asarray(ep.phase) == "lift")
         return float(ep.t[lift[0]]) if len(lift) else math.nan
 
-    def no_nan(ep):
-        return float(np.sum(np.asarray(ep.phase) == "load")) / 30.0
+    def nan_without_lift(ep):
+        lift = np.flatnonzero(np.asarray(ep.phase) == "lift")
+        return float(ep.t[lift[0]] - ep.t[0]) if len(lift) else math.nan
 
-    for wrong in (last_load_row, frames, absolute, no_nan):
+    for wrong in (last_load_row, frames, absolute, nan_without_lift):
         _fails("07.load_time", wrong)
     assert "11 frames" in str(_fails("07.load_time", last_load_row))
 

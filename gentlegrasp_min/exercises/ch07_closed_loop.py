@@ -105,12 +105,16 @@ def _(f):
                  "load time with t[0] = 7 s (subtract the first row's time)", rtol=1e-9)
 
 
-@ex_load.check("an episode that never reached the lift returns NaN")
+@ex_load.check("an episode that stopped in the load phase lasted through its last load row")
 def _(f):
     ep = _episode(success=False, n_load=9, n_lift=0)
     got = as_number(f(ep), "load_time(episode dropped in the load phase)")
-    if not math.isnan(got):
-        raise AssertionError(f"no lift row: the load phase never ended, expected nan, got {got}")
+    if math.isnan(got):
+        raise AssertionError("got nan: with no lift row, the load phase lasted until the episode stopped")
+    if math.isclose(got, 8 * _DT, rel_tol=1e-9):
+        raise AssertionError(f"got {got:.4f} s = 8 frames: 9 load rows last 9 frame intervals (the last "
+                             "row's time plus 1/30 s)")
+    assert_close(got, 9 * _DT, "load time of an episode that stopped after 9 load rows", rtol=1e-9)
 
 
 @ex_load.check("a simulated grasp: the load time equals load_end_frame / 30 Hz")
