@@ -1,0 +1,349 @@
+"""Tests of gentlegrasp_min.evaluate: the controllers, the evaluation sweep, its tables and plots."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import pickle
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from gentlegrasp_min import evaluate as ev
+from gentlegrasp_min.contact import analytic_contact
+from gentlegrasp_min.control import Controller, DemoController, Observation
+from gentlegrasp_min.evaluate import (BASELINES, DualCNNController, EvalResult, OnlineFrictionController,
+                                      SlipDetectionController, compare, evaluate_controller, make_controller,
+                                      plot_comparison, ranking, ranking_key, ring_friction_estimate,
+                                      safety_distance)
+from gentlegrasp_min.markers import marker_grid
+from gentlegrasp_min.sim import run_episode
+
+#: short episodes for the sweep tests: a 2 s load limit and a 0.8 s lift (8 mm, above the 5 mm of
+#: success) keep a trial ~40-90 frames
+SHORT = dict(max_load_time=2.0, lift_time=0.8)
+
+
+@pytest.fixture(scope="module")
+def dual():
+    return DualCNNController()
+
+
+@pytest.fixture(scope="module")
+def online_dual(dual):
+    """The shipped model on objects 8-12, 2 trials each (shared by several tests)."""
+    return evaluate_controller(dual, "online", 2, seed=0, progress=False)
+
+
+# ---------------------------------------------------------------------------------------- DualCNN
+def test_dual_cnn_prediction_equals_model_predict(dual):
+    ep = run_episode(10, DemoController(), seed=2, max_load_time=1.0, lift_time=0.2)
+    for k in (0, 10, 25):
+        fast = dual.predict(ep.coords[k], ep.forces[k])
+        ref = float(dual.model.predict(ep.coords[k], ep.forces[k])[0])
+        assert fast == pytest.approx(ref, abs=1e-6)
+
+
+def test_dual_cnn_commands_are_finite_non_negative_and_reproducible(dual):
+    seen = []
+
+    class Spy(Controller):
+        def __init__(self):
+            self.inner = copy.deepcopy(dual)
+
+        def reset(self, **info):
+            self.inner.reset(**info)
+
+        def __call__(self, obs):
+            u = self.inner(obs)
+            seen.append(u)
+            return u
+
+    a = run_episode(9, Spy(), seed=5, record_frames=False)
+    b = run_episode(9, copy.deepcopy(dual), seed=5, record_frames=False)
+    assert seen and all(math.isfinite(u) and u >= 0 for u in seen)
+    assert np.array_equal(a.command, b.command) and np.array_equal(a.grasp_force, b.grasp_force)
+
+
+def test_dual_cnn_clip_and_bad_input(dual):
+    c = DualCNNController(dual.model, max_force=0.5)
+    ep = run_episode(10, c, seed=1, record_frames=False, max_load_time=1.0, lift_time=0.2)
+    assert np.nanmax(ep.command[ep.phase == "load"]) <= 0.5 + 1e-12
+    with pytest.raises(TypeError):
+        DualCNNController("not a model")
+    with pytest.raises(ValueError):
+        DualCNNController(dual.model, max_force=-1.0)
+    with pytest.raises(ValueError, match="tactile fields"):
+        dual(Observation(frame_index=0, f_mer_n=0.4, f_mer_t=0.0))
+    assert pickle.loads(pickle.dumps(dual)).predict(ep.coords[0] if ep.coords is not None else
+                                                    marker_grid(), np.zeros((20, 20, 3))) == \
+        pytest.approx(dual.predict(marker_grid(), np.zeros((20, 20, 3))))
+
+
+def test_dual_cnn_grasps_the_online_objects(online_dual):
+    """Physics sanity on objects 8-12 (measured with the shipped model, seed 0, 2 trials each:
+    every grasp lifts, final ratios 1.1-2.5 x F_min).  Loose bounds: not tuned to the paper."""
+    per = online_dual.per_object()
+    assert set(per) == {8, 9, 10, 11, 12}
+    overall = online_dual.overall()
+    assert overall["success_rate"] >= 0.8
+    ratios = [r["final_ratio"] for r in online_dual.records if r["success"]]
+    assert min(ratios) >= 1.0 and max(ratios) <= 3.5
+    assert 1.0 <= overall["final_force_ratio_median"] <= 2.5
+    assert all(0.0 < s["load_time_median_s"] <= 4.0 + 1e-9 for s in per.values())
+
+
+# ------------------------------------------------------------------------------------------ oracle
+def test_oracle_ends_between_1_and_2_f_min_and_never_drops():
+    res = evaluate_controller(make_controller("oracle"), "online", 2, seed=1, progress=False)
+    for r in res.records:
+        assert r["success"], r
+        assert 1.0 <= r["final_ratio"] <= 2.5, r
+        assert r["slip_frames"] == 0 or r["below_stability_fraction"] < 0.1
+
+
+# ------------------------------------------------------------------------- online-friction baseline
+@pytest.mark.parametrize("shape", ["sphere", "cylinder", "block"])
+@pytest.mark.parametrize("mu", [0.4, 0.8, 1.3])
+def test_ring_estimate_recovers_mu_on_analytic_cattaneo_mindlin(shape, mu):
+    """On the noise-free analytic field the edge (p <= 0.5 p_max) lies inside the slip annulus once
+    Q/(mu P) >= 0.6, so the ratio is mu up to the cell quadrature (tolerance 2 %); below that the
+    stick zone reaches the edge and the estimate is low, never high."""
+    for x in (0.6, 0.8, 0.95, 1.0):
+        for P in (0.5, 2.0):
+            c = analytic_contact(shape, P, x * mu * P, mu)
+            rho, g, n = ring_friction_estimate(c.forces)
+            assert n >= 3
+            assert rho == pytest.approx(mu, rel=0.02), (x, P)
+            assert g == pytest.approx(x * mu, rel=0.02)
+    rho, _, _ = ring_friction_estimate(analytic_contact(shape, 1.0, 0.3 * mu, mu).forces)
+    assert rho <= mu * 1.001
+
+
+def test_ring_estimate_without_contact_and_bad_input():
+    assert all(math.isnan(v) for v in ring_friction_estimate(np.zeros((20, 20, 3)))[:2])
+    with pytest.raises(ValueError):
+        ring_friction_estimate(np.zeros((20, 20)))
+    with pytest.raises(ValueError):
+        ring_friction_estimate(np.zeros((20, 20, 3)), edge_fraction=0.0)
+
+
+def _obs(forces, k=0, positions=None):
+    pos = marker_grid() if positions is None else positions
+    f = np.asarray(forces)
+    load = math.hypot(f[..., 0].sum(), f[..., 1].sum())
+    return Observation(frame_index=k, forces=f, positions=pos, load_force=load, command=0.5)
+
+
+def test_online_friction_holds_then_commands_beta_load_over_mu_hat():
+    mu, P = 0.7, 0.5
+    c = OnlineFrictionController(preload=0.5, beta=1.3)
+    c.reset(preload=0.5)
+    # a growing load: stick first (hold the preload), then the slip annulus reaches the edge
+    cmds = [c(_obs(analytic_contact("sphere", P, x * mu * P, mu).forces, k))
+            for k, x in enumerate((0.0, 0.1, 0.3, 0.5, 0.85, 0.9, 0.95))]
+    assert cmds[:4] == [0.5] * 4
+    assert c.ready_frame is not None and c.mu_hat == pytest.approx(mu, rel=0.02)
+    assert cmds[-1] == pytest.approx(max(0.5, 1.3 * 0.95 * mu * P / c.mu_hat), rel=0.01)  # quadrature
+    assert all(b >= a for a, b in zip(cmds, cmds[1:]))     # running max of the load: never drops
+    c.reset()
+    assert math.isnan(c.mu_hat) and c.ready_frame is None
+    with pytest.raises(ValueError):
+        OnlineFrictionController(beta=0)
+    with pytest.raises(ValueError):
+        OnlineFrictionController(preload=2.0, max_force=1.0)
+
+
+# ------------------------------------------------------------------------- slip-detection baseline
+def _field_positions(shift_edge: float, rigid: float = 0.0):
+    """Marker positions with a rigid in-plane shift and an extra shift of the contact's edge."""
+    g = marker_grid()
+    p = g.copy()
+    r = np.hypot(g[..., 0], g[..., 1])
+    p[..., 1] += rigid
+    p[..., 1] += np.where(r > 3e-3, shift_edge, 0.0)
+    return p
+
+
+def test_slip_detection_steps_up_on_slip_and_holds_otherwise():
+    f = analytic_contact("sphere", 1.0, 0.2, 0.8, radius=0.03).forces
+    c = SlipDetectionController(step=0.25, threshold=10e-6, settle=2, preload=0.4)
+    c.reset(preload=0.4)
+    out = [c(_obs(f, 0, _field_positions(0.0)))]
+    for k in range(1, 6):     # rigid motion of the whole patch: stick, no step
+        out.append(c(_obs(f, k, _field_positions(0.0, rigid=k * 20e-6))))
+    assert out == [0.4] * 6 and c.steps == []
+    out.append(c(_obs(f, 6, _field_positions(40e-6, rigid=120e-6))))   # the edge lags: slip
+    assert out[-1] == pytest.approx(0.65) and c.steps == [6]
+    for k in range(7, 9):     # settling frames: hold, then a new reference
+        out.append(c(_obs(f, k, _field_positions(40e-6, rigid=120e-6))))
+    out.append(c(_obs(f, 9, _field_positions(40e-6, rigid=130e-6))))
+    assert out[-3:] == [0.65] * 3 and c.steps == [6]
+    with pytest.raises(ValueError):
+        SlipDetectionController(step=0.0)
+
+
+# -------------------------------------------------------------------------------------- the sweep
+def test_registry_builds_every_baseline():
+    assert set(BASELINES) == {"dual_cnn", "online_friction", "slip_detection", "oracle", "constant"}
+    for name in BASELINES:
+        c = make_controller(name)
+        assert callable(c) and callable(c.reset)
+    assert make_controller("constant").force == ev.CONSTANT_FORCE
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("pid")
+    with pytest.raises(TypeError):
+        make_controller(3)
+
+
+def test_workers_1_and_2_give_identical_results():
+    kw = dict(seed=3, progress=False, **SHORT)
+    a = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=1, **kw)
+    b = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=2, **kw)
+    assert a.records == b.records
+    for ta, tb in zip(a.traces, b.traces):
+        for k in ("t", "command", "grasp_force", "load_force"):
+            assert np.array_equal(ta[k], tb[k])
+
+
+class _RaisesAtFrame5(Controller):
+    """The oracle law, but raises at frame 5 when grasping object ``bad`` (one trial of the sweep)."""
+
+    def __init__(self, bad: int):
+        self.bad = bad
+        self.inner = DemoController()
+
+    def reset(self, **info):
+        self.inner.reset(**info)
+        self.object_id = info.get("object_id")
+
+    def __call__(self, obs):
+        if obs.frame_index == 5 and self.object_id == self.bad:
+            raise RuntimeError("sensor cable unplugged")
+        return self.inner(obs)
+
+
+def test_a_failing_trial_is_recorded_and_the_sweep_goes_on():
+    res = evaluate_controller(_RaisesAtFrame5(8), [8, 13, 14], 1, seed=0, progress=False, **SHORT)
+    bad = [r for r in res.records if r["object_id"] == 8]
+    good = [r for r in res.records if r["object_id"] != 8]
+    assert len(bad) == 1 and len(good) == 2
+    assert not bad[0]["success"] and bad[0]["controller_error"]
+    assert "RuntimeError: sensor cable unplugged at frame 5" in bad[0]["stop_reason"]
+    assert all(r["success"] and not r["controller_error"] for r in good), good
+    per = res.per_object()
+    assert per[8]["success_rate"] == 0.0 and per[8]["controller_errors"] == 1
+    assert per[13]["success_rate"] == 1.0 and res.overall()["failures"] == 1
+    assert math.isnan(per[8]["final_force_ratio_median"])   # a failed controller has no final force
+
+    class NaNOnce(Controller):
+        def reset(self, **info):
+            self.k = 0
+
+        def __call__(self, obs):
+            return math.nan if obs.frame_index == 3 else 1.0
+
+    res = evaluate_controller(NaNOnce, [13], 1, progress=False, **SHORT)   # a factory (the class)
+    assert res.records[0]["stop_reason"] == "controller returned nan at frame 3"
+
+
+def test_bad_input_gives_clear_errors():
+    c = make_controller("constant")
+    with pytest.raises(ValueError, match="trials"):
+        evaluate_controller(c, "online", 0, progress=False)
+    with pytest.raises(ValueError, match="unknown object id 99"):
+        evaluate_controller(c, [99], 1, progress=False)
+    with pytest.raises(ValueError, match="unknown group"):
+        evaluate_controller(c, "nowhere", 1, progress=False)
+    with pytest.raises(TypeError, match="make_controller"):
+        evaluate_controller("dual_cnn", "online", 1, progress=False)
+    with pytest.raises(TypeError):
+        evaluate_controller(42, "online", 1, progress=False)
+    with pytest.raises(TypeError, match="factory returned"):
+        evaluate_controller(lambda: 3, "online", 1, progress=False)
+    with pytest.raises(TypeError, match="pickle"):
+        evaluate_controller(lambda: make_controller("constant"), [8], 1, workers=2, progress=False)
+
+
+def test_tables_and_json(online_dual):
+    res = online_dual
+    per = res.per_object()
+    for s in per.values():
+        for k in ("trials", "success_rate", "final_force_ratio_median", "load_time_median_s",
+                  "final_force_ratio_iqr", "load_time_iqr_s", "below_stability_mean",
+                  "within_safety_fraction", "peak_overshoot_median"):
+            assert k in s
+        assert s["trials"] == 2
+    o = res.overall()
+    assert o["trials"] == 10 and 0.0 <= o["success_rate"] <= 1.0
+    d = res.to_dict()
+    text = json.dumps(d, allow_nan=False)
+    back = json.loads(text)
+    assert set(back["per_object"]) == {"8", "9", "10", "11", "12"}
+    assert back["per_object"]["8"]["trials"] == 2
+    for r in res.records:
+        for k in ("object_id", "trial", "seed", "success", "stop_reason", "final_force", "f_min",
+                  "final_ratio", "below_stability_fraction", "load_time_s", "peak_overshoot", "slip_frames"):
+            assert k in r
+        assert r["final_ratio"] == pytest.approx(r["final_force"] / r["f_min"])
+    md = res.to_markdown()
+    assert md.count("\n| ") == 7 and "| all |" in md
+    assert "dual_cnn" in repr(res)
+
+
+def test_plots_draw_on_agg(online_dual):
+    import matplotlib
+
+    assert matplotlib.get_backend().lower() == "agg"
+    ax = online_dual.plot_force_states()
+    assert len(ax.collections) >= 10
+    online_dual.plot_force_states(normalise=False)
+    axes = online_dual.plot_force_curves(n=3)
+    assert len(axes) == 3
+    ax = online_dual.plot_final_forces()
+    assert len(ax.get_xticklabels()) == 5
+    no_traces = EvalResult("x", online_dual.records, None, {})
+    with pytest.raises(ValueError, match="traces"):
+        no_traces.plot_force_states()
+
+
+def test_compare_plot_comparison_and_ranking():
+    res = compare({"oracle": "oracle", "constant": make_controller("constant"),
+                   "slip": SlipDetectionController}, [13], 1, seed=0, progress=False, **SHORT)
+    assert list(res) == ["oracle", "constant", "slip"]
+    axes = plot_comparison(res, 13)
+    assert len(axes) == 3
+    with pytest.raises(ValueError, match="obj_id"):
+        plot_comparison(res, 8)
+    rows = ranking(res)
+    assert [r["rank"] for r in rows] == [1, 2, 3]
+    assert sorted(rows, key=ranking_key) == rows
+
+
+# ------------------------------------------------------------------------------------- hypothesis
+_rows = st.fixed_dictionaries({
+    "success_rate": st.floats(0, 1),
+    "safety_distance_median": st.one_of(st.floats(0, 10), st.just(math.nan)),
+    "load_time_median_s": st.one_of(st.floats(0, 5), st.just(math.nan)),
+})
+
+
+@settings(max_examples=200, deadline=None)
+@given(_rows, _rows)
+def test_ranking_is_monotone_in_success_rate(a, b):
+    if a["success_rate"] > b["success_rate"]:
+        assert ranking_key(a) < ranking_key(b)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-5, 10), st.floats(-5, 10))
+def test_safety_distance_is_zero_inside_and_grows_outside(r1, r2):
+    assert safety_distance(r1) >= 0
+    if 1.0 <= r1 <= 1.6:
+        assert safety_distance(r1) == 0
+    if r2 > r1 >= 1.6:
+        assert safety_distance(r2) >= safety_distance(r1)
+    if r2 < r1 <= 1.0:
+        assert safety_distance(r2) >= safety_distance(r1)
