@@ -32,8 +32,10 @@ from __future__ import annotations
 
 import copy
 import math
+from concurrent.futures import ProcessPoolExecutor
 import numbers
 import pickle
+import sys
 import time as _time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -104,7 +106,7 @@ class DualCNNController(Controller):
         self.max_force = None if max_force is None else _checks.positive("max_force", max_force)
         self.threads = None if threads is None else _checks.integer("threads", threads, 1)
         self._prepare_constants()
-        self.reset()
+        self.last_target = math.nan
 
     def _prepare_constants(self) -> None:
         norm = self.model.normaliser
@@ -521,9 +523,27 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
     return {"record": rec, "trace": trace}
 
 
+#: controllers handed to forked workers by inheritance (token -> controller), see evaluate_controller
+_SHARED: dict[int, Any] = {}
+
+
+@dataclass(frozen=True)
+class _Shared:
+    token: int
+
+
+def _share(controller) -> int:
+    token = id(controller) ^ int(_time.perf_counter_ns())
+    _SHARED[token] = controller
+    return token
+
+
 def _trial_batch(spec, jobs: list, seed: int, params: dict) -> list[dict]:
-    """Run several trials in one task (one pickle of the controller per batch), one torch thread."""
+    """Run several trials in one task, one torch thread (restored after)."""
     import torch
+
+    if isinstance(spec, _Shared):
+        spec = _SHARED[spec.token]
 
     prev = torch.get_num_threads()
     if prev != 1:
@@ -593,24 +613,42 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
     objs = _resolve_eval_objects(objects)
     offset_range = _checks.in_range("offset_range", offset_range, 0.0, 0.02)
     height_range = _checks.in_range("height_range", height_range, 0.0, 0.02)
+    probe = controller
     if not _is_controller(controller):  # a factory: check once that it makes a controller
         probe = controller()
         if not _is_controller(probe):
             raise TypeError(f"controller: the factory returned {type(probe).__name__}, not a controller")
-    label = name if name is not None else str(getattr(controller, "name", type(controller).__name__))
+    label = name if name is not None else str(getattr(probe, "name", type(probe).__name__))
     episode_kwargs.setdefault("record_frames", False)
     episode_kwargs.setdefault("sense_lift", False)
     params = {"offset_range": offset_range, "height_range": height_range,
               "keep_traces": bool(keep_traces), "episode_kwargs": dict(episode_kwargs)}
     jobs = [(i, o.id, t) for i, o in enumerate(objs) for t in range(trials)]
-    multi = not (isinstance(workers, numbers.Integral) and not isinstance(workers, bool) and workers == 1)
-    if multi and isinstance(workers, numbers.Integral) and not isinstance(workers, bool):
-        try:
-            pickle.dumps(controller)
-        except Exception as exc:
-            raise TypeError(f"controller must pickle to run on {workers} processes ({type(exc).__name__}: "
-                            f"{exc}); use a top-level class or workers=1") from None
-    n_workers = workers if isinstance(workers, numbers.Integral) and not isinstance(workers, bool) else 4
+    is_int = isinstance(workers, numbers.Integral) and not isinstance(workers, bool)
+    multi = not (is_int and workers == 1)
+    spec: Any = controller
+    token = None
+    if multi:
+        import multiprocessing
+
+        if is_int and sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods():
+            # our own forked pool: the workers inherit the controller (nothing is pickled, so local
+            # factories and lambdas work, and a network is not sent with every batch)
+            token = _share(controller)
+            spec = _Shared(token)
+        elif is_int:   # processes without fork: the controller travels by pickle
+            try:
+                pickle.dumps(controller)
+            except Exception as exc:
+                raise TypeError(f"controller must pickle to run on {workers} processes ({type(exc).__name__}: "
+                                f"{exc}); use a top-level class or workers=1") from None
+        elif not is_int and isinstance(workers, ProcessPoolExecutor):
+            try:
+                pickle.dumps(controller)
+            except Exception as exc:
+                raise TypeError(f"controller must pickle to run on {workers!r} ({type(exc).__name__}: "
+                                f"{exc}); use a top-level class or workers=1") from None
+    n_workers = workers if is_int else 4
     n_batches = 1 if not multi else max(1, min(len(jobs), 4 * int(n_workers)))
     batches = [jobs[b::n_batches] for b in range(n_batches)] if multi else [[j] for j in jobs]
     executor, owned = _executor(workers)
@@ -618,10 +656,12 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
 
     t0 = _time.perf_counter()
     out: list[dict] = []
+    torch = sys.modules.get("torch")
+    threads = torch.get_num_threads() if torch is not None else None
     try:
         bar_kwargs = {} if progress else {"disable": True}
         with tqdm(total=len(jobs), desc=f"evaluate {label}", unit="trial", **bar_kwargs) as bar:
-            futs = {executor.submit(_trial_batch, controller, b, seed, params): b for b in batches}
+            futs = {executor.submit(_trial_batch, spec, b, seed, params): b for b in batches}
             for fut in _completed(futs):
                 try:
                     res = fut.result()
@@ -643,6 +683,11 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
     finally:
         if owned:
             executor.shutdown(wait=True)
+        if token is not None:
+            _SHARED.pop(token, None)
+        torch = sys.modules.get("torch")
+        if threads is not None and torch is not None and torch.get_num_threads() != threads:
+            torch.set_num_threads(threads)
     out.sort(key=lambda r: r["key"])
     meta = {"controller": label, "controller_repr": repr(controller), "seed": seed, "trials": trials,
             "objects": [o.id for o in objs], "workers": repr(workers) if multi else 1,

@@ -6,6 +6,7 @@ import copy
 import json
 import math
 import pickle
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -198,14 +199,25 @@ def test_registry_builds_every_baseline():
         make_controller(3)
 
 
-def test_workers_1_and_2_give_identical_results():
-    kw = dict(seed=3, progress=False, **SHORT)
-    a = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=1, **kw)
-    b = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=2, **kw)
+def _same(a, b):
     assert a.records == b.records
     for ta, tb in zip(a.traces, b.traces):
         for k in ("t", "command", "grasp_force", "load_force"):
             assert np.array_equal(ta[k], tb[k])
+
+
+def test_workers_1_and_2_give_identical_results(dual):
+    kw = dict(seed=3, progress=False, **SHORT)
+    a = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=1, **kw)
+    b = evaluate_controller(make_controller("oracle"), [8, 13], 2, workers=2, **kw)
+    _same(a, b)
+    # a local factory (not picklable) runs on our forked pool, and on a thread pool
+    c = evaluate_controller(lambda: DualCNNController(dual.model), [13], 2, workers=1, **kw)
+    d = evaluate_controller(lambda: DualCNNController(dual.model), [13], 2, workers=2, **kw)
+    with ThreadPoolExecutor(2) as pool:
+        e = evaluate_controller(lambda: DualCNNController(dual.model), [13], 2, workers=pool, **kw)
+    _same(c, d)
+    _same(c, e)
 
 
 class _RaisesAtFrame5(Controller):
@@ -263,8 +275,8 @@ def test_bad_input_gives_clear_errors():
         evaluate_controller(42, "online", 1, progress=False)
     with pytest.raises(TypeError, match="factory returned"):
         evaluate_controller(lambda: 3, "online", 1, progress=False)
-    with pytest.raises(TypeError, match="pickle"):
-        evaluate_controller(lambda: make_controller("constant"), [8], 1, workers=2, progress=False)
+    with ProcessPoolExecutor(1) as pool, pytest.raises(TypeError, match="pickle"):
+        evaluate_controller(lambda: make_controller("constant"), [8], 1, workers=pool, progress=False)
 
 
 def test_tables_and_json(online_dual):
