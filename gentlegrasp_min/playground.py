@@ -1,8 +1,8 @@
 """The playground of notebook 08: write a controller of the protocol, check it, rank it.
 
-Taught in ``notebooks/08_playground.ipynb``.  Everything here depends only on :mod:`~gentlegrasp_min.
-control` and :mod:`~gentlegrasp_min.sim`; the ranking against the paper's baselines is
-:mod:`gentlegrasp_min.evaluate`'s.
+Taught in ``notebooks/08_playground.ipynb``.  It builds on :mod:`~gentlegrasp_min.control`,
+:mod:`~gentlegrasp_min.sim` and :mod:`~gentlegrasp_min.evaluate` (the friction reading, the ranking
+against the paper's baselines).
 
 The protocol in one paragraph
 -----------------------------
@@ -20,8 +20,9 @@ What is here
   contact factor (eq. 8) estimated with a friction *belief* (:meth:`~ContactFactorController.mu_estimate`,
   a fixed prior by default), never with reset's true mu.
 * :class:`FieldFrictionCFController` — the same law with the belief updated from the tactile field:
-  in the Cattaneo-Mindlin slip annulus the per-marker ratio ``|f_t|/|f_n|`` equals mu
-  (:func:`field_friction`); a starting point for the low-friction direction.
+  in the Cattaneo-Mindlin slip annulus the traction ratio equals mu
+  (:func:`gentlegrasp_min.evaluate.ring_friction_estimate`); a starting point for the low-friction
+  direction.
 * :func:`extrapolate` (second exercise) and :class:`LeadCompensated` — a temporal model: a short
   history of ``F_MER,t`` predicted ahead to cancel the gripper's lag, wrapped around any controller
   whose law reads ``obs.mer()``.
@@ -51,10 +52,10 @@ import numpy as np
 from . import _checks
 from .control import FRAME_RATE, Controller, DemoController, Observation
 
-__all__ = ["FRAME_BUDGET_S", "ContactFactorController", "FieldFrictionCFController", "field_friction",
+__all__ = ["FRAME_BUDGET_S", "ContactFactorController", "FieldFrictionCFController",
            "extrapolate", "LeadCompensated", "ControllerReport", "check_controller", "controller_factory",
-           "frame_cost", "recorded_observations", "try_controller", "pivot_study", "plot_pivot_study",
-           "friction_sweep"]
+           "frame_cost", "recorded_observations", "try_controller", "ranking_table", "plot_ranking",
+           "pivot_study", "plot_pivot_study", "friction_sweep"]
 
 #: The camera period (s): a controller's call must fit well inside it.
 FRAME_BUDGET_S = 1.0 / FRAME_RATE
@@ -136,60 +137,46 @@ class ContactFactorController(Controller):
                 f"mu_prior={self.mu_prior:g})")
 
 
-def field_friction(forces, positions, *, quantile: float = 0.9, rel_threshold: float = 0.1) -> float:
-    """A friction reading from one tactile frame: a high quantile of the per-marker ratio
-    ``|f_t|/|f_n|`` (eq. 4, :func:`~gentlegrasp_min.contact.local_friction_ratio`) over the markers
-    that carry at least ``rel_threshold`` of the largest normal force.
-
-    Physics: in Cattaneo-Mindlin partial slip the annulus at the contact edge slides, and there the
-    ratio equals mu; the stuck centre has a smaller one.  So the reading is <= mu (up to noise) and
-    approaches mu as the slip annulus grows; with no tangential load it only shows the noise (about
-    0.2-0.3 with the default 3 µm marker noise).  Noise makes single frames scatter by about ±20 %:
-    smooth over frames (:class:`FieldFrictionCFController` does).  ``forces``/``positions``:
-    ``(rows, cols, 3)``; returns a float (0 without contact).
-    """
-    from .contact import local_friction_ratio
-
-    quantile = _checks.in_range("quantile", quantile, 0.0, 1.0)
-    rel_threshold = _checks.in_range("rel_threshold", rel_threshold, 0.0, 1.0)
-    f = _checks.field("forces", forces)
-    fn = -f[..., 2]
-    if not np.any(fn > 0):
-        return 0.0
-    use = fn >= rel_threshold * fn.max()
-    ratio = local_friction_ratio(f, positions)[use]
-    ratio = ratio[np.isfinite(ratio)]
-    return float(np.quantile(ratio, quantile)) if ratio.size else 0.0
-
-
 class FieldFrictionCFController(ContactFactorController):
     """:class:`ContactFactorController` whose friction belief comes from the tactile field.
 
-    ``mu_hat`` is the running maximum of an exponential moving average (weight ``smoothing`` per frame)
-    of :func:`field_friction`, never below ``mu_floor`` (a cautious belief before the slip annulus
-    appears: a low belief squeezes harder, the safe side).  Ours, not the paper's: a starting point
-    for the low-friction direction of notebook 08.  Extra parameters: ``mu_floor`` (default 0.3),
-    ``smoothing`` in (0, 1] (default 0.3), ``quantile`` (0.9).
+    Each frame's reading is :func:`gentlegrasp_min.evaluate.ring_friction_estimate`: the traction
+    ratio of the contact's outer ring, which equals mu once the Cattaneo-Mindlin slip annulus covers
+    the ring and is smaller before (the stuck zone still reaches into it).  ``mu_hat`` is the running
+    maximum of an exponential moving average (weight ``smoothing`` per frame) of the readings, never
+    below ``mu_floor``: a cautious belief before the annulus appears (a low belief squeezes harder,
+    the safe side), which can only rise toward the truth.  The online-friction baseline freezes one
+    estimate and then commands ``beta F_t / mu_hat``; this one keeps the contact-factor feedback and
+    refines its belief every frame (ours, not the paper's: a starting point for the low-friction
+    direction of notebook 08).
+
+    Extra parameters: ``mu_floor`` (default 0.3, the frozen orange's friction), ``smoothing`` in
+    (0, 1] (default 0.3); ``cf_target`` defaults to 0.3 here (margin 1/(1 - 0.3) = 1.43 with a right
+    belief, the middle of the gentle band).
     """
 
     name = "field_friction_cf"
 
-    def __init__(self, *, mu_floor: float = 0.3, smoothing: float = 0.3, quantile: float = 0.9, **kw):
+    def __init__(self, *, mu_floor: float = 0.3, smoothing: float = 0.3, cf_target: float = 0.3, **kw):
         self.mu_floor = _checks.positive("mu_floor", mu_floor)
         self.smoothing = _checks.in_range("smoothing", smoothing, 0.0, 1.0, lo_open=True)
-        self.quantile = _checks.in_range("quantile", quantile, 0.0, 1.0)
-        super().__init__(**kw)
+        super().__init__(cf_target=cf_target, **kw)
 
     def reset(self, **episode_info: Any) -> None:
         super().reset(**episode_info)
         self._ema = None
         self._mu_run = self.mu_floor
+        self.last_mu = self.mu_floor
 
     def mu_estimate(self, obs: Observation) -> float:
+        from .evaluate import ring_friction_estimate
+
         flds = obs.fields()
         if flds is None:                       # scalar-only observation: keep the belief
             return self._mu_run
-        reading = field_friction(*flds, quantile=self.quantile)
+        reading = ring_friction_estimate(flds[0])[0]
+        if not math.isfinite(reading):         # no contact in this frame
+            return self._mu_run
         a = self.smoothing
         self._ema = reading if self._ema is None else (1 - a) * self._ema + a * reading
         self._mu_run = max(self._mu_run, self._ema)
@@ -475,6 +462,62 @@ def try_controller(controller_cls=ContactFactorController, obj: int = 12, *, see
     if not isinstance(controller_cls, type):
         raise TypeError(f"controller_cls must be a controller class, got {type(controller_cls).__name__}")
     return run_episode(obj, controller_cls(**params), seed=seed, record_frames=record_frames)
+
+
+def ranking_table(rows: Sequence[dict]) -> str:
+    """A markdown table of ranking rows (``gentlegrasp_min.evaluate.ranking``'s output): rank, name,
+    success rate, median final force / F_min, share of grasps in the gentle band [1, 1.6], mean share
+    of load frames at the stability boundary, median load time."""
+    def num(x, fmt):
+        return "–" if x is None or not math.isfinite(float(x)) else format(float(x), fmt)
+
+    out = ["| rank | controller | success | median F/F_min | in [1, 1.6] | frames at stability boundary "
+           "| median load time (s) | trials |", "|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        out.append(f"| {r['rank']} | {r['name']} | {num(r['success_rate'], '.0%')} | "
+                   f"{num(r['final_force_ratio_median'], '.2f')} | {num(r['within_safety_fraction'], '.0%')} | "
+                   f"{num(r['below_stability_mean'], '.1%')} | {num(r['load_time_median_s'], '.2f')} | "
+                   f"{r['trials']} |")
+    return "\n".join(out)
+
+
+def plot_ranking(results, ax=None, *, highlight: Sequence[str] = ()):
+    """The ranking as a picture: one row per controller, best first (``evaluate.ranking``), every
+    trial's final force / F_min as a dot (green: lifted, red cross: dropped), the median as a bar,
+    the gentle band [1, 1.6] shaded; names in ``highlight`` in bold.  ``results``: ``{name:
+    EvalResult}`` (``evaluate.compare``).  Returns the axes."""
+    import matplotlib.pyplot as plt
+
+    from .evaluate import ranking
+
+    rows = ranking(results)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 0.45 * len(rows) + 1.4))
+    ax.axvspan(1.0, 1.6, color="tab:green", alpha=0.12, label="gentle band [1, 1.6] F_min")
+    ax.axvline(1.0, color="tab:blue", ls="--", lw=0.9)
+    ax.axvline(1.6, color="tab:red", ls="--", lw=0.9)
+    gen = np.random.default_rng(0)                     # vertical jitter of the dots, for legibility
+    for i, r in enumerate(rows):
+        recs = [e for e in results[r["name"]].records if e["final_ratio"] is not None
+                and math.isfinite(e["final_ratio"]) and e["final_ratio"] > 0]
+        ok = np.array([e["success"] for e in recs], dtype=bool)
+        x = np.array([e["final_ratio"] for e in recs])
+        y = i + gen.uniform(-0.18, 0.18, len(x))
+        ax.plot(x[ok], y[ok], "o", ms=4, color="tab:green", alpha=0.7, label="lifted" if i == 0 else None)
+        ax.plot(x[~ok], y[~ok], "x", ms=6, color="tab:red", label="dropped" if i == 0 else None)
+        med = r["final_force_ratio_median"]
+        if med is not None and math.isfinite(med):
+            ax.plot([med, med], [i - 0.32, i + 0.32], color="k", lw=2)
+    ax.set_yticks(range(len(rows)), [f"#{r['rank']} {r['name']}  ({r['success_rate']:.0%})" for r in rows])
+    for lab, r in zip(ax.get_yticklabels(), rows):
+        if r["name"] in highlight:
+            lab.set_fontweight("bold")
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set(xlabel="final grasp force / F_min (log; bar = median)",
+           title="ranking: success rate, then distance from the gentle band, then load time")
+    ax.legend(fontsize=7, loc="lower right")
+    return ax
 
 
 # ---------------------------------------------------------------------------------------------------

@@ -58,22 +58,6 @@ def test_contact_factor_bad_parameters():
         pg.ContactFactorController(gain="1")
 
 
-def test_field_friction_reads_mu_in_the_slip_annulus():
-    """On an analytic Hertz-Mindlin contact near full slip the high quantile of |f_t|/|f_n| is mu;
-    without tangential load it is ~0; without contact 0."""
-    from gentlegrasp_min.contact import analytic_contact
-
-    for mu in (0.4, 0.9):
-        r = analytic_contact("sphere", 2.0, 0.9 * mu * 2.0, mu)
-        pts = r.grid.copy()
-        assert pg.field_friction(r.forces, pts) == pytest.approx(mu, rel=0.05)
-        r0 = analytic_contact("sphere", 2.0, 0.0, mu)
-        assert pg.field_friction(r0.forces, pts) < 0.05
-    assert pg.field_friction(np.zeros((20, 20, 3)), r.grid) == 0.0
-    with pytest.raises(ValueError):
-        pg.field_friction(r.forces, pts, quantile=1.5)
-
-
 def test_field_friction_controller_belief_only_rises_from_the_floor():
     observations, info = pg.recorded_observations(12)
     c = pg.FieldFrictionCFController(mu_floor=0.3)
@@ -84,9 +68,12 @@ def test_field_friction_controller_belief_only_rises_from_the_floor():
         assert math.isfinite(u) and u >= info["preload"]
         mus.append(c.last_mu)
     assert mus[0] >= 0.3 and np.all(np.diff(mus) >= 0)
-    assert 0.4 < mus[-1] < 1.0                       # the truth is 0.65: near, from the field alone
+    assert mus[-1] == pytest.approx(0.65, rel=0.1)   # the truth, from the field alone
     c.reset(**info)
     assert c.mu_estimate(obs()) == 0.3               # scalar-only observation keeps the belief
+    assert c.mu_estimate(Observation(0, forces=np.zeros((20, 20, 3)), positions=observations[0].positions)) == 0.3
+    with pytest.raises(ValueError):
+        pg.FieldFrictionCFController(smoothing=0.0)
 
 
 # ------------------------------------------------------------------ the temporal model
@@ -194,6 +181,20 @@ def test_slider_callback_at_several_values(cf_target):
     assert ep.final_ratio == pytest.approx(expect, rel=0.25)
     with pytest.raises(TypeError):
         pg.try_controller(pg.ContactFactorController())
+
+
+# ------------------------------------------------------------------ ranking
+def test_ranking_table_and_plot():
+    from gentlegrasp_min import evaluate as ev
+
+    res = ev.compare({"mine": pg.ContactFactorController, "constant": "constant"}, [8], 1, progress=False)
+    rows = ev.ranking(res)
+    table = pg.ranking_table(rows)
+    assert table.count("\n") == 1 + len(rows) and "| mine |" in table
+    nan_row = dict(rows[0], final_force_ratio_median=float("nan"))
+    assert "–" in pg.ranking_table([nan_row])
+    ax = pg.plot_ranking(res, highlight=["mine"])
+    assert len(ax.get_yticklabels()) == 2 and ax.get_xscale() == "log"
 
 
 # ------------------------------------------------------------------ directions
