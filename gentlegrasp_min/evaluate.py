@@ -58,7 +58,6 @@ EVAL_TAG = 2 ** 31 - 3
 #: largest F_min is 2.6 N, object 10) — the "just squeeze hard" grasp that is safe but not gentle
 #: (up to 6 x F_min on the light cereal-bar box).
 CONSTANT_FORCE = 3.0
-_FPS = 30.0
 
 
 # ------------------------------------------------------------------------------------------------
@@ -468,6 +467,7 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
     from .demos import _int_seed, _thread_sensor
     from .objects import get_object
     from .sim.episode import run_episode, stability_violations
+    from .trials import load_time
 
     obj = get_object(object_id)
     ss = trial_seed(seed, object_id, trial)
@@ -482,7 +482,7 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
                f_min=obj.minimum_grasp_force, mu=obj.mu, final_ratio=math.nan,
                below_stability_fraction=math.nan, load_time_s=math.nan, peak_force=math.nan,
                peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
-               load_end_reason=None, controller_error=False)
+               load_end_reason=None, controller_error=False, failure="")
     trace = None
     try:
         ctrl = _controller_for_trial(spec)
@@ -497,18 +497,13 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
         ep = run_episode(obj, ctrl, preload=preload, seed=ep_seed, grasp_offset=grasp_offset, **kwargs)
     except Exception as exc:  # noqa: BLE001 - recorded, the sweep goes on
         rec.update(stop_reason=f"trial raised {type(exc).__name__}: {exc}", controller_error=True)
+        rec["failure"] = rec["stop_reason"]
         return {"record": rec, "trace": None}
-    load = ep.phase == "load"
-    if ep.load_end_frame is not None:
-        load_time = float(ep.t[ep.load_end_frame] - ep.t[0])
-    else:
-        idx = np.flatnonzero(load)
-        load_time = float(ep.t[idx[-1]] - ep.t[0] + 1.0 / _FPS) if idx.size else 0.0
     final = ep.final_force
     peak = float(np.nanmax(ep.grasp_force)) if len(ep) else math.nan
     rec.update(success=bool(ep.success), stop_reason=str(ep.stop_reason), final_force=final,
                final_ratio=final / ep.f_min, below_stability_fraction=stability_violations(ep),
-               load_time_s=load_time, peak_force=peak,
+               load_time_s=load_time(ep), peak_force=peak, failure=_failure(ep),
                peak_overshoot=peak / final if final > 0 else math.inf,
                peak_ratio=peak / ep.f_min, slip_frames=int(ep.slip.sum()), frames=len(ep),
                load_end_reason=ep.load_end_reason, preload=float(preload),
@@ -536,6 +531,21 @@ def _share(controller) -> int:
     token = id(controller) ^ int(_time.perf_counter_ns())
     _SHARED[token] = controller
     return token
+
+
+def _failure(ep) -> str:
+    """Why a grasp failed, in words ("" for a success)."""
+    if ep.success:
+        return ""
+    if ep.stop_reason != "completed":
+        return ep.stop_reason
+    h = float(ep.height[-1])
+    if ep.slip.any() and h < ep.params.get("success_height", 5e-3):
+        return (f"slipped: {int(ep.slip.sum())} slip frames, the object ended {h * 1e3:.1f} mm above the "
+                f"ground (needs {ep.params.get('success_height', 5e-3) * 1e3:g} mm)")
+    if h < ep.params.get("success_height", 5e-3):
+        return f"not lifted: the object ended {h * 1e3:.1f} mm above the ground"
+    return "lost contact with a pad"
 
 
 def _trial_batch(spec, jobs: list, seed: int, params: dict) -> list[dict]:
@@ -677,7 +687,8 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
                             f_min=o.minimum_grasp_force, mu=o.mu, final_ratio=math.nan,
                             below_stability_fraction=math.nan, load_time_s=math.nan, peak_force=math.nan,
                             peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
-                            load_end_reason=None, controller_error=True)})
+                            load_end_reason=None, controller_error=True,
+                            failure=f"worker failed: {type(exc).__name__}: {exc}")})
                 out.extend(res)
                 bar.update(len(res))
     finally:
@@ -740,7 +751,7 @@ def _summary(records: list[dict]) -> dict:
         "safety_distance_median": dist["median"],
         "peak_overshoot_median": peak["median"],
         "failures": n - len(ok), "controller_errors": sum(bool(r.get("controller_error")) for r in records),
-        "failure_reasons": sorted({r["stop_reason"] for r in records if not r["success"]}),
+        "failure_reasons": sorted({r["failure"].split(":")[0] for r in records if not r["success"]}),
     }
 
 
@@ -764,7 +775,8 @@ class EvalResult:
 
     ``records`` — one dict per trial, sorted by (object order, trial): ``object_id``, ``trial``,
     ``seed`` (the episode's), ``grasp_offset``/``grasp_height`` (m), ``success`` (lifted 5 mm, held,
-    no drop), ``stop_reason``, ``final_force`` (N, the command held in the lift), ``f_min``
+    no drop), ``stop_reason`` (``run_episode``'s), ``failure`` (why it failed, in words: the stop
+    reason, ``"slipped: ..."``, ``"not lifted: ..."``; "" for a success), ``final_force`` (N, the command held in the lift), ``f_min``
     (``m g / (2 mu)``), ``final_ratio`` (= final / F_min: 1 slip threshold, 1.6 safety boundary),
     ``below_stability_fraction`` (fraction of load-phase frames with the grasp force at or below the
     stability boundary ``|F_t| / mu``, :func:`~gentlegrasp_min.sim.stability_violations`),

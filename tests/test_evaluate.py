@@ -244,6 +244,7 @@ def test_a_failing_trial_is_recorded_and_the_sweep_goes_on():
     assert len(bad) == 1 and len(good) == 2
     assert not bad[0]["success"] and bad[0]["controller_error"]
     assert "RuntimeError: sensor cable unplugged at frame 5" in bad[0]["stop_reason"]
+    assert bad[0]["failure"] == bad[0]["stop_reason"] and all(r["failure"] == "" for r in good)
     assert all(r["success"] and not r["controller_error"] for r in good), good
     per = res.per_object()
     assert per[8]["success_rate"] == 0.0 and per[8]["controller_errors"] == 1
@@ -332,6 +333,24 @@ def test_compare_plot_comparison_and_ranking():
     rows = ranking(res)
     assert [r["rank"] for r in rows] == [1, 2, 3]
     assert sorted(rows, key=ranking_key) == rows
+
+
+# ------------------------------------------------------------------------------ out of distribution
+def test_out_of_distribution_objects_are_run_and_reported(dual):
+    """The frozen orange (15, mu 0.3) and the plush toy (16, softer than the gel) with the shipped
+    model, 2 trials each.  Measured (seed 0, 10 trials each, see the module docstring): the plush toy
+    fails every time with F/F_min 0.5-0.8, the orange 6 times in 10 with F/F_min 0.1-1.2 — the paper's
+    out-of-distribution failure.  Not asserted (a retrained model may differ; nothing is tuned to
+    make it fail): only that the sweep runs, says why each failure happened, and that the oracle with
+    the true mu holds both objects in the same simulator (so a failure is the network's)."""
+    res = evaluate_controller(dual, "ood", 2, seed=0, progress=False)
+    assert res.object_ids == [15, 16] and len(res) == 4
+    for r in res.records:
+        assert math.isfinite(r["final_ratio"]) and r["frames"] > 0
+        assert r["success"] == (r["failure"] == "")
+        assert r["failure"] == "" or r["failure"].startswith(("slipped", "not lifted", "dropped", "lost"))
+    oracle = evaluate_controller(make_controller("oracle"), "ood", 1, seed=0, progress=False)
+    assert all(r["success"] for r in oracle.records)
 
 
 # ------------------------------------------------------------------------------------- hypothesis
