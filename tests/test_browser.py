@@ -47,10 +47,12 @@ SERVER_START_S = 60       # JupyterLab answering its REST API
 KERNEL_START_S = 60       # the notebook's kernel started and idle
 RUN_ALL_S = 150           # every cell of notebook 05 executed (about 30-40 s on 2 idle cores)
 REDRAW_S = 60             # the plot under the slider redrawn after one key press
-# What a widget looks like when the front end cannot render it: its repr as plain text, or the
-# widget manager's error message.
-TEXT_WIDGET = re.compile(r"interactive\(children=\(|FloatSlider\(value=|IntSlider\(value=|"
-                         r"Error displaying widget")
+# What a widget looks like when the front end cannot render it: its repr as plain text (no widget
+# extension in the lab, or an untrusted saved output), or the widget manager's error messages (a kernel
+# whose ipywidgets does not match the lab's extension; a restarted kernel).
+NOT_A_WIDGET = re.compile(r"interactive\(children=\(|FloatSlider\(value=|IntSlider\(value=|"
+                          r"Error displaying widget|Click to show javascript error|"
+                          r"Failed to load model class")
 
 
 def _in_ci() -> bool:
@@ -282,10 +284,10 @@ def test_notebook_05_sliders_render_as_widgets_and_redraw(lab, tmp_path):
 
             # the sliders are widgets, not text
             outputs = "\n".join(page.locator(".jp-OutputArea-output").all_inner_texts())
-            as_text = TEXT_WIDGET.search(outputs)
-            assert as_text is None, (
-                f"a widget shows as text ({as_text.group(0)!r}): the lab's widget extension does not match "
-                "the kernel's ipywidgets (see README)")
+            broken = NOT_A_WIDGET.search(outputs)
+            assert broken is None, (
+                f"a widget does not render as a widget ({broken.group(0)!r}): the lab's widget extension "
+                "and the kernel's ipywidgets do not match (see README)")
             interact = page.locator(".jupyter-widgets.widget-interact").first
             interact.wait_for(state="visible", timeout=30_000)
             sliders = interact.locator(".jupyter-widgets.widget-slider.widget-hslider")
