@@ -23,7 +23,6 @@ import os
 import resource
 import time
 
-import numpy as np
 
 
 def main(argv=None) -> None:

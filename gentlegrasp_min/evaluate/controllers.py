@@ -1,0 +1,393 @@
+"""The closed-loop controllers of the evaluation: the Dual-CNN (Fig. 4b) and the baselines of Fig. 8.
+
+Part of :mod:`gentlegrasp_min.evaluate` (see its docstring); taught in notebook 07.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import _checks
+from ..control import ConstantForce, Controller, DemoController, Observation
+
+#: The constant-force baseline's force (N): 3 N holds every online and comparison object (their
+#: largest F_min is 2.6 N, object 10) — the "just squeeze hard" grasp that is safe but not gentle
+#: (up to 6 x F_min on the light cereal-bar box).
+CONSTANT_FORCE = 3.0
+
+
+# ------------------------------------------------------------------------------------------------
+# 1. the learned controller
+
+class DualCNNController(Controller):
+    """The paper's online force control (Fig. 4b): the Dual-CNN's prediction is the command.
+
+    At every load-phase frame the measured deformed marker positions ``obs.positions`` and the
+    reconstructed, contact-masked force field ``obs.forces`` (both ``(20, 20, 3)``, m and N) go through
+    the network once (batch 1); its output, the target grasp force of the next frame (N), is the
+    command, clipped to ``[0, max_force]`` when ``max_force`` is given (only to ``>= 0`` otherwise: a
+    negative force is not a command).  The controller has no state across frames (the network sees one
+    frame, section II-C).
+
+    Parameters
+    ----------
+    model : a trained :class:`~gentlegrasp_min.model.TactileCNN` (default
+        :func:`~gentlegrasp_min.model.load_pretrained`).  Validated once here; every frame then runs
+        the normalisation and the forward pass without re-validation, under ``torch.inference_mode``,
+        in eval mode.
+    max_force : N, optional upper clip of the command.
+
+    threads : torch intra-op threads for the per-frame inference (default 1), set process-wide by
+        :meth:`reset` when different (``torch.set_num_threads``; None leaves torch alone): torch's pool
+        runs batch-1 inference 20x *slower* than one thread on a loaded 2-core machine
+        (``gentlegrasp_min.model``).  :func:`evaluate_controller` restores the previous count after
+        its sweep; :func:`~gentlegrasp_min.model.train` sets its own.
+    Copies (``copy.deepcopy``, one per trial) share the read-only network; the controller pickles
+    (process workers get their own copy of the network).
+    """
+
+    name = "dual_cnn"
+
+    def __init__(self, model=None, *, max_force: float | None = None, threads: int | None = 1):
+        from ..model import TactileCNN, load_pretrained
+
+        model = load_pretrained() if model is None else model
+        if not isinstance(model, TactileCNN):
+            raise TypeError(f"model must be a trained gentlegrasp_min.model.TactileCNN, got {type(model).__name__}")
+        norm = model.normaliser
+        if norm is None:
+            raise ValueError("model has no fitted normaliser: train() it or load a saved model")
+        self.model = model.eval()
+        self.max_force = None if max_force is None else _checks.positive("max_force", max_force)
+        self.threads = None if threads is None else _checks.integer("threads", threads, 1)
+        self._prepare_constants()
+        self.last_target = math.nan
+
+    def _prepare_constants(self) -> None:
+        norm = self.model.normaliser
+        self._off = np.ascontiguousarray(norm.coord_offset, dtype=np.float64)
+        self._cscale = np.asarray(norm.coord_scale, dtype=np.float64)
+        self._fscale = np.asarray(norm.force_scale, dtype=np.float64)
+        self._thr = float(norm.force_threshold)
+        self._tmean, self._tstd = float(norm.target_mean), float(norm.target_std)
+        self._uses_coords, self._uses_forces = self.model.uses_coords, self.model.uses_forces
+        self._shape = (self.model.config.rows, self.model.config.cols, 3)
+
+    def reset(self, **episode_info: Any) -> None:
+        super().reset(**episode_info)
+        self.last_target = math.nan
+        if self.threads is not None:
+            import torch
+
+            if torch.get_num_threads() != self.threads:
+                torch.set_num_threads(self.threads)
+
+    def predict(self, positions: np.ndarray, forces: np.ndarray) -> float:
+        """The network's target (N) for one frame: ``positions``/``forces`` ``(rows, cols, 3)``.
+
+        The same numbers as ``model.predict(positions, forces)[0]`` (the same float32 inputs and
+        network), without its per-call validation."""
+        import torch
+
+        with torch.inference_mode():
+            xc = xf = None
+            if self._uses_coords:
+                c = (positions - self._off) / self._cscale
+                xc = torch.from_numpy(np.ascontiguousarray(c.transpose(2, 0, 1)[None], dtype=np.float32))
+            if self._uses_forces:
+                f = forces
+                if self._thr > 0:
+                    f = np.where((np.abs(f[..., 2]) > self._thr)[..., None], f, 0.0)
+                f = f / self._fscale
+                xf = torch.from_numpy(np.ascontiguousarray(f.transpose(2, 0, 1)[None], dtype=np.float32))
+            z = float(self.model(xc, xf)[0])
+        return z * self._tstd + self._tmean
+
+    def __call__(self, obs: Observation) -> float:
+        flds = obs.fields()
+        if flds is None:
+            raise ValueError("DualCNNController needs the tactile fields (obs.forces and obs.positions)")
+        forces, positions = flds
+        if positions.shape != self._shape or forces.shape != self._shape:
+            raise ValueError(f"obs fields must have shape {self._shape}, got {positions.shape} and {forces.shape}")
+        u = self.predict(positions, forces)
+        self.last_target = u
+        u = max(u, 0.0)
+        if self.max_force is not None:
+            u = min(u, self.max_force)
+        return u
+
+    def __deepcopy__(self, memo):
+        new = copy.copy(self)      # shares the read-only network and its constants
+        new.__dict__ = dict(self.__dict__)
+        new.reset()
+        return new
+
+    def __repr__(self) -> str:
+        mf = "" if self.max_force is None else f", max_force={self.max_force:g}"
+        return f"DualCNNController({type(self.model).__name__}{mf})"
+
+
+# ------------------------------------------------------------------------------------------------
+# 2. baseline [21]: online friction estimation from the incipient-slip annulus
+
+def _boundary(mask: np.ndarray) -> np.ndarray:
+    """Markers of ``mask`` with at least one 4-neighbour outside it (or on the grid's edge)."""
+    inner = mask.copy()
+    inner[1:] &= mask[:-1]
+    inner[:-1] &= mask[1:]
+    inner[:, 1:] &= mask[:, :-1]
+    inner[:, :-1] &= mask[:, 1:]
+    inner[0, :] = inner[-1, :] = False
+    inner[:, 0] = inner[:, -1] = False
+    return mask & ~inner
+
+
+def ring_friction_estimate(forces, *, edge_fraction: float = 0.5) -> tuple[float, float, int]:
+    """Traction ratio of the contact's edge: the friction estimate of the incipient-slip phase.
+
+    Physics (Cattaneo-Mindlin): under a tangential load ``Q < mu P`` the contact splits into a central
+    stick zone and a slip zone that grows inward from the edge as ``Q / (mu P)`` rises; in the slip
+    zone every element is at its friction limit, ``|f_t| = mu |f_n|``, and the traction points along
+    the load.  So over markers inside the slip zone, the norm of the *vector* sum of the tangential
+    nodal forces over the sum of the normal ones is mu.
+
+    Estimator (ours): the *edge* = the contact markers (``f_z != 0``: the masked field) whose normal
+    force is at most ``edge_fraction`` (default 0.5) of the largest one.  Pressure falls to zero at
+    the contact's edge, where slip starts, for all three contact laws: for a Hertz sphere this is the
+    annulus ``r > 0.87 a``, for the cylinder's line contact the two bands ``|s| > 0.87 b`` across the
+    axis (and not the strip's ends, which stick), for the block the smooth rim.  Then
+    ``rho = |Σ_edge f_xy| / Σ_edge |f_z|``.  Summing the *vectors* before taking the norm averages
+    the reconstruction noise out: the per-marker ratio ``|f_t| / |f_n|`` (eq. 4) is biased upward by
+    it, +10-30 % on the simulator's frames, being a norm of a noisy vector; the edge is chosen by
+    pressure, not by the ratio, which would select noise.  If fewer than 3 markers qualify, the
+    boundary of the contact region (markers with a neighbour outside it) is used.
+
+    ``rho`` underestimates mu while the stick zone reaches into the edge and equals it once the slip
+    zone covers the edge (analytic contacts: exact for ``Q / (mu P) >= 0.6``, 0.7-0.9 x mu at 0.3).
+    The global ratio ``g = |Σ f_xy| / Σ |f_z|`` over all contact markers equals ``Q / P``, so
+    ``g / rho`` (about ``Q / (mu P)`` once the edge slips, 1 in gross slip) says how far slip has
+    spread.
+
+    ``forces`` : ``(rows, cols, 3)`` masked nodal forces (N).  Returns ``(rho, g, n_edge)``;
+    ``(nan, nan, 0)`` without contact.  Taught in notebook 07.
+    """
+    f = np.asarray(forces, dtype=np.float64)
+    if f.ndim != 3 or f.shape[-1] != 3:
+        raise ValueError(f"forces must be one marker field (rows, cols, 3), got {f.shape}")
+    edge_fraction = _checks.in_range("edge_fraction", edge_fraction, 0.0, 1.0, lo_open=True)
+    fz = np.abs(f[..., 2])
+    mask = fz > 0
+    if mask.sum() < 3:
+        return math.nan, math.nan, 0
+    ring = mask & (fz <= edge_fraction * fz.max())
+    if ring.sum() < 3:
+        ring = _boundary(mask)
+    n = int(ring.sum())
+    fzr = float(fz[ring].sum())
+    fza = float(fz[mask].sum())
+    if n == 0 or fzr <= 0:
+        return math.nan, math.nan, n
+    rho = math.hypot(float(f[..., 0][ring].sum()), float(f[..., 1][ring].sum())) / fzr
+    g = math.hypot(float(f[..., 0][mask].sum()), float(f[..., 1][mask].sum())) / fza
+    return rho, g, n
+
+
+class OnlineFrictionController(Controller):
+    """Baseline of the paper's Fig. 8(c), after [21]: estimate mu online, then ``beta F_t / mu_hat``.
+
+    The paper's part: "plans the force by estimating the friction coefficient online during the
+    incipient slip, according to [21] (with a preload force of 0.5 N)" — hold the preload while the
+    load builds up and the slip annulus grows, estimate mu, then command the force that carries the
+    measured load with a safety factor, ``F = beta F_t / mu_hat``.
+
+    Our part (the paper gives no details of [21]'s estimator):
+
+    * the estimate of every frame is :func:`ring_friction_estimate` (traction ratio of the contact's
+      outer ring); it is *ready* when the slip has spread far enough that the ring is inside the slip
+      annulus: ``g / rho >= ready_ratio`` (default 0.8, ``Q / (mu P)`` about 0.8) with a measured load
+      of at least ``min_load`` N, on ``confirm`` consecutive frames; ``mu_hat`` is then the median of
+      those frames' ``rho`` and is frozen (after the force rises the annulus shrinks and the estimate
+      would drift low);
+    * before that the command is the preload; after it, ``max(preload, beta max_k F_t^k / mu_hat)``
+      with ``F_t`` the measured load force (``obs.load_force``, ``|Σ f_xy|``) and its running maximum,
+      as eq. 12 uses one, and at most ``max_force``;
+    * if the estimate is never ready (a light object whose weight stays far under ``mu x preload``),
+      the preload is held: that is what the method does when the incipient slip is too small to fit.
+
+    Attributes after an episode: ``mu_hat`` (nan if never ready), ``ready_frame``, ``history`` (the
+    ``(rho, g)`` of every frame).  Known weakness (reported, not tuned away): the estimate needs the
+    object to come close to gross slip at the preload, so heavy objects slip (below the stability
+    boundary) before the force rises, and the estimate is biased low/high by a few per cent.
+    """
+
+    name = "online_friction"
+
+    def __init__(self, *, preload: float = 0.5, beta: float = 1.3, ready_ratio: float = 0.8,
+                 confirm: int = 2, min_load: float = 0.05, max_force: float = 20.0):
+        self.preload = _checks.positive("preload", preload)
+        self.beta = _checks.positive("beta", beta)
+        self.ready_ratio = _checks.in_range("ready_ratio", ready_ratio, 0.0, 1.0, lo_open=True)
+        self.confirm = _checks.integer("confirm", confirm, 1)
+        self.min_load = _checks.non_negative("min_load", min_load)
+        self.max_force = _checks.positive("max_force", max_force)
+        if self.max_force < self.preload:
+            raise ValueError(f"max_force must be >= preload, got {self.max_force} < {self.preload}")
+        self.reset()
+
+    def reset(self, **episode_info: Any) -> None:
+        super().reset(**episode_info)
+        self._preload = self.preload
+        self.mu_hat = math.nan
+        self.ready_frame: int | None = None
+        self.history: list[tuple[float, float]] = []
+        self._streak: list[float] = []
+        self._ft_max = 0.0
+
+    def __call__(self, obs: Observation) -> float:
+        flds = obs.fields()
+        if flds is None:
+            raise ValueError("OnlineFrictionController needs the tactile force field (obs.forces)")
+        forces = flds[0]
+        load = obs.load_force
+        if load is None:
+            load = math.hypot(float(forces[..., 0].sum()), float(forces[..., 1].sum()))
+        load = float(load)
+        self._ft_max = max(self._ft_max, load)
+        if self.ready_frame is None:
+            rho, g, _ = ring_friction_estimate(forces)
+            self.history.append((rho, g))
+            ok = (math.isfinite(rho) and rho > 0 and load >= self.min_load
+                  and g / rho >= self.ready_ratio)
+            self._streak = self._streak + [rho] if ok else []
+            if len(self._streak) >= self.confirm:
+                self.mu_hat = float(np.median(self._streak))
+                self.ready_frame = int(obs.frame_index)
+        if self.ready_frame is None:
+            return self._preload
+        u = self.beta * self._ft_max / self.mu_hat
+        return min(max(u, self._preload), self.max_force)
+
+    def __repr__(self) -> str:
+        return (f"OnlineFrictionController(preload={self.preload:g}, beta={self.beta:g}, "
+                f"ready_ratio={self.ready_ratio:g})")
+
+
+# ------------------------------------------------------------------------------------------------
+# 3. slip-detection baseline
+
+class SlipDetectionController(Controller):
+    """Baseline of the paper's Fig. 8(d): raise the force by a fixed ``step`` whenever slip is seen.
+
+    Slip cue (ours, after the marker-field detectors the paper cites [19], [20]):
+    :func:`gentlegrasp_min.markers.slip_cue` — the RMS of the marker motion on the contact patch that
+    no rigid motion explains — between a *reference* frame and the current one.  Under stick the patch
+    moves with the object as one body (cue ~ the camera noise, about 5-8 µm with 3 µm noise); when the
+    slip annulus spreads, the edge lags behind the stuck centre and the cue grows (measured on the
+    grapefruit at constant force: 11 µm at ``Q/(mu P)`` = 0.56, 20 µm at 0.72, 32 µm at 0.89).  The
+    reference is the first frame (just after the preload) and is taken again ``settle`` frames after
+    every step (a new grasp force changes the indentation, which the cue would read as slip), so the
+    cue measures slip since the last step.
+
+    Law: preload until the cue exceeds ``threshold`` (m), then ``command += step`` (N) and wait
+    ``settle`` frames for the gripper to follow before the new reference; at most ``max_force``.
+    No knowledge of the object is used, so the step is the same for a 50 g and a 400 g object (the
+    paper's point: too small a step lets it slip, too large overshoots the safety boundary).
+    """
+
+    name = "slip_detection"
+
+    def __init__(self, *, step: float = 0.3, threshold: float = 10e-6, settle: int = 3,
+                 preload: float = 0.4, max_force: float = 20.0):
+        self.step = _checks.positive("step", step)
+        self.threshold = _checks.positive("threshold", threshold)
+        self.settle = _checks.integer("settle", settle, 0)
+        self.preload = _checks.positive("preload", preload)
+        self.max_force = _checks.positive("max_force", max_force)
+        self.reset()
+
+    def reset(self, **episode_info: Any) -> None:
+        super().reset(**episode_info)
+        self._command = _checks.positive("preload", episode_info.get("preload", self.preload))
+        self._ref: np.ndarray | None = None
+        self._wait = 0
+        self.steps: list[int] = []
+        self.last_cue = math.nan
+
+    def slip_cue(self, positions: np.ndarray, forces: np.ndarray) -> float:
+        """The cue (m) of this frame against the reference (nan without one or without contact)."""
+        from ..markers import slip_cue
+
+        mask = forces[..., 2] != 0
+        if self._ref is None or mask.sum() < 3:
+            return math.nan
+        try:
+            return float(slip_cue(self._ref, positions, mask))
+        except ValueError:  # collinear contact markers: no rigid motion to fit
+            return math.nan
+
+    def __call__(self, obs: Observation) -> float:
+        flds = obs.fields()
+        if flds is None:
+            raise ValueError("SlipDetectionController needs the tactile fields (obs.forces and obs.positions)")
+        forces, positions = flds
+        if self._wait > 0:
+            self._wait -= 1
+            if self._wait == 0:
+                self._ref = np.array(positions, dtype=np.float64)
+            return self._command
+        if self._ref is None:
+            self._ref = np.array(positions, dtype=np.float64)
+            self.last_cue = 0.0
+            return self._command
+        cue = self.slip_cue(positions, forces)
+        self.last_cue = cue
+        if math.isfinite(cue) and cue > self.threshold:
+            self._command = min(self._command + self.step, self.max_force)
+            self.steps.append(int(obs.frame_index))
+            self._ref = None
+            self._wait = self.settle
+            if self.settle == 0:
+                self._ref = np.array(positions, dtype=np.float64)
+        return self._command
+
+    def __repr__(self) -> str:
+        return (f"SlipDetectionController(step={self.step:g}, threshold={self.threshold:g}, "
+                f"settle={self.settle})")
+
+
+# ------------------------------------------------------------------------------------------------
+# 4. the registry
+
+def _oracle(**kw) -> DemoController:
+    """The demonstrations' law (eqs. 12-15 with guards) with the *true* mu: ``run_episode`` resets
+    every controller with the object's true ``mu``, and ``DemoController`` uses it."""
+    return DemoController(**kw)
+
+
+def _constant(force: float = CONSTANT_FORCE, **kw) -> ConstantForce:
+    return ConstantForce(force, **kw)
+
+
+#: name -> factory of a fresh controller (keywords go to the constructor).
+BASELINES: dict[str, Callable[..., Any]] = {
+    "dual_cnn": DualCNNController,
+    "online_friction": OnlineFrictionController,
+    "slip_detection": SlipDetectionController,
+    "oracle": _oracle,
+    "constant": _constant,
+}
+
+
+def make_controller(name: str, **kw):
+    """A fresh controller of the registry :data:`BASELINES` (``"dual_cnn"``, ``"online_friction"``,
+    ``"slip_detection"``, ``"oracle"``, ``"constant"``); keywords go to its constructor."""
+    if not isinstance(name, str):
+        raise TypeError(f"name must be a string, one of {sorted(BASELINES)}, got {type(name).__name__}")
+    if name not in BASELINES:
+        raise ValueError(f"unknown controller {name!r}; known: {sorted(BASELINES)}")
+    return BASELINES[name](**kw)

@@ -1,0 +1,363 @@
+"""The result of an evaluation sweep: per-trial records, tables, JSON, plots (Figs. 7 b-d, 8), ranking.
+
+Part of :mod:`gentlegrasp_min.evaluate` (see its docstring); taught in notebooks 07 and 08.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from .. import _checks
+from ..grasp import SAFETY_FACTOR
+
+
+# ------------------------------------------------------------------------------------------------
+# 6. the result
+
+def safety_distance(ratio: float, lo: float = 1.0, hi: float = SAFETY_FACTOR) -> float:
+    """How far a final-force ratio ``F/F_min`` lies outside the gentle band ``[lo, hi]`` (0 inside;
+    nan stays nan)."""
+    r = float(ratio)
+    if math.isnan(r):
+        return math.nan
+    return max(lo - r, 0.0, r - hi)
+
+
+def _stats(values) -> dict:
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return {"median": math.nan, "q25": math.nan, "q75": math.nan, "iqr": math.nan, "mean": math.nan}
+    q25, med, q75 = np.percentile(v, [25, 50, 75])
+    return {"median": float(med), "q25": float(q25), "q75": float(q75), "iqr": float(q75 - q25),
+            "mean": float(v.mean())}
+
+
+def _summary(records: list[dict]) -> dict:
+    n = len(records)
+    ok = [r for r in records if r["success"]]
+    ran = [r for r in records if not r.get("controller_error")]
+    ratio = _stats(r["final_ratio"] for r in ran)
+    load = _stats(r["load_time_s"] for r in ran)
+    peak = _stats(r["peak_overshoot"] for r in ran)
+    below = _stats(r["below_stability_fraction"] for r in ran)
+    within = [1.0 <= r["final_ratio"] <= SAFETY_FACTOR for r in ran]
+    dist = _stats(safety_distance(r["final_ratio"]) for r in ran)
+    return {
+        "trials": n, "successes": len(ok), "success_rate": len(ok) / n if n else math.nan,
+        "final_force_ratio_median": ratio["median"], "final_force_ratio_q25": ratio["q25"],
+        "final_force_ratio_q75": ratio["q75"], "final_force_ratio_iqr": ratio["iqr"],
+        "load_time_median_s": load["median"], "load_time_iqr_s": load["iqr"],
+        "below_stability_mean": below["mean"],
+        "within_safety_fraction": float(np.mean(within)) if within else math.nan,
+        "safety_distance_median": dist["median"],
+        "peak_overshoot_median": peak["median"],
+        "failures": n - len(ok), "controller_errors": sum(bool(r.get("controller_error")) for r in records),
+        "failure_reasons": sorted({r["failure"].split(":")[0] for r in records if not r["success"]}),
+    }
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+@dataclass
+class EvalResult:
+    """Result of :func:`evaluate_controller` (SI units).
+
+    ``records`` — one dict per trial, sorted by (object order, trial): ``object_id``, ``trial``,
+    ``seed`` (the episode's), ``grasp_offset``/``grasp_height`` (m), ``success`` (lifted 5 mm, held,
+    no drop), ``stop_reason`` (``run_episode``'s), ``failure`` (why it failed, in words: the stop
+    reason, ``"slipped: ..."``, ``"not lifted: ..."``; "" for a success), ``final_force`` (N, the command held in the lift), ``f_min``
+    (``m g / (2 mu)``), ``final_ratio`` (= final / F_min: 1 slip threshold, 1.6 safety boundary),
+    ``below_stability_fraction`` (fraction of load-phase frames with the grasp force at or below the
+    stability boundary ``|F_t| / mu``, :func:`~gentlegrasp_min.sim.stability_violations`),
+    ``load_time_s`` (duration of the load phase), ``peak_force`` (N, the largest actual grasp force of
+    the episode), ``peak_overshoot`` (= peak / final force: 1 when the force never went above what it
+    settled at), ``peak_ratio`` (= peak / F_min, compare with 1.6), ``slip_frames`` (macro-slip
+    frames), ``frames``, ``load_end_reason``, ``controller_error`` (the controller failed: its
+    final force is not a result and is left out of the statistics), ``mu_hat`` for controllers that
+    estimate friction.
+
+    ``traces`` — None or one dict per trial (same order): ``t``, ``phase``, ``command``,
+    ``grasp_force``, ``load_force`` arrays and ``f_min``, ``mu``, ``object_id``, ``trial``.
+
+    ``meta`` — controller, seed, trials, objects, parameters, package version, wall time.
+    """
+
+    name: str
+    records: list
+    traces: list | None = None
+    meta: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __repr__(self) -> str:
+        o = self.overall()
+        return (f"EvalResult({self.name!r}: {o['trials']} trials on objects {self.object_ids}, success "
+                f"{o['success_rate']:.0%}, median F/F_min {o['final_force_ratio_median']:.2f})")
+
+    @property
+    def object_ids(self) -> list[int]:
+        seen: list[int] = []
+        for r in self.records:
+            if r["object_id"] not in seen:
+                seen.append(r["object_id"])
+        return seen
+
+    def records_of(self, object_id: int) -> list[dict]:
+        return [r for r in self.records if r["object_id"] == object_id]
+
+    def per_object(self) -> dict[int, dict]:
+        """``{object_id: summary}``; the summary has ``trials, success_rate, final_force_ratio_median,
+        load_time_median_s`` (the keys of report.json's ``online`` block), the quartiles/IQRs,
+        ``below_stability_mean``, ``within_safety_fraction`` (final ratio in [1, 1.6]),
+        ``safety_distance_median``, ``peak_overshoot_median``, ``failures``, ``controller_errors``,
+        ``failure_reasons``.  Statistics of forces and times leave out trials whose controller failed."""
+        return {oid: {"object_id": oid, **_summary(self.records_of(oid))} for oid in self.object_ids}
+
+    def overall(self) -> dict:
+        """The same summary pooled over every trial, plus ``wall_time_s``."""
+        return {**_summary(self.records), "wall_time_s": self.meta.get("wall_time_s", math.nan)}
+
+    def to_dict(self, *, records: bool = True) -> dict:
+        """JSON-safe dict (NaN/inf -> None): ``name``, ``meta``, ``per_object`` (string ids),
+        ``overall`` and, with ``records``, the per-trial records (no traces)."""
+        d = {"name": self.name, "meta": self.meta,
+             "per_object": {str(k): v for k, v in self.per_object().items()}, "overall": self.overall()}
+        if records:
+            d["records"] = self.records
+        return _jsonable(d)
+
+    def to_markdown(self) -> str:
+        """A markdown table: one row per object and an overall row."""
+        head = ("| object | trials | success | F/F_min median [IQR] | in [1, 1.6] | below stability | "
+                "load time (s) | peak / final |\n|---|---|---|---|---|---|---|---|\n")
+
+        def row(label, s):
+            return (f"| {label} | {s['trials']} | {s['success_rate']:.0%} | {s['final_force_ratio_median']:.2f} "
+                    f"[{s['final_force_ratio_q25']:.2f}, {s['final_force_ratio_q75']:.2f}] | "
+                    f"{s['within_safety_fraction']:.0%} | {s['below_stability_mean']:.1%} | "
+                    f"{s['load_time_median_s']:.2f} | {s['peak_overshoot_median']:.2f} |\n")
+
+        body = "".join(row(str(k), v) for k, v in self.per_object().items())
+        return f"**{self.name}**\n\n" + head + body + row("all", self.overall())
+
+    # ---------------------------------------------------------------------------- plots
+    def _traces(self) -> list[dict]:
+        if not self.traces:
+            raise ValueError("this result has no traces: run evaluate_controller(..., keep_traces=True)")
+        return [t for t in self.traces if t is not None]
+
+    def _colours(self) -> dict:
+        import matplotlib.pyplot as plt
+
+        cmap = plt.get_cmap("tab10")
+        return {oid: cmap(i % 10) for i, oid in enumerate(self.object_ids)}
+
+    def plot_force_states(self, ax=None, *, normalise: bool = True, every: int = 1):
+        """Fig. 7(b): load-phase force states, one colour per object, one point per frame.
+
+        ``normalise=True`` (default) plots ``F_t / (m g / 2)`` (the fraction of the weight carried by
+        one pad) against ``F_g / F_min``: the stability boundary ``F_g = F_t / mu`` is then the
+        diagonal and the safety boundary ``1.6 F_min`` the line ``y = 1.6`` for every object.
+        ``normalise=False`` plots N with each object's own boundaries.  Failed trials are marked x.
+        Returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5.5, 4.2))
+        col = self._colours()
+        every = _checks.integer("every", every, 1)
+        recs = {(r["object_id"], r["trial"]): r for r in self.records}
+        labelled = set()
+        for tr in self._traces():
+            oid = tr["object_id"]
+            load = tr["phase"] == "load"
+            ft, fg = np.abs(tr["load_force"][load])[::every], tr["grasp_force"][load][::every]
+            x, y = (ft / (tr["f_min"] * tr["mu"]), fg / tr["f_min"]) if normalise else (ft, fg)
+            ok = recs[(oid, tr["trial"])]["success"]
+            ax.scatter(x, y, s=4 if ok else 10, color=col[oid], alpha=0.5 if ok else 0.9,
+                       marker="o" if ok else "x", label=None if oid in labelled else f"object {oid}",
+                       linewidths=0.8)
+            labelled.add(oid)
+        if normalise:
+            xs = np.array([0.0, 1.1])
+            ax.plot(xs, xs, "--", color="tab:blue", lw=1.2, label="stability boundary F_g = F_t/μ")
+            ax.axhline(SAFETY_FACTOR, ls="--", color="tab:red", lw=1.2, label="safety boundary 1.6 F_min")
+            ax.set_xlabel("load force / (m g / 2)")
+            ax.set_ylabel("grasp force / F_min")
+        else:
+            for oid in self.object_ids:
+                r = self.records_of(oid)[0]
+                xs = np.array([0.0, r["f_min"] * r["mu"] * 1.05])
+                ax.plot(xs, xs / r["mu"], "--", color=col[oid], lw=1.0)
+                ax.plot(xs, [SAFETY_FACTOR * r["f_min"]] * 2, ":", color=col[oid], lw=1.0)
+            ax.set_xlabel("load force F_t (N)")
+            ax.set_ylabel("grasp force F_g (N)")
+            ax.plot([], [], "k--", lw=1.0, label="stability boundary F_t/μ")
+            ax.plot([], [], "k:", lw=1.0, label="safety boundary 1.6 F_min")
+        ax.set_title(f"{self.name}: load-phase force states", fontsize=9)
+        ax.legend(fontsize=7, loc="upper left", markerscale=2)
+        return ax
+
+    def plot_force_curves(self, ax=None, n: int = 4, *, seed: int = 0):
+        """Fig. 7(c): force curves of ``n`` trials (drawn reproducibly from ``seed``, objects round
+        robin): F-tan (load force), F-target (the command), F-grasp (actual) and F-min against time,
+        the stability boundary ``F_t/mu`` dashed and the lift shaded.  ``ax``: None (a new figure
+        of ``n`` panels), one Axes (one trial) or a sequence of Axes (one trial each).  Returns the
+        array of axes."""
+        import matplotlib.pyplot as plt
+
+        n = _checks.integer("n", n, 1)
+        if ax is None:
+            cols = min(n, 2)
+            rows = int(math.ceil(n / cols))
+            fig, axs = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.0 * rows), squeeze=False)
+            axes = list(axs.ravel())
+            for a in axes[n:]:
+                a.set_visible(False)
+            axes = axes[:n]
+        elif hasattr(ax, "plot"):
+            axes = [ax]
+        else:
+            axes = list(np.ravel(ax))
+        trs = self._traces()
+        gen = np.random.default_rng(seed)
+        by_obj = {oid: [t for t in trs if t["object_id"] == oid] for oid in self.object_ids}
+        pick = []
+        order = [o for o in self.object_ids if by_obj[o]]
+        for i in range(len(axes)):
+            lst = by_obj[order[i % len(order)]]
+            pick.append(lst[int(gen.integers(len(lst)))])
+        recs = {(r["object_id"], r["trial"]): r for r in self.records}
+        for a, tr in zip(axes, pick):
+            _plot_curve(a, tr, recs[(tr["object_id"], tr["trial"])])
+        axes[0].legend(fontsize=6, loc="upper left")
+        if ax is None:
+            axes[0].figure.tight_layout()
+        return np.array(axes, dtype=object)
+
+    def plot_final_forces(self, ax=None):
+        """Fig. 7(d): final grasp force / F_min per object (box and points; failed trials as x), the
+        slip threshold 1 and the safety boundary 1.6 as lines.  Returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(5.5, 3.4))
+        col = self._colours()
+        ids = self.object_ids
+        data = []
+        for i, oid in enumerate(ids):
+            rs = [r for r in self.records_of(oid) if not r.get("controller_error")]
+            v = np.array([r["final_ratio"] for r in rs], dtype=float)
+            data.append(v[np.isfinite(v)])
+            ok = np.array([r["success"] for r in rs], dtype=bool)
+            jitter = np.random.default_rng(oid).uniform(-0.15, 0.15, len(v))
+            ax.scatter(i + jitter[ok], v[ok], s=10, color=col[oid], alpha=0.7, zorder=3)
+            if (~ok).any():
+                ax.scatter(i + jitter[~ok], v[~ok], s=25, color="k", marker="x", zorder=4)
+        ax.boxplot(data, positions=range(len(ids)), widths=0.5, showfliers=False)
+        ax.axhline(1.0, color="tab:blue", ls="--", lw=1.0, label="F_min (slip threshold)")
+        ax.axhline(SAFETY_FACTOR, color="tab:red", ls="--", lw=1.0, label="safety boundary 1.6 F_min")
+        ax.set_xticks(range(len(ids)))
+        ax.set_xticklabels([str(i) for i in ids])
+        ax.set_xlabel("object")
+        ax.set_ylabel("final grasp force / F_min")
+        ax.set_title(f"{self.name}: final grasp force", fontsize=9)
+        ax.legend(fontsize=7)
+        return ax
+
+
+def _plot_curve(ax, tr: dict, rec: dict, *, title: str | None = None) -> None:
+    t = tr["t"]
+    lift = np.flatnonzero(tr["phase"] == "lift")
+    if len(lift):
+        ax.axvspan(t[lift[0]], t[-1], color="0.93", zorder=0)
+    ax.plot(t, np.abs(tr["load_force"]), color="tab:gray", lw=1.0, label="F-tan (load)")
+    ax.step(t, tr["command"], where="post", color="tab:green", lw=1.0, alpha=0.8, label="F-target (command)")
+    ax.plot(t, tr["grasp_force"], color="k", lw=1.4, label="F-grasp (actual)")
+    ax.axhline(tr["f_min"], color="tab:purple", lw=0.9, ls=":", label="F-min")
+    ax.plot(t, np.abs(tr["load_force"]) / tr["mu"], color="tab:blue", ls="--", lw=1.0,
+            label="stability boundary F_t/μ")
+    ax.axhline(SAFETY_FACTOR * tr["f_min"], color="tab:red", ls="--", lw=1.0, label="1.6 F_min")
+    ok = "ok" if rec["success"] else "FAIL"
+    ax.set_title(title or f"object {tr['object_id']} trial {tr['trial']}: {ok}, "
+                 f"F/F_min = {rec['final_ratio']:.2f}", fontsize=8)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("force (N)")
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+# 7. comparisons
+
+def plot_comparison(results: Mapping[str, EvalResult], obj_id: int, axes=None, *, trial: int = 0):
+    """Fig. 8: one force-curve panel per method for trial ``trial`` of object ``obj_id``, with the
+    stability boundary ``F_t/mu`` (blue dashed) and ``1.6 F_min`` (red dashed).  Returns the axes."""
+    import matplotlib.pyplot as plt
+
+    names = list(results)
+    if axes is None:
+        _, axs = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.2), squeeze=False, sharey=True)
+        axes = list(axs.ravel())
+    else:
+        axes = list(np.ravel(axes))
+    if len(axes) < len(names):
+        raise ValueError(f"axes: need {len(names)} axes, got {len(axes)}")
+    for a, nm in zip(axes, names):
+        res = results[nm]
+        trs = [t for t in res._traces() if t["object_id"] == obj_id]
+        if not trs:
+            raise ValueError(f"obj_id: result {nm!r} has no trace of object {obj_id}")
+        tr = next((t for t in trs if t["trial"] == trial), trs[0])
+        rec = next(r for r in res.records if r["object_id"] == obj_id and r["trial"] == tr["trial"])
+        _plot_curve(a, tr, rec, title=f"{nm}: {'ok' if rec['success'] else 'FAIL'}, F/F_min = "
+                    f"{rec['final_ratio']:.2f}, load {rec['load_time_s']:.1f} s")
+    axes[0].legend(fontsize=6, loc="upper left")
+    return np.array(axes, dtype=object)
+
+
+def ranking_key(row: Mapping) -> tuple:
+    """Sort key of :func:`ranking` (smaller ranks first): success rate (higher first), then the
+    median distance of the final ratio from the gentle band [1, 1.6] (:func:`safety_distance`, 0
+    inside; smaller first), then the median load time (shorter first).  NaN counts as worst."""
+    def worst(x, bad):
+        return bad if x is None or not math.isfinite(float(x)) else float(x)
+
+    return (-worst(row["success_rate"], -1.0), worst(row["safety_distance_median"], math.inf),
+            worst(row["load_time_median_s"], math.inf))
+
+
+def ranking(results: Mapping[str, EvalResult]) -> list[dict]:
+    """Controllers ranked by :func:`ranking_key` on their pooled results: a list of rows
+    ``{rank, name, success_rate, final_force_ratio_median, safety_distance_median,
+    within_safety_fraction, below_stability_mean, load_time_median_s, trials}``, best first."""
+    rows = []
+    for nm, res in results.items():
+        o = res.overall()
+        rows.append({"name": str(nm), "trials": o["trials"], "success_rate": o["success_rate"],
+                     "final_force_ratio_median": o["final_force_ratio_median"],
+                     "safety_distance_median": o["safety_distance_median"],
+                     "within_safety_fraction": o["within_safety_fraction"],
+                     "below_stability_mean": o["below_stability_mean"],
+                     "load_time_median_s": o["load_time_median_s"]})
+    rows.sort(key=ranking_key)
+    for i, r in enumerate(rows, 1):
+        r["rank"] = i
+    return [{"rank": r.pop("rank"), **r} for r in rows]
