@@ -55,6 +55,8 @@ def test_ci_runs_exactly_the_readme_commands():
     assert f"```bash\n{setup}\n{test}\n```" in readme
     ci_commands = [line.strip() for line in ci.splitlines() if line.strip().startswith("python -m")]
     assert ci_commands == [setup, test]
+    browser = "apt-get update && apt-get install -y --no-install-recommends chromium"
+    assert f"```bash\n{browser}\n```" in readme and browser in ci
 
 
 def test_readme_main_command_is_reproduce():
