@@ -333,6 +333,20 @@ def test_compare_plot_comparison_and_ranking():
     rows = ranking(res)
     assert [r["rank"] for r in rows] == [1, 2, 3]
     assert sorted(rows, key=ranking_key) == rows
+    # all hold object 13; the constant 3 N squeezes it at 2.2 x F_min, so it ranks last
+    assert all(r["success_rate"] == 1.0 for r in rows) and rows[-1]["name"] == "constant"
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.fixed_dictionaries({
+    "success_rate": st.floats(0, 1), "safety_distance_mean": st.floats(0, 10),
+    "load_time_median_s": st.floats(0, 5)}), min_size=2, max_size=6))
+def test_ranking_sorts_by_success_then_distance(rows):
+    ranked = sorted(rows, key=ranking_key)
+    for a, b in zip(ranked, ranked[1:]):
+        assert a["success_rate"] >= b["success_rate"]
+        if a["success_rate"] == b["success_rate"]:
+            assert a["safety_distance_mean"] <= b["safety_distance_mean"]
 
 
 # ------------------------------------------------------------------------------ out of distribution
@@ -356,7 +370,7 @@ def test_out_of_distribution_objects_are_run_and_reported(dual):
 # ------------------------------------------------------------------------------------- hypothesis
 _rows = st.fixed_dictionaries({
     "success_rate": st.floats(0, 1),
-    "safety_distance_median": st.one_of(st.floats(0, 10), st.just(math.nan)),
+    "safety_distance_mean": st.one_of(st.floats(0, 10), st.just(math.nan)),
     "load_time_median_s": st.one_of(st.floats(0, 5), st.just(math.nan)),
 })
 

@@ -219,16 +219,27 @@ class OnlineFrictionController(Controller):
     * if the estimate is never ready (a light object whose weight stays far under ``mu x preload``),
       the preload is held: that is what the method does when the incipient slip is too small to fit.
 
+    Parameters: ``preload`` (N, the paper's 0.5), ``beta`` (the safety factor, 1.3: inside the gentle
+    band [1, 1.6]), ``ready_ratio`` (0.8), ``confirm`` (3 frames: with 2, single noisy frames early in
+    the ramp gave estimates 50-70 % low now and then), ``min_load`` (N, 0.05), ``max_force`` (N).
+
     Attributes after an episode: ``mu_hat`` (nan if never ready), ``ready_frame``, ``history`` (the
-    ``(rho, g)`` of every frame).  Known weakness (reported, not tuned away): the estimate needs the
-    object to come close to gross slip at the preload, so heavy objects slip (below the stability
-    boundary) before the force rises, and the estimate is biased low/high by a few per cent.
+    ``(rho, g)`` of every frame until ready).
+
+    Measured bias and noise of ``mu_hat`` (objects 8-14 x 10 trials, seed 0, the simulator's 3 µm
+    marker noise; relative error, median [min, max]): 8 -4 % [-9, +5], 9 -3 % [-32, +10] (the cup
+    pivots between the pads), 10 -4 % [-14, +2], 11 -2 % [-4, +2], 12 -3 % [-26, +5], 13 -8 % [-18,
+    -3], 14 -2 % [-8, +6].  Mostly low (the stick zone has not left the edge entirely at
+    ``g / rho = 0.8``): the safe side.  Known weaknesses, reported and not tuned away: the force
+    rises only once the slip has spread, so part of the load phase is spent at the stability boundary
+    (Fig. 8c's "forces approaching the lower boundary"); the command follows the *left* pad's load,
+    which a pivoting object (9) shares unevenly — it drops 9 of 10 times.
     """
 
     name = "online_friction"
 
     def __init__(self, *, preload: float = 0.5, beta: float = 1.3, ready_ratio: float = 0.8,
-                 confirm: int = 2, min_load: float = 0.05, max_force: float = 20.0):
+                 confirm: int = 3, min_load: float = 0.05, max_force: float = 20.0):
         self.preload = _checks.positive("preload", preload)
         self.beta = _checks.positive("beta", beta)
         self.ready_ratio = _checks.in_range("ready_ratio", ready_ratio, 0.0, 1.0, lo_open=True)

@@ -53,7 +53,7 @@ def _summary(records: list[dict]) -> dict:
         "load_time_median_s": load["median"], "load_time_iqr_s": load["iqr"],
         "below_stability_mean": below["mean"],
         "within_safety_fraction": float(np.mean(within)) if within else math.nan,
-        "safety_distance_median": dist["median"],
+        "safety_distance_median": dist["median"], "safety_distance_mean": dist["mean"],
         "peak_overshoot_median": peak["median"],
         "failures": n - len(ok), "controller_errors": sum(bool(r.get("controller_error")) for r in records),
         "failure_reasons": sorted({r["failure"].split(":")[0] for r in records if not r["success"]}),
@@ -334,30 +334,33 @@ def plot_comparison(results: Mapping[str, EvalResult], obj_id: int, axes=None, *
 
 
 def ranking_key(row: Mapping) -> tuple:
-    """Sort key of :func:`ranking` (smaller ranks first): success rate (higher first), then the
-    median distance of the final ratio from the gentle band [1, 1.6] (:func:`safety_distance`, 0
-    inside; smaller first), then the median load time (shorter first).  NaN counts as worst."""
+    """Sort key of :func:`ranking` (smaller ranks first): the success rate (higher first), then the
+    *mean* distance of the trials' final ratio ``F/F_min`` from the gentle band [1, 1.6]
+    (:func:`safety_distance`, 0 inside; smaller first: the mean, not the median, so that squeezing one
+    object at 6 x F_min is not hidden by four gentle ones), then the median load-phase duration
+    (shorter first).  ``row`` needs ``success_rate``, ``safety_distance_mean`` and
+    ``load_time_median_s``; NaN or None counts as worst."""
     def worst(x, bad):
         return bad if x is None or not math.isfinite(float(x)) else float(x)
 
-    return (-worst(row["success_rate"], -1.0), worst(row["safety_distance_median"], math.inf),
+    return (-worst(row["success_rate"], -1.0), worst(row["safety_distance_mean"], math.inf),
             worst(row["load_time_median_s"], math.inf))
 
 
 def ranking(results: Mapping[str, EvalResult]) -> list[dict]:
     """Controllers ranked by :func:`ranking_key` on their pooled results: a list of rows
-    ``{rank, name, success_rate, final_force_ratio_median, safety_distance_median,
-    within_safety_fraction, below_stability_mean, load_time_median_s, trials}``, best first."""
+    ``{rank, name, trials, success_rate, safety_distance_mean, final_force_ratio_median,
+    within_safety_fraction, below_stability_mean, load_time_median_s}``, best first.
+    Notebook 08 ranks a student's controller against the baselines with it."""
     rows = []
     for nm, res in results.items():
         o = res.overall()
         rows.append({"name": str(nm), "trials": o["trials"], "success_rate": o["success_rate"],
+                     "safety_distance_mean": o["safety_distance_mean"],
                      "final_force_ratio_median": o["final_force_ratio_median"],
-                     "safety_distance_median": o["safety_distance_median"],
                      "within_safety_fraction": o["within_safety_fraction"],
                      "below_stability_mean": o["below_stability_mean"],
                      "load_time_median_s": o["load_time_median_s"]})
     rows.sort(key=ranking_key)
-    for i, r in enumerate(rows, 1):
-        r["rank"] = i
-    return [{"rank": r.pop("rank"), **r} for r in rows]
+    return [{"rank": i, **r} for i, r in enumerate(rows, 1)]
+
