@@ -49,7 +49,7 @@ NOTEBOOKS: tuple[tuple[str, str], ...] = (
     ("05_demonstrations.ipynb", "Human-free force-control demonstrations"),
     ("06_dual_cnn.ipynb", "The Dual-CNN and the paper's ablation"),
     ("07_closed_loop.ipynb", "Closed-loop gentle grasping and the baselines"),
-    ("08_playground.ipynb", "A playground for new control ideas"),
+    ("08_playground.ipynb", "The playground: your own controller, ranked against the baselines"),
 )
 
 

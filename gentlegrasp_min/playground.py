@@ -516,7 +516,7 @@ def plot_ranking(results, ax=None, *, highlight: Sequence[str] = ()):
     ax.set_xscale("log")
     ax.set(xlabel="final grasp force / F_min (log; bar = median)",
            title="ranking: success rate, then distance from the gentle band, then load time")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return ax
 
 
@@ -585,7 +585,7 @@ def plot_pivot_study(rows: list[dict], ax=None):
     ax.set_zorder(ax2.get_zorder() + 1)
     ax.patch.set_visible(False)
     ax.set(xlabel="grasp height (mm)", ylabel="angle (deg)", title="rotational slip vs grasp height")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="best")
     return ax
 
 
