@@ -322,6 +322,22 @@ def test_plots_draw_on_agg(online_dual):
         no_traces.plot_force_states()
 
 
+def test_objects_as_graspobjects_no_traces_and_single_axes(online_dual):
+    import matplotlib.pyplot as plt
+
+    from gentlegrasp_min.objects import get_object
+
+    res = evaluate_controller(make_controller("constant"), get_object(13), 1, progress=False,
+                              keep_traces=False, **SHORT)
+    assert res.traces is None and res.object_ids == [13] and res.records[0]["success"]
+    assert "records" not in res.to_dict(records=False)
+    _, ax = plt.subplots()
+    axes = online_dual.plot_force_curves(ax=ax)
+    assert len(axes) == 1 and axes[0] is ax
+    with pytest.raises(TypeError):
+        compare([make_controller("constant")], [13], 1)
+
+
 def test_compare_plot_comparison_and_ranking():
     res = compare({"oracle": "oracle", "constant": make_controller("constant"),
                    "slip": SlipDetectionController}, [13], 1, seed=0, progress=False, **SHORT)

@@ -40,9 +40,11 @@ What we measured (shipped model ``data/dual_cnn``, seed 0, default protocol, Dec
   under-predicts the heaviest object), 1.59 (11), 2.18 (12); below the stability boundary on 3 % of
   the load-phase frames.  The paper reports one drop in 150 trials; our simulator and our model
   differ from its hardware and data, and we report what ours does.
-* Comparison objects 13-14 x 10 trials: every method lifts both; median F/F_min Dual-CNN 1.86,
-  online friction 1.32 (but 14 % of its load frames below the stability boundary: it holds the
-  preload until the slip has spread), slip detection 1.16 (7 % below), oracle 1.70, constant 3 N 2.18.
+* Comparison objects 13-14 x 10 trials (Fig. 8): median F/F_min Dual-CNN 1.86 (all lifted), online
+  friction 1.31 (19 of 20 lifted; 18 % of its load frames at the stability boundary: it holds the
+  preload until the slip has spread, the paper's "forces approaching the lower boundary"), slip
+  detection 1.16 (all lifted, 7 % at the boundary, the staircase of Fig. 8d), oracle 1.70, constant
+  3 N 2.18.  On objects 8-12 both baselines lift 80 % (the pivoting cup 9 defeats them).
 * Out of distribution, Dual-CNN x 10 trials: the frozen orange (15, mu 0.3) is held 4 times in 10
   (median F/F_min 0.77), the plush toy (16, E = 50 kPa, softer than the gel) never (0.64), while the
   oracle with the true mu holds both: the paper's failure.  The mechanism in our simulator is the one

@@ -297,17 +297,23 @@ class SlipDetectionController(Controller):
     Slip cue (ours, after the marker-field detectors the paper cites [19], [20]):
     :func:`gentlegrasp_min.markers.slip_cue` — the RMS of the marker motion on the contact patch that
     no rigid motion explains — between a *reference* frame and the current one.  Under stick the patch
-    moves with the object as one body (cue ~ the camera noise, about 5-8 µm with 3 µm noise); when the
-    slip annulus spreads, the edge lags behind the stuck centre and the cue grows (measured on the
-    grapefruit at constant force: 11 µm at ``Q/(mu P)`` = 0.56, 20 µm at 0.72, 32 µm at 0.89).  The
-    reference is the first frame (just after the preload) and is taken again ``settle`` frames after
-    every step (a new grasp force changes the indentation, which the cue would read as slip), so the
-    cue measures slip since the last step.
+    moves with the object as one body and the cue is the camera noise of two frames, 7.5-9 µm with the
+    simulator's 3 µm; when the slip zone spreads, the edge lags behind the stuck centre and the cue
+    grows (measured at constant force: the grapefruit 11 µm at ``Q/(mu P)`` = 0.56, 20 µm at 0.72,
+    32 µm at 0.89; the light cereal box, whose 0.4 N preload carries little traction, only 12 µm in
+    gross slip).  Hence the default ``threshold`` of 10 µm, just above the noise: the light objects
+    would slip off unseen with 15 µm.  The reference is the first frame (just after the preload) and
+    is taken again ``settle`` frames after every step (a new grasp force changes the indentation,
+    which the cue would read as slip), so the cue measures slip since the last step.
 
-    Law: preload until the cue exceeds ``threshold`` (m), then ``command += step`` (N) and wait
-    ``settle`` frames for the gripper to follow before the new reference; at most ``max_force``.
-    No knowledge of the object is used, so the step is the same for a 50 g and a 400 g object (the
+    Law: preload until the cue exceeds ``threshold`` (m), then ``command += step`` (N, default 0.3) and
+    wait ``settle`` frames (3, the gripper's lag) before the new reference; at most ``max_force``.
+    No knowledge of the object is used, so the step is the same for a 60 g and a 420 g object (the
     paper's point: too small a step lets it slip, too large overshoots the safety boundary).
+    Measured (objects 8-12 x 10 trials): 80 % success — the pivoting cup (9) drops every time, its
+    cue reads the rotation as little slip —, final F/F_min 1.3-1.4 except 2.2 on the rubber block (11),
+    whose high friction makes one step a large fraction of its F_min; the force climbs in the paper's
+    Fig. 8(d) staircase.
     """
 
     name = "slip_detection"

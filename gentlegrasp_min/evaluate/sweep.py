@@ -132,7 +132,7 @@ def _failure(ep) -> str:
         return ""
     if ep.stop_reason != "completed":
         return ep.stop_reason
-    h = float(ep.height[-1])
+    h = max(float(ep.height[-1]), 0.0)   # the lowest point; a resting object sits at ~0 (or -1e-9)
     if ep.slip.any() and h < ep.params.get("success_height", 5e-3):
         return (f"slipped: {int(ep.slip.sum())} slip frames, the object ended {h * 1e3:.1f} mm above the "
                 f"ground (needs {ep.params.get('success_height', 5e-3) * 1e3:g} mm)")
