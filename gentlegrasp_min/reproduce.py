@@ -247,8 +247,16 @@ def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0,
 
 def _failures(result) -> list:
     """The failed trials with their reasons (a failed trial never aborts the sweep)."""
-    return [{"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": r["stop_reason"]}
-            for r in result.records if not r["success"]]
+    out = []
+    for r in result.records:
+        if r["success"]:
+            continue
+        reason = r["stop_reason"]
+        if reason == "completed":  # the episode ran to its end but the object was not held
+            reason = (f"not held after the lift (final force {r['final_ratio']:.2f} F_min, "
+                      f"{int(r['slip_frames'])} macro-slip frames)")
+        out.append({"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": reason})
+    return out
 
 
 def _figures(out: Path, table, online, comparison, ood) -> dict:
