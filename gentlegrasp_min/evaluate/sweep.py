@@ -142,13 +142,12 @@ def _failure(ep) -> str:
 
 
 def _trial_batch(spec, jobs: list, seed: int, params: dict) -> list[dict]:
-    """Run several trials in one task, one torch thread (restored after)."""
-    import torch
-
+    """Run several trials in one task, on one torch thread (restored after) when torch is in use
+    (a controller that holds a network has imported it; torch is not imported for the others)."""
     if isinstance(spec, _Shared):
         spec = _SHARED[spec.token]
-
-    prev = torch.get_num_threads()
+    torch = sys.modules.get("torch")
+    prev = torch.get_num_threads() if torch is not None else 1
     if prev != 1:
         torch.set_num_threads(1)
     try:
