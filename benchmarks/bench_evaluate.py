@@ -11,8 +11,17 @@ process: one episode with the network against the same episode's frames at a con
 network's batch-1 prediction alone.  The load average is printed: other engineers share the 2 cores,
 and wall times on a loaded machine measure the neighbours too.
 
-Measured on the shared 2-core course machine (December 2026, load average ~2-3 from other sessions):
-see the report of the evaluate module (numbers are printed, not asserted).
+Measured on the shared 2-core course machine (December 2026, other engineers' jobs running: load
+average 9, so every wall time below includes waiting for the cores):
+
+* pieces (object 10, 135 rows): 1.5-2.3 ms CPU per frame with the network against 0.9-1.3 ms at a
+  constant force; the network alone 0.6-1.0 ms per frame (batch 1, one thread);
+* objects 8-12 x 30 = 150 trials, 11,270 frames: workers=1 58.4 s wall (20.2 s CPU), workers=2
+  41.4 s wall (19.4 s CPU in the workers): 3.6 trials/s, within the 60 s budget even on the loaded
+  machine; 1.7-1.8 ms CPU per frame, so about 10 s on two idle cores.
+* an earlier run at load average 4: workers=1 39.7 s wall (15.5 s CPU).
+
+Numbers are printed, never asserted.
 """
 
 from __future__ import annotations
