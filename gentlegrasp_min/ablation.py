@@ -95,7 +95,8 @@ class Table1:
                                    for s, v in d["ratio"].items()) + ".")
         p = self.params
         lines.append(f"{p.get('n_frames', '?')} frames; test fraction {p.get('test_fraction')}, validation "
-                     f"{p.get('val_fraction')} of the rest; Adam lr {p.get('lr')}, batch {p.get('batch_size')}, "
+                     f"{p.get('val_fraction')} of the rest; Adam, {p.get('schedule', 'plateau')} schedule, lr {p.get('lr')}, "
+                     f"batch {p.get('batch_size')}, "
                      f"at most {p.get('epochs')} epochs (early stopping, patience {p.get('patience')}), "
                      f"seed {p.get('seed')}; acc = Fig. 6(d) confusion accuracy (10 intervals).")
         return "\n".join(lines)
@@ -125,17 +126,21 @@ class Table1:
         return axes
 
 
-def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), epochs: int = 30,
-               batch_size: int = 128, lr: float = 1e-3, patience: int = 5, test_fraction: float = 0.2,
+def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), epochs: int = 12,
+               batch_size: int = 256, lr: float = 3e-3, schedule: str = "onecycle", patience: int = 5,
+               test_fraction: float = 0.2,
                val_fraction: float = 0.1, max_time_per_model: float | None = None, seed: int = 0,
-               threads: int | None = None, progress: bool = True) -> Table1:
+               threads: int | None = None, progress: bool = True, out=None) -> Table1:
     """Train and test every variant on the same frames for each split; returns a :class:`Table1`.
 
     ``data`` as for :func:`gentlegrasp_min.model.train`; ``variants`` names of
     :data:`~gentlegrasp_min.model.VARIANTS` or a mapping ``name -> ArchConfig`` (e.g. smaller
     networks for a quick run; the names still label the rows).  Each network starts from the same seed,
     sees the same train/validation/test frames of a split, and is trained with the same optimiser
-    settings; ``max_time_per_model`` (s) caps each training (None: no cap).
+    settings (``epochs``, ``batch_size``, ``lr``, ``schedule``, ``patience`` as for
+    :func:`~gentlegrasp_min.model.train`, whose defaults they share); ``max_time_per_model`` (s) caps
+    each training (None: no cap).  ``out``: a path stem; the table so far is written there
+    (:meth:`Table1.save`) after every trained network, so an interrupted run keeps its finished rows.
     """
     configs = dict(variants) if isinstance(variants, dict) else {}
     for v in variants:
@@ -152,12 +157,13 @@ def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), ep
     d = _as_data(data)
     n = len(d)
     table = Table1(params={"n_frames": n, "epochs": epochs, "batch_size": batch_size, "lr": lr,
-                           "patience": patience, "test_fraction": test_fraction, "val_fraction": val_fraction,
+                           "schedule": schedule, "patience": patience, "test_fraction": test_fraction, "val_fraction": val_fraction,
                            "max_time_per_model": max_time_per_model, "seed": seed, "threads": threads,
                            "variants": {v: c.to_dict() for v, c in configs.items()}, "splits": list(splits), "package_version": __version__,
                            "data_checksum": data_checksum(d)})
     from tqdm.auto import tqdm
 
+    t_run = time.perf_counter()
     with tqdm(total=len(splits) * len(variants), desc="Table I", unit="model", disable=not progress) as bar:
         for s in splits:
             trval, te = _split(s, n, d.episode, test_fraction, np.random.SeedSequence([seed, 1]))
@@ -168,7 +174,8 @@ def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), ep
             for v in variants:
                 model = build_model(configs[v], seed=seed)
                 t0 = time.perf_counter()
-                res = train(model, d, epochs=epochs, batch_size=batch_size, lr=lr, patience=patience,
+                res = train(model, d, epochs=epochs, batch_size=batch_size, lr=lr, schedule=schedule,
+                            patience=patience,
                             split=s, seed=seed, max_time=max_time_per_model, threads=threads,
                             train_index=tr, val_index=va, test_index=te, progress=False)
                 ev = evaluate(model, d, te, max_value=top)
@@ -181,6 +188,9 @@ def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), ep
                     "n_train": int(tr.size), "n_val": int(va.size), "n_test": int(te.size),
                     "history": res.history})
                 table.confusion[s][v] = ev.confusion.counts.tolist()
+                if out is not None:
+                    table.params["wall_s"] = time.perf_counter() - t_run
+                    table.save(out)
                 bar.set_postfix(split=s, model=v, mse=f"{ev.mse:.4f}")
                 bar.update(1)
     return table
@@ -192,9 +202,10 @@ def _cmd_table1(args) -> int:
     ds = DemoDataset.load(args.data)
     splits = ("random", "grasp") if args.split == "both" else (args.split,)
     t0 = time.perf_counter()
-    table = run_table1(ds, splits=splits, epochs=args.epochs, patience=args.patience, seed=args.seed,
+    table = run_table1(ds, splits=splits, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+                       schedule=args.schedule, patience=args.patience, seed=args.seed,
                        max_time_per_model=None if args.max_minutes <= 0 else 60.0 * args.max_minutes,
-                       threads=args.threads, progress=not args.no_progress)
+                       threads=args.threads, progress=not args.no_progress, out=args.out)
     print(table.to_markdown())
     md, js = table.save(args.out)
     print(f"\n{len(table.rows)} trainings in {time.perf_counter() - t0:.0f} s; wrote {md} and {js}")
@@ -209,7 +220,11 @@ def add_cli(subparsers) -> None:
     p.add_argument("--data", required=True, help="dataset .npz written by 'generate'")
     p.add_argument("--out", default="table1", help="output stem (default table1)")
     p.add_argument("--split", default="both", choices=["random", "grasp", "both"])
-    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--epochs", type=int, default=12)
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--lr", type=float, default=3e-3, help="(peak) learning rate of Adam")
+    p.add_argument("--schedule", default="onecycle", choices=["onecycle", "plateau", "constant"],
+                   help="learning-rate schedule (default onecycle over --epochs)")
     p.add_argument("--patience", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: up to 2)")

@@ -18,7 +18,8 @@ Choices we made (the paper does not say) and why
 * **Size.**  The paper gives neither channel counts nor MLP width (only that the added layer of its
   ablation is "Conv-BN-ReLU (64, 5, 5)").  We use 16 and 32 channels and a 128-unit MLP (~0.2 M
   parameters): large enough for the task, small enough that 80,000 frames x tens of epochs train in
-  minutes on a 2-core CPU (``benchmarks/bench_model.py`` measures samples/s and ms per frame).
+  minutes on a 2-core CPU (``benchmarks/bench_model.py`` measures samples/s, the training time
+  to the Table I result and ms per frame).
   The "one layer more" variant adds a (64, 5 x 5) layer as in the paper; "one layer fewer" keeps a
   single (32, 3 x 3) layer followed by both poolings.
 * **Input layout.**  Dataset fields are ``(N, rows, cols, 3)``; the networks take ``(B, 3, rows,
@@ -37,9 +38,25 @@ Choices we made (the paper does not say) and why
   simulator) it makes the network see what it was trained on.
 * **Optimiser.**  The paper names both "SGD with a learning rate of 1e-6" and "Adam"; with
   standardised targets SGD at 1e-6 barely moves in 50 epochs (notebook 06 shows both), so the
-  default is Adam at 1e-3, batch 128 (the paper's 16 costs 4x the wall time per epoch on a CPU for
-  no gain we could measure), MSE loss, early stopping on a validation split carved out of the
+  default is Adam, MSE loss, batch 256 (the paper's 16 costs several times the wall time per epoch
+  on a CPU for no gain we could measure), early stopping on a validation split carved out of the
   training part, the weights of the best validation epoch restored.
+* **Learning-rate schedule.**  A one-cycle schedule (``schedule="onecycle"``: warm up to a peak of
+  3e-3 over the first 30 % of the steps, cosine decay to ~0) over 12 epochs.  Measured on the
+  paper-scale set (random split, seed 0): one cycle of 12 epochs reached the test MSE (0.0057 N^2)
+  that Adam at a constant 1e-3 halved on plateaus (the previous default, batch 128) reached only
+  after 18 epochs (0.0055 N^2); the validation MSE of the plateau schedule jumped between 0.005 and
+  0.027 N^2 from epoch to epoch, the annealed one settles.  ``schedule="plateau"`` and
+  ``"constant"`` remain available.  Early stopping (``patience``) still applies: with one cycle it
+  guards against over-fitting; the run normally ends with the schedule.
+* **Speed** (``benchmarks/bench_model.py``).  On the CPU almost all of an epoch is the two
+  branches' convolutions, BatchNorm and max-pooling; indexing the batches, the optimiser step and
+  the MLP are small.  :func:`train` normalises the whole dataset once into float32 tensors, keeps
+  them in the dataset's (N, rows, cols, 3) order viewed as (N, 3, rows, cols) (torch's
+  "channels-last" layout) and converts the network to channels-last for the duration: max-pooling
+  and the first convolution in the default layout cost 3-10x more, and a training step takes about
+  30 % less CPU time channels-last (measured, 1 thread).  The weights are converted back before
+  saving; :meth:`~TactileCNN.predict` is unchanged.
 * **Splits.**  ``split="random"`` is the paper's 80/20 over *frames*: neighbouring frames of one grasp
   fall on both sides, so its test MSE measures interpolation between nearly identical frames.
   ``split="grasp"`` keeps every grasp on one side: its test MSE measures prediction on unseen grasps
@@ -305,15 +322,17 @@ class Normaliser:
         t_std = float(t.std())
         return cls(offset, coord_std, f_rms, float(t.mean()), t_std if t_std > 1e-12 else 1.0, thr)
 
-    def transform_coords(self, coords) -> np.ndarray:
-        """(N, rows, cols, 3) m -> (N, 3, rows, cols) float32, normalised."""
+    def transform_coords(self, coords, *, nhwc: bool = False) -> np.ndarray:
+        """(N, rows, cols, 3) m -> (N, 3, rows, cols) float32, normalised (``nhwc``: kept in the
+        dataset's (N, rows, cols, 3) layout)."""
         c = (np.asarray(coords, dtype=np.float64) - self.coord_offset) / self.coord_scale
-        return np.ascontiguousarray(c.transpose(0, 3, 1, 2), dtype=np.float32)
+        return c.astype(np.float32) if nhwc else np.ascontiguousarray(c.transpose(0, 3, 1, 2), dtype=np.float32)
 
-    def transform_forces(self, forces) -> np.ndarray:
-        """(N, rows, cols, 3) N -> masked, scaled (N, 3, rows, cols) float32."""
+    def transform_forces(self, forces, *, nhwc: bool = False) -> np.ndarray:
+        """(N, rows, cols, 3) N -> masked, scaled (N, 3, rows, cols) float32 (``nhwc``: kept in the
+        dataset's (N, rows, cols, 3) layout)."""
         f = _mask(forces, self.force_threshold).astype(np.float64) / self.force_scale
-        return np.ascontiguousarray(f.transpose(0, 3, 1, 2), dtype=np.float32)
+        return f.astype(np.float32) if nhwc else np.ascontiguousarray(f.transpose(0, 3, 1, 2), dtype=np.float32)
 
     def transform_target(self, target) -> np.ndarray:
         return ((np.asarray(target, dtype=np.float64) - self.target_mean) / self.target_std).astype(np.float32)
@@ -757,6 +776,17 @@ def _torch_threads(n: int):
         torch.set_num_threads(prev)
 
 
+@contextlib.contextmanager
+def _channels_last(model: nn.Module):
+    """The model's 4-D weights in channels-last layout for the duration (faster convolutions and
+    pooling on the CPU), back to the default layout after (saved and predicting models are unchanged)."""
+    model.to(memory_format=torch.channels_last)
+    try:
+        yield
+    finally:
+        model.to(memory_format=torch.contiguous_format)
+
+
 def _mse_batched(model: TactileCNN, xc, xf, y, idx: np.ndarray, batch: int = 4096) -> float:
     """Mean squared error in standardised units over the frames ``idx`` (eval mode)."""
     model.eval()
@@ -780,11 +810,12 @@ def _indices(name: str, idx, n: int) -> np.ndarray:
     return idx.astype(np.int64)
 
 
-def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, lr: float = 1e-3,
+def train(model: TactileCNN, data, *, epochs: int = 12, batch_size: int = 256, lr: float = 3e-3,
           optimizer: str = "adam", momentum: float = 0.0, weight_decay: float = 0.0,
           split: str = "random", test_fraction: float = 0.2, val_fraction: float = 0.1,
-          patience: int | None = 5, min_delta: float = 0.0, lr_patience: int | None = 2,
-          lr_factor: float = 0.5, seed=0, max_time: float | None = None, threads: int | None = None,
+          patience: int | None = 5, min_delta: float = 0.0, schedule: str = "onecycle",
+          lr_patience: int | None = 2, lr_factor: float = 0.5, warmup: float = 0.3, seed=0,
+          max_time: float | None = None, threads: int | None = None,
           train_index=None, val_index=None, test_index=None, progress: bool = True) -> TrainResult:
     """Train ``model`` in place on one-frame -> next-target pairs (paper, section III-A).
 
@@ -796,15 +827,20 @@ def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, l
         ``target`` and, for ``split="grasp"``, ``episode``), a mapping with those keys, or a tuple
         ``(coords, forces, target[, episode])``; fields (N, rows, cols, 3), target (N,) in N.
     epochs, batch_size : at most ``epochs`` passes over the training frames in mini-batches.
-    lr, optimizer, momentum, weight_decay : ``"adam"`` (default, lr 1e-3) or ``"sgd"`` (the paper's
+    lr, optimizer, momentum, weight_decay : ``"adam"`` (default, peak lr 3e-3) or ``"sgd"`` (the paper's
         "SGD with a learning rate of 1e-6"; ``momentum`` for SGD only).
     split : ``"random"`` (frames, the paper's) or ``"grasp"`` (whole episodes); first ``test_fraction``
         of the data is held out for the test, then ``val_fraction`` of the rest for validation, both
         drawn the same way.  ``train_index``/``val_index``/``test_index`` override the split.
     patience, min_delta : early stopping after ``patience`` epochs without the validation MSE falling
         by more than ``min_delta`` (N^2); None trains all epochs.
-    lr_patience, lr_factor : multiply the learning rate by ``lr_factor`` after ``lr_patience`` epochs
-        without improvement (``ReduceLROnPlateau``); None keeps it constant.
+    schedule, warmup : the learning-rate schedule.  ``"onecycle"`` (default): ``lr`` is the peak of a
+        one-cycle schedule over all ``epochs`` (``OneCycleLR``, stepped every batch: a cosine warm-up
+        from ``lr / 25`` over the first ``warmup`` fraction, then a cosine decay to ``lr / 1e4``);
+        ``"plateau"``: start at ``lr`` and multiply it by ``lr_factor`` after ``lr_patience`` epochs
+        without improvement (``ReduceLROnPlateau``; ``lr_patience=None`` keeps it constant);
+        ``"constant"``: ``lr`` throughout.
+    lr_patience, lr_factor : for ``schedule="plateau"`` only.
     seed : weights are the model's own; this seeds the splits, the shuffling and dropout.
     max_time : s, stop after the epoch that crosses it (a budget guard); None: no limit.
     threads : torch CPU threads during training (default ``min(2, torch.get_num_threads())``: both
@@ -834,6 +870,9 @@ def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, l
     min_delta = _checks.non_negative("min_delta", min_delta)
     lr_patience = None if lr_patience is None else _checks.integer("lr_patience", lr_patience, 1)
     lr_factor = _checks.in_range("lr_factor", lr_factor, 0.0, 1.0, lo_open=True, hi_open=True)
+    if schedule not in ("onecycle", "plateau", "constant"):
+        raise ValueError(f"schedule must be 'onecycle', 'plateau' or 'constant', got {schedule!r}")
+    warmup = _checks.in_range("warmup", warmup, 0.0, 1.0, lo_open=True, hi_open=True)
     max_time = None if max_time is None else _checks.positive("max_time", max_time)
     threads = min(2, torch.get_num_threads()) if threads is None else _checks.integer("threads", threads, 1)
     gen = _checks.rng(seed)
@@ -860,32 +899,41 @@ def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, l
     checksum = data_checksum(d)
     norm = Normaliser.fit(d.coords, d.forces if model.uses_forces else None, d.target, index=tr)
     model.set_normaliser(norm)
+    # the whole normalised dataset as float32 tensors, built once, in channels-last layout
+    # (N, 3, rows, cols) views of (N, rows, cols, 3) arrays: see "Speed" in the module docstring
     xc = xf = None
     if model.uses_coords:
-        xc = torch.from_numpy(np.concatenate([norm.transform_coords(d.coords[lo:lo + _CHUNK])
-                                              for lo in range(0, n, _CHUNK)]))
+        xc = torch.from_numpy(np.concatenate([norm.transform_coords(d.coords[lo:lo + _CHUNK], nhwc=True)
+                                              for lo in range(0, n, _CHUNK)])).permute(0, 3, 1, 2)
     if model.uses_forces:
-        xf = torch.from_numpy(np.concatenate([norm.transform_forces(d.forces[lo:lo + _CHUNK])
-                                              for lo in range(0, n, _CHUNK)]))
+        xf = torch.from_numpy(np.concatenate([norm.transform_forces(d.forces[lo:lo + _CHUNK], nhwc=True)
+                                              for lo in range(0, n, _CHUNK)])).permute(0, 3, 1, 2)
     y = torch.from_numpy(norm.transform_target(d.target))
     var_t = norm.target_std ** 2  # standardised MSE -> N^2
 
     params = {"epochs": epochs, "batch_size": batch_size, "lr": lr, "optimizer": optimizer,
               "momentum": momentum, "weight_decay": weight_decay, "split": split,
               "test_fraction": test_fraction, "val_fraction": val_fraction, "patience": patience,
-              "min_delta": min_delta, "lr_patience": lr_patience, "lr_factor": lr_factor,
+              "min_delta": min_delta, "schedule": schedule, "warmup": warmup,
+              "lr_patience": lr_patience, "lr_factor": lr_factor,
               "seed": seed_int, "max_time": max_time, "threads": threads, "n_frames": n}
     history: dict[str, list[float]] = {"train_mse": [], "val_mse": [], "lr": [], "seconds": []}
     from tqdm.auto import tqdm
 
-    with _torch_threads(threads), torch.random.fork_rng(devices=[]):
+    steps_per_epoch = -(-tr.size // batch_size)
+    with _torch_threads(threads), torch.random.fork_rng(devices=[]), _channels_last(model):
         torch.manual_seed(seed_int)
         if optimizer == "adam":
             opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=weight_decay)
         else:
             opt = torch.optim.SGD(model.parameters(), lr=lr, momentum=momentum, weight_decay=weight_decay)
-        sched = (torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=lr_factor, patience=lr_patience)
-                 if lr_patience is not None else None)
+        sched = batch_sched = None
+        if schedule == "plateau" and lr_patience is not None:
+            sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=lr_factor, patience=lr_patience)
+        elif schedule == "onecycle":
+            batch_sched = torch.optim.lr_scheduler.OneCycleLR(
+                opt, max_lr=lr, total_steps=epochs * steps_per_epoch, pct_start=warmup,
+                cycle_momentum=False)
         best_val, best_epoch, best_state, wait = math.inf, 0, None, 0
         stopped = "epochs"
         n_seen, t_train = 0, 0.0
@@ -903,7 +951,10 @@ def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, l
                     loss = torch.mean((pred - y[sel]) ** 2)
                     opt.zero_grad(set_to_none=True)
                     loss.backward()
+                    lr_used = opt.param_groups[0]["lr"]
                     opt.step()
+                    if batch_sched is not None:
+                        batch_sched.step()
                     running += float(loss.detach()) * sel.numel()
                 t_train += time.perf_counter() - t0
                 n_seen += perm.numel()
@@ -914,7 +965,7 @@ def train(model: TactileCNN, data, *, epochs: int = 30, batch_size: int = 128, l
                                              f"lower the learning rate (lr={lr:g})")
                 history["train_mse"].append(train_mse)
                 history["val_mse"].append(val_mse)
-                history["lr"].append(opt.param_groups[0]["lr"])
+                history["lr"].append(lr_used)
                 history["seconds"].append(time.perf_counter() - t0)
                 if sched is not None:
                     sched.step(val_mse)
@@ -1213,9 +1264,9 @@ def _cmd_train(args) -> int:
     model = build_model(cfg, seed=args.seed)
     print(f"{len(ds)} frames from {args.data}; {model.config.describe()}, {model.n_parameters()} parameters")
     res = train(model, ds, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-                optimizer=args.optimizer, split=args.split, patience=args.patience, seed=args.seed,
+                optimizer=args.optimizer, schedule=args.schedule, split=args.split, patience=args.patience, seed=args.seed,
                 max_time=None if args.max_minutes <= 0 else 60.0 * args.max_minutes,
-                progress=not args.no_progress)
+                threads=args.threads, progress=not args.no_progress)
     ev = evaluate(model, ds, res.test_index)
     print(f"stopped: {res.stopped} after {res.epochs_run} epochs (best {res.best_epoch}) in {res.elapsed:.1f} s, "
           f"{res.samples_per_s:.0f} samples/s")
@@ -1243,10 +1294,13 @@ def add_cli(subparsers) -> None:
     p.add_argument("--data", required=True, help="dataset .npz written by 'generate'")
     p.add_argument("--out", default="dual_cnn", help="output stem (default dual_cnn; data/dual_cnn ships)")
     p.add_argument("--arch", default="dual_3x3", choices=list(VARIANTS), help="architecture (default dual_3x3)")
-    p.add_argument("--epochs", type=int, default=30)
-    p.add_argument("--batch-size", type=int, default=128)
-    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--epochs", type=int, default=12)
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--lr", type=float, default=3e-3, help="(peak) learning rate (default 3e-3)")
     p.add_argument("--optimizer", default="adam", choices=["adam", "sgd"])
+    p.add_argument("--schedule", default="onecycle", choices=["onecycle", "plateau", "constant"],
+                   help="learning-rate schedule (default onecycle: --lr is the peak, over --epochs)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: up to 2)")
     p.add_argument("--split", default="random", choices=["random", "grasp"],
                    help="random frames (the paper's) or whole grasps")
     p.add_argument("--patience", type=int, default=5)

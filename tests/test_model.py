@@ -275,8 +275,32 @@ def test_early_stopping_stops(data):
     assert res.stopped == "max_time" and res.epochs_run == 1
 
 
+def test_learning_rate_schedules(data):
+    kw = dict(epochs=4, batch_size=64, progress=False, patience=None, lr=2e-3)
+    one = train(DualCNN(TINY), data, **kw)  # default: one cycle, peak lr at 30 % of the steps
+    lr = one.history["lr"]
+    assert one.params["schedule"] == "onecycle"
+    assert 1e-3 < max(lr) <= 2e-3 * (1 + 1e-9) and lr[-1] < 1e-2 * max(lr)  # lr of each epoch's last batch
+    assert lr[1] > lr[2] > lr[3]  # decaying after the warm-up
+    const = train(DualCNN(TINY), data, schedule="constant", **kw)
+    assert const.history["lr"] == [2e-3] * 4
+    plateau = train(DualCNN(TINY), data, schedule="plateau", lr_patience=1, lr_factor=0.5, **kw)
+    assert plateau.history["lr"][0] == 2e-3 and all(v in (2e-3, 1e-3, 5e-4, 2.5e-4) for v in plateau.history["lr"])
+    with pytest.raises(ValueError, match="schedule"):
+        train(DualCNN(TINY), data, schedule="cosine", **kw)
+    with pytest.raises(ValueError, match="warmup"):
+        train(DualCNN(TINY), data, warmup=1.0, **kw)
+
+
+def test_training_leaves_the_default_memory_layout(trained):
+    """train() runs channels-last internally; the trained (and saved) weights are contiguous again."""
+    net, _ = trained
+    assert all(p.is_contiguous() for p in net.parameters())
+    assert all(v.is_contiguous() for v in net.state_dict().values())
+
+
 def test_sgd_at_the_papers_rate_barely_moves_adam_learns(data):
-    kw = dict(epochs=2, batch_size=32, progress=False, patience=None, lr_patience=None)
+    kw = dict(epochs=2, batch_size=32, progress=False, patience=None, schedule="constant")
     sgd = train(DualCNN(TINY), data, optimizer="sgd", lr=1e-6, **kw)
     adam = train(DualCNN(TINY), data, optimizer="adam", lr=1e-3, **kw)
     assert adam.history["val_mse"][-1] < 0.5 * sgd.history["val_mse"][-1]
@@ -547,8 +571,10 @@ def test_table1_on_the_same_frames(data, tmp_path):
     from gentlegrasp_min.ablation import run_table1
 
     tiny = {"coord_cnn": ArchConfig(branches=("coords",), channels=(4, 8), hidden=16), "dual_3x3": TINY}
-    table = run_table1(data, variants=tiny, epochs=2, batch_size=64, progress=False)
+    table = run_table1(data, variants=tiny, epochs=2, batch_size=64, progress=False, out=tmp_path / "partial")
     assert len(table.rows) == 4 and table.splits == ["random", "grasp"]
+    saved = json.loads((tmp_path / "partial.json").read_text())  # written after every network
+    assert len(saved["rows"]) == 4 and saved["params"]["wall_s"] > 0 and saved["params"]["schedule"] == "onecycle"
     for s in table.splits:
         rows = [table.row(s, v) for v in tiny]
         assert rows[0]["n_test"] == rows[1]["n_test"] and rows[0]["n_train"] == rows[1]["n_train"]
