@@ -137,6 +137,13 @@ class ContactFactorController(Controller):
                 f"mu_prior={self.mu_prior:g})")
 
 
+def _ring_friction_estimate(forces):
+    """``evaluate.ring_friction_estimate(forces)``, imported on first use (None: import only)."""
+    from .evaluate import ring_friction_estimate
+
+    return None if forces is None else ring_friction_estimate(forces)
+
+
 class FieldFrictionCFController(ContactFactorController):
     """:class:`ContactFactorController` whose friction belief comes from the tactile field.
 
@@ -158,6 +165,7 @@ class FieldFrictionCFController(ContactFactorController):
     name = "field_friction_cf"
 
     def __init__(self, *, mu_floor: float = 0.3, smoothing: float = 0.3, cf_target: float = 0.3, **kw):
+        _ring_friction_estimate(None)          # import the estimator now, not in the first frame
         self.mu_floor = _checks.positive("mu_floor", mu_floor)
         self.smoothing = _checks.in_range("smoothing", smoothing, 0.0, 1.0, lo_open=True)
         super().__init__(cf_target=cf_target, **kw)
@@ -169,12 +177,10 @@ class FieldFrictionCFController(ContactFactorController):
         self.last_mu = self.mu_floor
 
     def mu_estimate(self, obs: Observation) -> float:
-        from .evaluate import ring_friction_estimate
-
         flds = obs.fields()
         if flds is None:                       # scalar-only observation: keep the belief
             return self._mu_run
-        reading = ring_friction_estimate(flds[0])[0]
+        reading = _ring_friction_estimate(flds[0])[0]
         if not math.isfinite(reading):         # no contact in this frame
             return self._mu_run
         a = self.smoothing
@@ -352,8 +358,10 @@ def check_controller(controller, objects: Sequence[int] = (8, 12), *, trials: in
     ``objects``: catalog ids or GraspObjects; ``trials`` >= 1 grasps per object with seeds
     ``seed, seed + 1, ...``.  A problem is listed when the controller raises, returns NaN/inf, a
     negative force or a non-number (the episode's ``stop_reason``), drops the object (no success),
-    ends above ``max_ratio`` x F_min (squeezes), or spends more than ``budget_ms`` on one call
-    (default the camera period, 33 ms).  ``episode_kwargs`` go to ``run_episode``.
+    ends above ``max_ratio`` x F_min (squeezes), or spends more than ``budget_ms`` (default the camera
+    period, 33 ms) on more than 5 % of its calls in a grasp (wall time: a single late frame on a
+    loaded machine is not flagged; the report shows the slowest call).  ``episode_kwargs`` go to
+    ``run_episode``.
     Bad arguments (not a controller, trials < 1, unknown object) raise TypeError/ValueError.
     """
     from .objects import GraspObject, get_object
@@ -394,8 +402,10 @@ def check_controller(controller, objects: Sequence[int] = (8, 12), *, trials: in
                 problems.append(f"drops {where}: {ep.stop_reason}, final force {ep.final_ratio:.2f} F_min")
             elif ep.final_ratio > max_ratio:
                 problems.append(f"squeezes {where}: final force {ep.final_ratio:.2f} F_min > {max_ratio:g} F_min")
-            if e["max_ms"] > budget_ms:
-                problems.append(f"too slow on {where}: {e['max_ms']:.1f} ms for one frame > {budget_ms:g} ms")
+            over = sum(t * 1e3 > budget_ms for t in timed.times)
+            if over > 0.05 * len(timed.times):   # not one jittery frame of a loaded machine
+                problems.append(f"too slow on {where}: {over} of {len(timed.times)} calls took more than "
+                                f"{budget_ms:g} ms (the slowest {e['max_ms']:.1f} ms)")
     ms = 1e3 * np.asarray(times) if times else np.zeros(1)
     return ControllerReport(controller=name, problems=problems, episodes=episodes,
                             ms_per_frame=float(np.median(ms)), max_ms=float(ms.max()), budget_ms=budget_ms,
@@ -612,3 +622,18 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
                     "load_time_s": float((ep.load_end_frame or len(ep)) / FRAME_RATE),
                     "slip_frames": int(ep.slip.sum())})
     return out
+
+
+def main() -> int:
+    """Demo (``python -m gentlegrasp_min.playground``): check the two reference controllers and print
+    their per-frame cost."""
+    for ctrl in (ContactFactorController(), FieldFrictionCFController()):
+        print(check_controller(ctrl, (8, 11, 12)))
+        cost = frame_cost(ctrl)
+        print(f"  replayed frames: median {cost['median_ms']:.3f} ms = {cost['fraction_of_budget']:.2%} of "
+              f"the camera period\n")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -272,3 +272,11 @@ def test_extrapolate_check_fails_plausible_wrong_answers():
 
     for wrong in (secant, all_samples, last_value):
         assert not run_checks(ex, wrong).passed, wrong.__name__
+
+
+def test_main_runs(capsys):
+    assert pg.main() == 0
+    out = capsys.readouterr().out
+    assert "squeezes object 11" in out            # the prior 0.5 against mu = 1.3
+    assert out.count("no problem found") == 1       # the field belief
+    assert "camera period" in out
