@@ -383,6 +383,25 @@ def test_out_of_distribution_objects_are_run_and_reported(dual):
     assert all(r["success"] for r in oracle.records)
 
 
+# ------------------------------------------------------------------------------------------- CLI
+def test_cli_runs_a_sweep_and_writes_json(tmp_path, capsys):
+    import argparse
+
+    out = tmp_path / "r.json"
+    assert ev.main(["--controller", "oracle", "--objects", "13", "--trials", "1", "--workers", "1",
+                    "--no-progress", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "**oracle**" in text and "| 13 | 1 | 100% |" in text
+    d = json.loads(out.read_text())
+    assert d["per_object"]["13"]["trials"] == 1 and d["name"] == "oracle"
+    assert ev.main(["--controller", "pid", "--objects", "13", "--trials", "1"]) == 2
+    assert ev.main(["--objects", "99", "--trials", "1", "--no-progress", "--controller", "constant"]) == 2
+    parser = argparse.ArgumentParser()
+    ev.add_cli(parser.add_subparsers())
+    args = parser.parse_args(["evaluate", "--objects", "comparison", "--trials", "2"])
+    assert args.objects == "comparison" and args.trials == 2 and callable(args.func)
+
+
 # ------------------------------------------------------------------------------------- hypothesis
 _rows = st.fixed_dictionaries({
     "success_rate": st.floats(0, 1),

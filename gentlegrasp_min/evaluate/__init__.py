@@ -29,7 +29,8 @@ markdown, the plots of Fig. 7 b-d).  :func:`compare`, :func:`plot_comparison` (F
 
 Modules: :mod:`.controllers` (the controllers and the registry), :mod:`.sweep`
 (:func:`evaluate_controller`, :func:`compare`), :mod:`.result` (:class:`EvalResult`, the plots, the
-ranking).
+ranking), :mod:`.cli` (``python -m gentlegrasp_min.evaluate --controller dual_cnn --objects online``;
+:func:`add_cli` registers the same as the ``evaluate`` command of ``python -m gentlegrasp_min``).
 
 What we measured (shipped model ``data/dual_cnn``, seed 0, default protocol, December 2026)
 ---------------------------------------------------------------------------------------------
@@ -72,8 +73,9 @@ from .controllers import (BASELINES, CONSTANT_FORCE, DualCNNController, OnlineFr
                           SlipDetectionController, make_controller, ring_friction_estimate)
 from .result import EvalResult, plot_comparison, ranking, ranking_key, safety_distance
 from .sweep import EVAL_TAG, compare, evaluate_controller, trial_seed
+from .cli import add_cli, main
 
 __all__ = ["DualCNNController", "OnlineFrictionController", "SlipDetectionController",
            "ring_friction_estimate", "BASELINES", "make_controller", "CONSTANT_FORCE",
            "evaluate_controller", "EvalResult", "compare", "plot_comparison", "ranking",
-           "ranking_key", "safety_distance", "trial_seed", "EVAL_TAG"]
+           "ranking_key", "safety_distance", "trial_seed", "EVAL_TAG", "add_cli", "main"]

@@ -382,8 +382,11 @@ class SlipDetectionController(Controller):
 
 def _oracle(**kw) -> DemoController:
     """The demonstrations' law (eqs. 12-15 with guards) with the *true* mu: ``run_episode`` resets
-    every controller with the object's true ``mu``, and ``DemoController`` uses it."""
-    return DemoController(**kw)
+    every controller with the object's true ``mu``, and ``DemoController`` uses it.  Named
+    ``"oracle"`` (its results are labelled so)."""
+    c = DemoController(**kw)
+    c.name = "oracle"
+    return c
 
 
 def _constant(force: float = CONSTANT_FORCE, **kw) -> ConstantForce:
