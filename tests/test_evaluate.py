@@ -274,6 +274,10 @@ def test_bad_input_gives_clear_errors():
         evaluate_controller("dual_cnn", "online", 1, progress=False)
     with pytest.raises(TypeError):
         evaluate_controller(42, "online", 1, progress=False)
+    with pytest.raises(TypeError, match="max_load_tim"):
+        evaluate_controller(c, [8], 1, progress=False, max_load_tim=2.0)
+    with pytest.raises(TypeError, match="per trial"):
+        evaluate_controller(c, [8], 1, progress=False, grasp_offset=0.0)
     with pytest.raises(TypeError, match="factory returned"):
         evaluate_controller(lambda: 3, "online", 1, progress=False)
     with ProcessPoolExecutor(1) as pool, pytest.raises(TypeError, match="pickle"):

@@ -75,7 +75,7 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
                f_min=obj.minimum_grasp_force, mu=obj.mu, final_ratio=math.nan,
                below_stability_fraction=math.nan, load_time_s=math.nan, peak_force=math.nan,
                peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
-               load_end_reason=None, controller_error=False, failure="")
+               load_end_reason=None, controller_error=False, failure="", preload=math.nan)
     trace = None
     try:
         ctrl = _controller_for_trial(spec)
@@ -157,6 +157,27 @@ def _trial_batch(spec, jobs: list, seed: int, params: dict) -> list[dict]:
             torch.set_num_threads(prev)
 
 
+#: episode keywords that the evaluation sets per trial itself
+_PER_TRIAL = ("obj", "controller", "seed", "grasp_offset")
+
+
+def _check_episode_kwargs(kwargs: dict) -> None:
+    """TypeError for a keyword neither ``run_episode`` nor ``GraspWorld`` takes (a typo would
+    otherwise fail every trial), or one the sweep sets per trial."""
+    import inspect
+
+    from ..sim import GraspWorld
+    from ..sim.episode import run_episode
+
+    known = (set(inspect.signature(run_episode).parameters) | set(inspect.signature(GraspWorld.__init__).parameters)) \
+        - {"self", "world_kwargs", "obj"}
+    for k in kwargs:
+        if k in _PER_TRIAL:
+            raise TypeError(f"{k}: evaluate_controller sets it per trial (use seed=, offset_range=)")
+        if k not in known:
+            raise TypeError(f"unknown keyword {k!r} for run_episode/GraspWorld; known: {sorted(known)}")
+
+
 def _resolve_eval_objects(objects) -> list[GraspObject]:
     from ..demos import _resolve_objects
 
@@ -196,7 +217,8 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
     episode_kwargs : go to :func:`~gentlegrasp_min.sim.run_episode`.  Defaults here:
         ``record_frames=False`` and ``sense_lift=False`` (the paper's sensor is off in the lift); the
         preload is the controller's ``preload`` attribute if it has one (0.5 N for the online-friction
-        baseline), else 0.4 N, unless ``preload=`` is given.
+        baseline), else 0.4 N, unless ``preload=`` is given.  A keyword neither ``run_episode`` nor ``GraspWorld`` knows is a
+        TypeError (a typo would otherwise fail every trial); ``grasp_height`` overrides the drawn one.
 
     One failing trial (the controller raises or returns NaN/negative: ``stop_reason`` says so; or the
     trial itself raised) is a failed record, the sweep goes on.  Bad input raises: TypeError for a
@@ -221,6 +243,7 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
         if not _is_controller(probe):
             raise TypeError(f"controller: the factory returned {type(probe).__name__}, not a controller")
     label = name if name is not None else str(getattr(probe, "name", type(probe).__name__))
+    _check_episode_kwargs(episode_kwargs)
     episode_kwargs.setdefault("record_frames", False)
     episode_kwargs.setdefault("sense_lift", False)
     params = {"offset_range": offset_range, "height_range": height_range,
