@@ -52,7 +52,8 @@ def _add_stage_commands(sub) -> None:
     """Commands that the pipeline stages register themselves (``add_cli(subparsers)``)."""
     import importlib
 
-    for module in ("gentlegrasp_min.demos", "gentlegrasp_min.model", "gentlegrasp_min.reproduce"):
+    for module in ("gentlegrasp_min.demos", "gentlegrasp_min.model", "gentlegrasp_min.evaluate",
+                   "gentlegrasp_min.reproduce"):
         try:
             mod = importlib.import_module(module)
         except ImportError as exc:
