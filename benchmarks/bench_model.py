@@ -11,17 +11,23 @@ and 2 torch threads:
   :meth:`~gentlegrasp_min.model.TactileCNN.predict` (validation, contact mask, normalisation,
   transposition) in ms per frame — budget <= 1 ms (the camera gives 33 ms);
 * batched ``predict`` in frames/s;
-* training throughput (Adam, batch 128) in samples/s for every Table I variant, and the implied time
-  per epoch and for 10 epochs (where early stopping ended the shipped model's training) on the
-  paper-scale set (81,371 frames, 80 % train, 10 % of that for validation).
+* training throughput (the defaults of :func:`~gentlegrasp_min.model.train`: Adam, batch 256,
+  channels-last) in samples/s for every Table I variant, and the implied time per epoch and for the
+  default 12-epoch one-cycle schedule on the paper-scale set (65,685 frames from ``generate
+  --objects train --grasps 100``, 80 % train, 10 % of that for validation).
 
-With ``--data`` it trains the Dual-CNN on the dataset as the CLI does (random split, early stopping,
-5-minute guard) and prints the test MSE, epochs and wall time — budget <= 5 min on 2 cores.
+With ``--data`` it trains the Dual-CNN on the dataset exactly as ``python -m gentlegrasp_min train``
+does (random split, seed 0, the default one-cycle schedule, early stopping, no time cap) and prints
+the training time to that result (the Table I row "Dual-CNN (3x3 kernels)", random split) in s of
+wall and CPU time, the epochs, the test MSE, and then batch-1 inference of the trained model in
+ms per frame — budgets <= 5 min on 2 cores and <= 1 ms per frame.  On a shared machine every wall
+time is an upper bound; the CPU time of a 1-thread run bounds what one idle core needs.
 """
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import sys
 import time
@@ -70,7 +76,7 @@ def bench_training(cfg, data, threads: int) -> float:
     from gentlegrasp_min.model import build_model, train
 
     model = build_model(cfg)
-    res = train(model, data, epochs=2, batch_size=128, patience=None, progress=False, threads=threads)
+    res = train(model, data, epochs=2, patience=None, progress=False, threads=threads)
     return res.samples_per_s
 
 
@@ -80,7 +86,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=3000, help="synthetic frames for the throughput runs")
     ap.add_argument("--threads", type=int, default=2, help="threads for the --data training (default 2)")
     args = ap.parse_args(argv)
-    from gentlegrasp_min.model import VARIANTS, DualCNN, Normaliser
+    from gentlegrasp_min.model import VARIANTS, DualCNN, Normaliser, train
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     print(f"os.cpu_count() = {os.cpu_count()}   torch {torch.__version__}   python {sys.version.split()[0]}   "
@@ -90,7 +96,8 @@ def main(argv=None) -> int:
     model.set_normaliser(Normaliser.fit(coords, forces, target))
     print(f"Dual-CNN: {model.config.describe()}, {model.n_parameters()} parameters")
     prev = torch.get_num_threads()
-    n_train = int(81_371 * 0.8 * 0.9)
+    n_train = int(65_685 * 0.8 * 0.9)
+    epochs = inspect.signature(train).parameters["epochs"].default
     for threads in (1, 2):
         torch.set_num_threads(threads)
         r = bench_inference(model, coords, forces)
@@ -100,22 +107,30 @@ def main(argv=None) -> int:
         for name, cfg in VARIANTS.items():
             sps = bench_training(cfg, (coords, forces, target), threads)
             print(f"  train {name:<11} {sps:8.0f} samples/s -> {n_train / sps:6.1f} s/epoch on the paper-scale "
-                  f"set, {10 * n_train / sps / 60:5.1f} min for 10 epochs")
+                  f"set, {epochs * n_train / sps / 60:5.1f} min for the default {epochs} epochs")
     torch.set_num_threads(prev)
 
     if args.data:
         from gentlegrasp_min.demos import DemoDataset
-        from gentlegrasp_min.model import evaluate, train
+        from gentlegrasp_min.model import evaluate
 
         t = time.perf_counter()
         ds = DemoDataset.load(args.data)
         print(f"\nloaded {len(ds)} frames in {time.perf_counter() - t:.1f} s")
         model = DualCNN()
-        res = train(model, ds, epochs=40, max_time=300.0, threads=args.threads, progress=True)
+        cpu = time.process_time()
+        res = train(model, ds, threads=args.threads, progress=True)
+        cpu = time.process_time() - cpu
         ev = evaluate(model, ds, res.test_index)
-        print(f"Dual-CNN on {args.data}: test MSE {res.test_mse:.4g} N^2 after {res.epochs_run} epochs "
-              f"(best {res.best_epoch}, {res.stopped}) in {res.elapsed:.0f} s ({res.samples_per_s:.0f} "
-              f"samples/s, {args.threads} threads); confusion accuracy {ev.confusion.accuracy:.3f}")
+        print(f"Dual-CNN on {args.data} ({args.threads} thread(s)): training time to the Table I result "
+              f"{res.elapsed:.0f} s wall, {cpu:.0f} s CPU (budget 300 s); {res.epochs_run} epochs (best "
+              f"{res.best_epoch}, stopped: {res.stopped}), {res.samples_per_s:.0f} samples/s; test MSE "
+              f"{res.test_mse:.4g} N^2 on the random split; confusion accuracy {ev.confusion.accuracy:.3f}")
+        torch.set_num_threads(1)
+        r = bench_inference(model, ds.coords[:4096], ds.forces[:4096])
+        torch.set_num_threads(prev)
+        print(f"trained Dual-CNN, 1 thread, batch 1 (budget 1 ms/frame): predict {r['predict_ms']:.3f} ms wall "
+              f"({r['predict_cpu_ms']:.3f} ms CPU), forward {r['forward_ms']:.3f} ms")
     return 0
 
 
