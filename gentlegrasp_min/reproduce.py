@@ -53,9 +53,11 @@ BASELINE_NAMES = ("online_friction", "slip_detection", "oracle", "constant")
 
 @dataclass(frozen=True)
 class Scale:
-    """How big each stage is.  ``grasps`` per training object; ``train_epochs``/``train_minutes`` cap
-    the Dual-CNN's training (early stopping may end it sooner); ``table1_epochs``/``table1_minutes``
-    cap every Table I row alike; ``trials`` per online object, ``baseline_trials`` per comparison
+    """How big each stage is.  ``grasps`` per training object; ``train_epochs`` is the length of the
+    Dual-CNN's one-cycle learning-rate schedule (:func:`gentlegrasp_min.model.train`; early stopping
+    may end it sooner) and ``train_minutes`` only a guard — a run cut by the clock stops before its
+    rate has decayed, so the epochs, not the minutes, should set the cost; ``table1_epochs`` /
+    ``table1_minutes`` the same for every Table I row alike; ``trials`` per online object, ``baseline_trials`` per comparison
     object and method, ``ood_trials`` per out-of-distribution object; ``workers`` processes for the
     simulations (generation and closed loop)."""
 
@@ -79,10 +81,10 @@ class Scale:
 
 
 #: The paper's sizes: 7 objects x 100 grasps, 30 trials per online object (Fig. 7), budget 15 min.
-FULL = Scale("full", grasps=100, train_epochs=30, train_minutes=3.0, table1_epochs=30, table1_minutes=1.2,
+FULL = Scale("full", grasps=100, train_epochs=12, train_minutes=6.0, table1_epochs=4, table1_minutes=2.5,
              trials=30, baseline_trials=10, ood_trials=10)
 #: Every stage, smaller: budget 3 min on 2 cores.
-FAST = Scale("fast", grasps=12, train_epochs=20, train_minutes=0.6, table1_epochs=8, table1_minutes=0.12,
+FAST = Scale("fast", grasps=12, train_epochs=8, train_minutes=1.5, table1_epochs=3, table1_minutes=0.5,
              trials=6, baseline_trials=4, ood_trials=3)
 
 
@@ -288,6 +290,10 @@ def _figures(out: Path, table, online, comparison, ood) -> dict:
     return figs
 
 
+def _fmt(v) -> str:
+    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3g}"
+
+
 def _md_table(header: list[str], rows: list[list]) -> str:
     def cell(v):
         if isinstance(v, float):
@@ -308,6 +314,7 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
     text = json.dumps(report, indent=2) + "\n"
     _atomic_write_bytes(js, lambda fh: fh.write(text.encode()))
     sc, tm, tr = report["scale"], report["timings_s"], report["training"]
+    clocked = [r["variant"] for r in report["table1"] if r.get("stopped") == "max_time"]
     field_rows = lambda block: [[oid, v["trials"], v["success_rate"], v["final_force_ratio_median"],  # noqa: E731
                                  v["load_time_median_s"]] for oid, v in block.items()]
     header = ["object", "trials", "success rate", "median final force / F_min", "median load time / s"]
@@ -329,11 +336,14 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
         "",
         table_md or _md_table(["model", "test MSE / N²"], [[r["model"], r["test_mse"]] for r in report["table1"]]),
         "",
-        f"Each row was capped at {sc['table1_epochs']} epochs or {sc['table1_minutes']:g} min, so the rows "
-        "may not be converged; `data/table1_measured.md` holds the uncapped run on the paper-scale set. "
-        "The paper's CoordCNN / Dual-CNN ratio is 6.4; in this simulator the reconstructed force field is "
-        "a fixed linear map (the FEM stiffness) of the marker displacements, so the coordinate branch "
-        "already carries the information of the force branch and the ratio stays near 1 (notebook 06).",
+        f"Each row was trained for at most {sc['table1_epochs']} epochs (a one-cycle learning-rate schedule of "
+        f"that length, with a guard of {sc['table1_minutes']:g} min"
+        + (f"; stopped by the guard: {', '.join(clocked)}" if clocked else "")
+        + "), fewer than the converged run on the paper-scale set in `data/table1_measured.md`. "
+        f"CoordCNN / Dual-CNN test-MSE ratio measured here: {_fmt(report.get('table1_ratio'))}; the paper's "
+        "is 6.4. In this simulator the reconstructed force field is a fixed linear map (the FEM stiffness) "
+        "of the marker displacements, so the coordinate branch already carries the information of the force "
+        "branch (notebook 06 measures what the force branch buys).",
         "",
         f"![Fig. 6(d) confusion matrices]({report['figures'].get('fig6d', '')})",
         "",
