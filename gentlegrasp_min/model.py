@@ -826,7 +826,9 @@ def train(model: TactileCNN, data, *, epochs: int = 12, batch_size: int = 256, l
     data : a :class:`~gentlegrasp_min.demos.DemoDataset` (or any object with ``coords``, ``forces``,
         ``target`` and, for ``split="grasp"``, ``episode``), a mapping with those keys, or a tuple
         ``(coords, forces, target[, episode])``; fields (N, rows, cols, 3), target (N,) in N.
-    epochs, batch_size : at most ``epochs`` passes over the training frames in mini-batches.
+    epochs, batch_size : at most ``epochs`` passes over the training frames in mini-batches; with the
+        one-cycle schedule ``epochs`` is also the schedule's length, so a run cut short by
+        ``patience`` or ``max_time`` ends before the rate has decayed.
     lr, optimizer, momentum, weight_decay : ``"adam"`` (default, peak lr 3e-3) or ``"sgd"`` (the paper's
         "SGD with a learning rate of 1e-6"; ``momentum`` for SGD only).
     split : ``"random"`` (frames, the paper's) or ``"grasp"`` (whole episodes); first ``test_fraction``
