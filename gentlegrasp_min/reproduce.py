@@ -7,7 +7,9 @@ and writes what it measured:
    training objects 1-7: each object's friction measured the paper's way, then the demonstration law
    (eqs. 12-15) on many grasps.
 2. **train** — the Dual-CNN (3 x 3 kernels, the shipped model's recipe) on those frames, random 80/20
-   split (:func:`gentlegrasp_min.model.train`); this is the network the closed loop uses.
+   split (:func:`gentlegrasp_min.model.train`); this is the network the closed loop uses.  Training
+   runs on one torch thread: on a 2-core machine with anything else running, torch's 2-thread pool
+   was measured 4-11x *slower* than one thread (model.py, "Threads").
 3. **table1** — the five rows of Table I trained and tested on the same frames
    (:func:`gentlegrasp_min.ablation.run_table1`, the paper's random split; every row capped at the same
    time budget so the run fits its budget — ``data/table1_measured.md`` holds the uncapped reference).
@@ -166,7 +168,7 @@ def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0,
     say(f"[2/6] training the Dual-CNN (at most {scale.train_epochs} epochs / {scale.train_minutes:g} min)")
     model = build_model(variant("dual_3x3"), seed=seed)
     res = train(model, ds, epochs=scale.train_epochs, split="random", seed=seed,
-                max_time=60.0 * scale.train_minutes, progress=progress)
+                max_time=60.0 * scale.train_minutes, threads=1, progress=progress)
     ev = eval_model(model, ds, res.test_index)
     save_model(model, out / "dual_cnn", result=res, metadata={"split": "random", "test_eval": ev.summary(),
                                                                 "reproduce_scale": scale.name})
@@ -181,7 +183,7 @@ def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0,
     say(f"[3/6] Table I: five networks, random split, each at most {scale.table1_epochs} epochs / "
         f"{scale.table1_minutes:g} min")
     table = run_table1(ds, splits=("random",), epochs=scale.table1_epochs, seed=seed,
-                       max_time_per_model=60.0 * scale.table1_minutes, progress=progress)
+                       max_time_per_model=60.0 * scale.table1_minutes, threads=1, progress=progress)
     table.save(out / "table1")
     timings["table1"] = time.perf_counter() - t0
     table1_rows = [{"model": r["label"], "variant": r["variant"], "test_mse": r["test_mse"],
