@@ -97,7 +97,7 @@ class Table1:
         lines.append(f"{p.get('n_frames', '?')} frames; test fraction {p.get('test_fraction')}, validation "
                      f"{p.get('val_fraction')} of the rest; Adam, {p.get('schedule', 'plateau')} schedule, lr {p.get('lr')}, "
                      f"batch {p.get('batch_size')}, "
-                     f"at most {p.get('epochs')} epochs (early stopping, patience {p.get('patience')}), "
+                     f"{p.get('epochs')} epochs (early-stopping patience {p.get('patience')}; best validation epoch kept), "
                      f"seed {p.get('seed')}; acc = Fig. 6(d) confusion accuracy (10 intervals).")
         return "\n".join(lines)
 
@@ -127,7 +127,7 @@ class Table1:
 
 
 def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), epochs: int = 12,
-               batch_size: int = 256, lr: float = 3e-3, schedule: str = "onecycle", patience: int = 5,
+               batch_size: int = 256, lr: float = 3e-3, schedule: str = "onecycle", patience="auto",
                test_fraction: float = 0.2,
                val_fraction: float = 0.1, max_time_per_model: float | None = None, seed: int = 0,
                threads: int | None = None, progress: bool = True, out=None) -> Table1:
@@ -203,7 +203,8 @@ def _cmd_table1(args) -> int:
     splits = ("random", "grasp") if args.split == "both" else (args.split,)
     t0 = time.perf_counter()
     table = run_table1(ds, splits=splits, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-                       schedule=args.schedule, patience=args.patience, seed=args.seed,
+                       schedule=args.schedule, patience="auto" if args.patience is None else args.patience,
+                       seed=args.seed,
                        max_time_per_model=None if args.max_minutes <= 0 else 60.0 * args.max_minutes,
                        threads=args.threads, progress=not args.no_progress, out=args.out)
     print(table.to_markdown())
@@ -225,7 +226,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--lr", type=float, default=3e-3, help="(peak) learning rate of Adam")
     p.add_argument("--schedule", default="onecycle", choices=["onecycle", "plateau", "constant"],
                    help="learning-rate schedule (default onecycle over --epochs)")
-    p.add_argument("--patience", type=int, default=5)
+    p.add_argument("--patience", type=int, default=None,
+                   help="early-stopping patience in epochs (default: none with onecycle, 5 otherwise)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: up to 2)")
     p.add_argument("--max-minutes", type=float, default=5.0, help="cap per network (default 5; 0: none)")

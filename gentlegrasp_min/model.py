@@ -47,8 +47,11 @@ Choices we made (the paper does not say) and why
   that Adam at a constant 1e-3 halved on plateaus (the previous default, batch 128) reached only
   after 18 epochs (0.0055 N^2); the validation MSE of the plateau schedule jumped between 0.005 and
   0.027 N^2 from epoch to epoch, the annealed one settles.  ``schedule="plateau"`` and
-  ``"constant"`` remain available.  Early stopping (``patience``) still applies: with one cycle it
-  guards against over-fitting; the run normally ends with the schedule.
+  ``"constant"`` remain available.  With one cycle the run lasts the whole schedule by default
+  (``patience="auto"`` means no early stop), and the weights of the best validation epoch are
+  restored: stopping on a plateau in the noisy high-rate middle of the cycle is premature (measured:
+  the "one layer more" Table I network stopped at epoch 10 with patience 5 had 0.0068 N^2, the full
+  schedule 0.0048 N^2).  With the other schedules ``"auto"`` is a patience of 5 epochs.
 * **Speed** (``benchmarks/bench_model.py``).  On the CPU almost all of an epoch is the two
   branches' convolutions, BatchNorm and max-pooling; indexing the batches, the optimiser step and
   the MLP are small.  :func:`train` normalises the whole dataset once into float32 tensors, keeps
@@ -813,7 +816,7 @@ def _indices(name: str, idx, n: int) -> np.ndarray:
 def train(model: TactileCNN, data, *, epochs: int = 12, batch_size: int = 256, lr: float = 3e-3,
           optimizer: str = "adam", momentum: float = 0.0, weight_decay: float = 0.0,
           split: str = "random", test_fraction: float = 0.2, val_fraction: float = 0.1,
-          patience: int | None = 5, min_delta: float = 0.0, schedule: str = "onecycle",
+          patience: int | str | None = "auto", min_delta: float = 0.0, schedule: str = "onecycle",
           lr_patience: int | None = 2, lr_factor: float = 0.5, warmup: float = 0.3, seed=0,
           max_time: float | None = None, threads: int | None = None,
           train_index=None, val_index=None, test_index=None, progress: bool = True) -> TrainResult:
@@ -835,7 +838,9 @@ def train(model: TactileCNN, data, *, epochs: int = 12, batch_size: int = 256, l
         of the data is held out for the test, then ``val_fraction`` of the rest for validation, both
         drawn the same way.  ``train_index``/``val_index``/``test_index`` override the split.
     patience, min_delta : early stopping after ``patience`` epochs without the validation MSE falling
-        by more than ``min_delta`` (N^2); None trains all epochs.
+        by more than ``min_delta`` (N^2); None trains all epochs; ``"auto"`` (default) is None with the
+        one-cycle schedule (it runs its whole length) and 5 with the others.  The best validation
+        epoch's weights are restored in every case.
     schedule, warmup : the learning-rate schedule.  ``"onecycle"`` (default): ``lr`` is the peak of a
         one-cycle schedule over all ``epochs`` (``OneCycleLR``, stepped every batch: a cosine warm-up
         from ``lr / 25`` over the first ``warmup`` fraction, then a cosine decay to ``lr / 1e4``);
@@ -868,13 +873,15 @@ def train(model: TactileCNN, data, *, epochs: int = 12, batch_size: int = 256, l
     weight_decay = _checks.non_negative("weight_decay", weight_decay)
     if split not in ("random", "grasp"):
         raise ValueError(f"split must be 'random' or 'grasp', got {split!r}")
-    patience = None if patience is None else _checks.integer("patience", patience, 1)
     min_delta = _checks.non_negative("min_delta", min_delta)
     lr_patience = None if lr_patience is None else _checks.integer("lr_patience", lr_patience, 1)
     lr_factor = _checks.in_range("lr_factor", lr_factor, 0.0, 1.0, lo_open=True, hi_open=True)
     if schedule not in ("onecycle", "plateau", "constant"):
         raise ValueError(f"schedule must be 'onecycle', 'plateau' or 'constant', got {schedule!r}")
     warmup = _checks.in_range("warmup", warmup, 0.0, 1.0, lo_open=True, hi_open=True)
+    if isinstance(patience, str) and patience == "auto":
+        patience = None if schedule == "onecycle" else 5
+    patience = None if patience is None else _checks.integer("patience", patience, 1)
     max_time = None if max_time is None else _checks.positive("max_time", max_time)
     threads = min(2, torch.get_num_threads()) if threads is None else _checks.integer("threads", threads, 1)
     gen = _checks.rng(seed)
@@ -1266,7 +1273,8 @@ def _cmd_train(args) -> int:
     model = build_model(cfg, seed=args.seed)
     print(f"{len(ds)} frames from {args.data}; {model.config.describe()}, {model.n_parameters()} parameters")
     res = train(model, ds, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-                optimizer=args.optimizer, schedule=args.schedule, split=args.split, patience=args.patience, seed=args.seed,
+                optimizer=args.optimizer, schedule=args.schedule, split=args.split,
+                patience="auto" if args.patience is None else args.patience, seed=args.seed,
                 max_time=None if args.max_minutes <= 0 else 60.0 * args.max_minutes,
                 threads=args.threads, progress=not args.no_progress)
     ev = evaluate(model, ds, res.test_index)
@@ -1305,7 +1313,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: up to 2)")
     p.add_argument("--split", default="random", choices=["random", "grasp"],
                    help="random frames (the paper's) or whole grasps")
-    p.add_argument("--patience", type=int, default=5)
+    p.add_argument("--patience", type=int, default=None,
+                   help="early-stopping patience in epochs (default: none with onecycle, 5 otherwise)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-minutes", type=float, default=5.0, help="time budget (default 5; 0: none)")
     p.add_argument("--no-progress", action="store_true")

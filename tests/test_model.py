@@ -286,6 +286,9 @@ def test_learning_rate_schedules(data):
     assert const.history["lr"] == [2e-3] * 4
     plateau = train(DualCNN(TINY), data, schedule="plateau", lr_patience=1, lr_factor=0.5, **kw)
     assert plateau.history["lr"][0] == 2e-3 and all(v in (2e-3, 1e-3, 5e-4, 2.5e-4) for v in plateau.history["lr"])
+    # patience "auto": the one cycle runs its whole length; the other schedules stop after 5 epochs
+    assert train(DualCNN(TINY), data, epochs=1, progress=False).params["patience"] is None
+    assert train(DualCNN(TINY), data, epochs=1, schedule="constant", progress=False).params["patience"] == 5
     with pytest.raises(ValueError, match="schedule"):
         train(DualCNN(TINY), data, schedule="cosine", **kw)
     with pytest.raises(ValueError, match="warmup"):
