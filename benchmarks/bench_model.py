@@ -85,6 +85,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default=None, help="a DemoDataset .npz: also train on it")
     ap.add_argument("--frames", type=int, default=3000, help="synthetic frames for the throughput runs")
     ap.add_argument("--threads", type=int, default=2, help="threads for the --data training (default 2)")
+    ap.add_argument("--no-synthetic", action="store_true",
+                    help="skip the synthetic inference/throughput runs (only the --data training)")
     args = ap.parse_args(argv)
     from gentlegrasp_min.model import VARIANTS, DualCNN, Normaliser, train
 
@@ -98,7 +100,7 @@ def main(argv=None) -> int:
     prev = torch.get_num_threads()
     n_train = int(65_685 * 0.8 * 0.9)
     epochs = inspect.signature(train).parameters["epochs"].default
-    for threads in (1, 2):
+    for threads in () if args.no_synthetic else (1, 2):
         torch.set_num_threads(threads)
         r = bench_inference(model, coords, forces)
         print(f"\n[{threads} thread(s)] inference batch 1 (budget 1 ms/frame): forward {r['forward_ms']:.3f} ms "
