@@ -184,7 +184,8 @@ class Episode:
         safety boundary ``1.6 F_min`` against time, the lift phase shaded; returns the axes."""
         import matplotlib.pyplot as plt
 
-        if ax is None:
+        own = ax is None
+        if own:
             _, ax = plt.subplots(figsize=(7, 3.6))
         t = self.t
         lift = np.flatnonzero(self.phase == "lift")
@@ -207,7 +208,11 @@ class Episode:
         ok = "success" if self.success else "failure"
         ax.set_title(title or f"object {self.object_id}: {ok} ({self.stop_reason}), final "
                      f"F/F_min = {self.final_ratio:.2f}", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left", ncol=2)
+        if own:  # a figure of its own: the legend beside the axes, where it covers no curve
+            ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+            ax.figure.tight_layout()
+        else:    # axes of the caller's layout: keep the legend inside them
+            ax.legend(fontsize=7, loc="upper left", ncol=2)
         return ax
 
     def plot_frame(self, k: int, axes=None, *, arrow_scale: float | None = None,
