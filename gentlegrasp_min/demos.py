@@ -92,6 +92,7 @@ import numpy as np
 from . import __version__, _checks
 from .control import Controller, DemoController, Observation
 from .grasp import G
+from .io import jsonable, load_arrays, save_arrays
 from .objects import GraspObject, get_object, objects_in
 
 __all__ = ["measure_friction", "measure_friction_details", "hold_trial", "HoldTrial", "estimate_mu",
@@ -784,17 +785,15 @@ class DemoDataset:
     # -------------------------------------------------------------- storage
     def save(self, path) -> Path:
         """Write ``path`` (.npz, compressed) and its JSON sidecar, atomically; returns the npz path."""
-        from .io import save_arrays
 
         meta = dict(self.metadata)
         meta["n_frames"] = len(self)
         meta["grid_shape"] = list(self.grid_shape)
-        return save_arrays(path, DATASET_KIND, self.arrays(), _jsonable(meta))
+        return save_arrays(path, DATASET_KIND, self.arrays(), jsonable(meta))
 
     @classmethod
     def load(cls, path) -> "DemoDataset":
         """Load what :meth:`save` wrote; ValueError for a truncated, modified or foreign file."""
-        from .io import load_arrays
 
         arrays, meta = load_arrays(path, DATASET_KIND)
         want = set(cls.array_names())
@@ -804,18 +803,6 @@ class DemoDataset:
             return cls(**arrays, metadata=meta.get("metadata", {}))
         except (ValueError, TypeError) as exc:
             raise ValueError(f"{path} is not a valid DemoDataset: {exc}") from None
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return obj
 
 
 def _concatenate(results: list[dict], metadata: dict) -> DemoDataset:
@@ -1030,7 +1017,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
                        "target": "command issued after the frame (next frame's grasp force)"},
         "episodes": [r["info"] for r in ok], "skipped": skipped,
     }
-    return _concatenate(ok, _jsonable(metadata))
+    return _concatenate(ok, jsonable(metadata))
 
 
 def paper_scale_spec() -> dict:

@@ -49,6 +49,22 @@ def array_checksum(arr: np.ndarray) -> str:
     return h.hexdigest()
 
 
+def jsonable(obj: Any) -> Any:
+    """``obj`` with numpy scalars and arrays turned into Python numbers and lists, tuples into lists,
+    dict keys into strings and non-finite floats into None, so that ``json.dumps`` writes strict JSON."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
 def _atomic_write_bytes(target: Path, write) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, _checks
+from .io import _atomic_write_bytes, jsonable
 
 __all__ = ["Scale", "FULL", "FAST", "reproduce", "write_report", "add_cli"]
 
@@ -95,27 +96,9 @@ def _per_object_fields(result) -> dict:
     return {str(k): dict(v) for k, v in result.per_object().items()}
 
 
-def _json_safe(x):
-    if isinstance(x, dict):
-        return {str(k): _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _json_safe(x.tolist())
-    return x
-
-
 def _save_fig(fig, path: Path) -> str:
     import matplotlib.pyplot as plt
 
-    from .io import _atomic_write_bytes
 
     _atomic_write_bytes(path, lambda fh: fig.savefig(fh, format="png", dpi=110, bbox_inches="tight"))
 
@@ -243,7 +226,7 @@ def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0,
         "figures": figures,
         "timings_s": timings,
     }
-    report = _json_safe(report)
+    report = jsonable(report)
     write_report(out, report, table_md=table.to_markdown(), online_md=online.to_markdown())
     say(f"wrote {out / 'report.md'} and {out / 'report.json'} in {timings['total']:.0f} s")
     return report
@@ -309,7 +292,6 @@ def _md_table(header: list[str], rows: list[list]) -> str:
 
 def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") -> tuple[Path, Path]:
     """Write ``report.json`` and ``report.md`` (atomically) from a :func:`reproduce` report."""
-    from .io import _atomic_write_bytes
 
     out = Path(out)
     js = out / "report.json"

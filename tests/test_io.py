@@ -87,3 +87,17 @@ def test_metadata_must_be_json_and_nothing_is_written_otherwise(tmp_path):
 def test_cache_dir_follows_the_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("GENTLEGRASP_CACHE", str(tmp_path / "c"))
     assert io.cache_dir() == tmp_path / "c"
+
+
+def test_jsonable_makes_strict_json():
+    import json
+    import math
+
+    import numpy as np
+
+    from gentlegrasp_min.io import jsonable
+
+    obj = {1: np.float32(0.5), "a": (np.int64(3), np.array([1.0, np.nan])), "b": math.inf, "c": np.bool_(True)}
+    out = jsonable(obj)
+    assert out == {"1": 0.5, "a": [3, [1.0, None]], "b": None, "c": True}
+    json.dumps(out, allow_nan=False)

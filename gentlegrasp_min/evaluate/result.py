@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import _checks
 from ..grasp import SAFETY_FACTOR
+from ..io import jsonable
 
 
 # ------------------------------------------------------------------------------------------------
@@ -58,20 +59,6 @@ def _summary(records: list[dict]) -> dict:
         "failures": n - len(ok), "controller_errors": sum(bool(r.get("controller_error")) for r in records),
         "failure_reasons": sorted({r["failure"].split(":")[0] for r in records if not r["success"]}),
     }
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 @dataclass
@@ -141,7 +128,7 @@ class EvalResult:
              "per_object": {str(k): v for k, v in self.per_object().items()}, "overall": self.overall()}
         if records:
             d["records"] = self.records
-        return _jsonable(d)
+        return jsonable(d)
 
     def to_markdown(self) -> str:
         """A markdown table: one row per object and an overall row."""
