@@ -40,6 +40,7 @@ import platform
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 
@@ -227,23 +228,19 @@ def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0,
         "timings_s": timings,
     }
     report = jsonable(report)
-    write_report(out, report, table_md=table.to_markdown(), online_md=online.to_markdown())
+    from .evaluate import ranking
+    from .playground import ranking_table
+
+    write_report(out, report, {"table1": table.to_markdown(), "online": online.to_markdown(),
+                               "comparison": ranking_table(ranking(comparison)), "ood": ood.to_markdown()})
     say(f"wrote {out / 'report.md'} and {out / 'report.json'} in {timings['total']:.0f} s")
     return report
 
 
 def _failures(result) -> list:
     """The failed trials with their reasons (a failed trial never aborts the sweep)."""
-    out = []
-    for r in result.records:
-        if r["success"]:
-            continue
-        reason = r["stop_reason"]
-        if reason == "completed":  # the episode ran to its end but the object was not held
-            reason = (f"not held after the lift (final force {r['final_ratio']:.2f} F_min, "
-                      f"{int(r['slip_frames'])} macro-slip frames)")
-        out.append({"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": reason})
-    return out
+    return [{"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": r["failure"]}
+            for r in result.records if not r["success"]]
 
 
 def _figures(out: Path, table, online, comparison, ood) -> dict:
@@ -279,19 +276,9 @@ def _fmt(v) -> str:
     return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3g}"
 
 
-def _md_table(header: list[str], rows: list[list]) -> str:
-    def cell(v):
-        if isinstance(v, float):
-            return f"{v:.3g}" if math.isfinite(v) else "n/a"
-        return "n/a" if v is None else str(v)
-
-    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join("---" for _ in header) + " |"]
-    lines += ["| " + " | ".join(cell(v) for v in r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") -> tuple[Path, Path]:
-    """Write ``report.json`` and ``report.md`` (atomically) from a :func:`reproduce` report."""
+def write_report(out, report: dict, tables: Mapping[str, str]) -> tuple[Path, Path]:
+    """Write ``report.json`` and ``report.md`` (atomically) from a :func:`reproduce` report and the
+    markdown ``tables`` of its results (keys ``table1``, ``online``, ``comparison``, ``ood``)."""
 
     out = Path(out)
     js = out / "report.json"
@@ -299,9 +286,6 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
     _atomic_write_bytes(js, lambda fh: fh.write(text.encode()))
     sc, tm, tr = report["scale"], report["timings_s"], report["training"]
     clocked = [r["variant"] for r in report["table1"] if r.get("stopped") == "max_time"]
-    field_rows = lambda block: [[oid, v["trials"], v["success_rate"], v["final_force_ratio_median"],  # noqa: E731
-                                 v["load_time_median_s"]] for oid, v in block.items()]
-    header = ["object", "trials", "success rate", "median final force / F_min", "median load time / s"]
     parts = [
         "# Reproduction of *Learning Gentle Grasping from Human-Free Force Control Demonstration*",
         "",
@@ -318,7 +302,7 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
         "",
         "## Table I (random split, every row trained on the same frames with the same budget)",
         "",
-        table_md or _md_table(["model", "test MSE / N²"], [[r["model"], r["test_mse"]] for r in report["table1"]]),
+        tables["table1"],
         "",
         f"Each row was trained for at most {sc['table1_epochs']} epochs (a one-cycle learning-rate schedule of "
         f"that length, with a guard of {sc['table1_minutes']:g} min"
@@ -333,7 +317,7 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
         "",
         "## Online evaluation, objects 8-12 (Fig. 7)",
         "",
-        _md_table(header, field_rows(report["online"])),
+        tables["online"],
         "",
         f"![Fig. 7]({report['figures'].get('fig7', '')})",
         "",
@@ -342,16 +326,17 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
         "",
         "## Comparison with the baselines, objects 13-14 (Fig. 8)",
         "",
-        _md_table(["method", "trials", "success rate", "median final force / F_min", "median load time / s"],
-                  [[m, v["trials"], v["success_rate"], v["final_force_ratio_median"], v["load_time_median_s"]]
-                   for m, v in report["comparison"].items()]),
+        "Ranked by success, then the mean distance of the final force from [F_min, 1.6 F_min], then the "
+        "load time (`gentlegrasp_min.evaluate.ranking`):",
+        "",
+        tables["comparison"],
         "",
         *[f"![Fig. 8, object {o}]({report['figures'][f'fig8_{o}']})" for o in COMPARISON_OBJECTS
           if f"fig8_{o}" in report["figures"]],
         "",
         "## Out of distribution: frozen orange (15), plush toy (16)",
         "",
-        _md_table(header, field_rows(report["ood"])),
+        tables["ood"],
         "",
         f"![out of distribution]({report['figures'].get('ood', '')})",
         "",
@@ -362,7 +347,9 @@ def write_report(out, report: dict, *, table_md: str = "", online_md: str = "") 
         "",
         "## Timings (s)",
         "",
-        _md_table(list(tm), [[tm[k] for k in tm]]),
+        "| " + " | ".join(tm) + " |",
+        "|" + " --- |" * len(tm),
+        "| " + " | ".join(f"{v:.1f}" for v in tm.values()) + " |",
         "",
     ]
     md = out / "report.md"
