@@ -244,11 +244,8 @@ def _failures(result) -> list:
 
 
 def _figures(out: Path, table, online, comparison, ood) -> dict:
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
+
     from .evaluate import plot_comparison
 
     figs = {}
