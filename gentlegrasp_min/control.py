@@ -181,9 +181,14 @@ def next_grasp_force(fg_k, fg_prev, target_n, fmer_n_k, fmer_n_prev) -> float:
     fg_k, fg_prev = real("fg_k", fg_k), real("fg_prev", fg_prev)
     target_n = real("target_n", target_n)
     fmer_n_k, fmer_n_prev = real("fmer_n_k", fmer_n_k), real("fmer_n_prev", fmer_n_prev)
-    if fmer_n_k == fmer_n_prev:
+    return _next_grasp_force(fg_k, fg_prev, target_n, fmer_n_k, fmer_n_prev)
+
+
+def _next_grasp_force(fg_k: float, fg_prev: float, target_n: float, fmn: float, fmn_prev: float) -> float:
+    """:func:`next_grasp_force` on validated floats (the controllers' per-frame path)."""
+    if fmn == fmn_prev:
         return fg_k
-    return fg_k + (fg_k - fg_prev) * (target_n - fmer_n_k) / (fmer_n_k - fmer_n_prev)
+    return fg_k + (fg_k - fg_prev) * (target_n - fmn) / (fmn - fmn_prev)
 
 
 @dataclass(frozen=True)
@@ -342,21 +347,15 @@ class DemoController(Controller):
         self.last_target = math.nan
         self.last_gain = math.nan
         self.last_guard = ""
-        self._betas: dict = {}         # beta(frame index) of this episode, computed once per frame
 
     def beta(self, t) -> float:
         """The safety margin eq. 13 at ``t`` frames."""
         return safety_margin(t, **self.margin_params, variant=self.margin)
 
     def _beta_at(self, k: int) -> float:
-        b = self._betas.get(k)
-        if b is None:
-            if type(self).beta is DemoController.beta:      # not overridden: the memoised eq. 13
-                b = _beta_cached(int(k), tuple(self.margin_params.items()), self.margin)
-            else:
-                b = self.beta(k)
-            self._betas[k] = b
-        return b
+        if type(self).beta is DemoController.beta:      # not overridden: the memoised eq. 13
+            return _beta_cached(int(k), tuple(self.margin_params.items()), self.margin)
+        return self.beta(k)
 
     def __call__(self, obs: Observation) -> float:
         if self._mu is None:
@@ -391,8 +390,7 @@ class DemoController(Controller):
             elif "clip" in on and not self.gain_min <= gain <= self.gain_max:  # guard 4
                 gain, guard = min(max(gain, self.gain_min), self.gain_max), "clip"
             if guard == "printed":                                 # no guard fired: eq. 15
-                # next_grasp_force() on these already validated floats (d != 0 here unless d == 0)
-                new = fg_k if d == 0 else fg_k + (fg_k - self._fg_prev) * (target - fmn) / d
+                new = _next_grasp_force(fg_k, self._fg_prev, target, fmn, self._fmn_prev)
             else:
                 new = fg_k + gain * (target - fmn)
         if "finite" in on and not math.isfinite(new):              # guard 7

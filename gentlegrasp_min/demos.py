@@ -189,12 +189,10 @@ def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: f
         if k >= n - last:
             window.append(state)
     slip = float(np.max(np.abs(world.state.slip_displacement - start)))
-    if slip > slip_tol:  # no need to read the sensor: this force does not count
-        p = np.mean([s.normal_force for s in window], axis=0)
-        q = np.mean([s.tangential_force for s in window], axis=0)
-        return HoldTrial(force, False, f"slipped {slip * 1e3:.2f} mm in the hold", p, q, slip)
     p = np.mean([s.normal_force for s in window], axis=0)
     q = np.mean([s.tangential_force for s in window], axis=0)
+    if slip > slip_tol:  # no need to read the sensor: this force does not count
+        return HoldTrial(force, False, f"slipped {slip * 1e3:.2f} mm in the hold", p, q, slip)
     trial = HoldTrial(force, True, "", p, q, slip, "contact", tuple(window))
     return _sensed(trial, obj, seed, sensor) if measure == "sensor" else trial
 
@@ -354,7 +352,7 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
             else:
                 lo = t.force
     if measure == "sensor":  # read the tactile frames of the trial that decides (the lowest holding)
-        i = trials.index(best)
+        i = next(j for j, t in enumerate(trials) if t is best)
         trials[i] = best = _sensed(best, obj, seed)
     return FrictionMeasurement(object_id=obj.id, mu=estimate_mu(trials), mu_true=obj.mu, force=best.force,
                                f_min=obj.minimum_grasp_force, trials=tuple(trials), method=method,

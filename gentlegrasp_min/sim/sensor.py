@@ -259,8 +259,6 @@ def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray)
     rows, cols = mask.shape
     i0, i1 = max(int(r[0]) - 1, 0), min(int(r[-1]) + 2, rows)
     j0, j1 = max(int(c[0]) - 1, 0), min(int(c[-1]) + 2, cols)
-    if i1 - i0 < 2 or j1 - j0 < 2:
-        return _mer_forces_unchecked(forces, positions)
     return _mer_forces_unchecked(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
 
 
@@ -403,12 +401,16 @@ class TactileSensor:
         self._K = np.ascontiguousarray(force_map.stiffness)
         self._K32 = self._K.astype(np.float32)
         self._C32 = np.ascontiguousarray(force_map.compliance, dtype=np.float32)
-        # std (N) of the noise force K n on every marker's z (the mask threshold is ~6 of them)
-        self.noise_force_std = np.sqrt((self._K[2::3] ** 2) @ self._sigma ** 2)
 
         self.reset(seed)
 
     # ------------------------------------------------------------------ noise
+    @cached_property
+    def noise_force_std(self) -> np.ndarray:
+        """std (N) of the noise force ``K n`` on every marker's z (the mask threshold is ~6 of them);
+        computed on first use (a 400 x 1200 product, not needed per sensor)."""
+        return np.sqrt((self._K[2::3] ** 2) @ self._sigma ** 2)
+
     def reset(self, seed=0, *, frames: int | None = None) -> None:
         """Restart the noise stream from ``seed`` (int or Generator).  ``frames``: size of the first
         noise block (e.g. the episode's maximum length), default ``block``.  The same seed and the same
