@@ -41,6 +41,17 @@ def _is_controller(c) -> bool:
     return not isinstance(c, type) and callable(c) and callable(getattr(c, "reset", None))
 
 
+def _failed_record(obj, object_id: int, trial: int, **fields) -> dict:
+    """A trial's record before (or without) its episode: every field, as a failure; ``fields`` override."""
+    rec = dict(object_id=object_id, trial=trial, seed=None, grasp_offset=math.nan, grasp_height=math.nan,
+               success=False, stop_reason="", final_force=math.nan, f_min=obj.minimum_grasp_force, mu=obj.mu,
+               final_ratio=math.nan, below_stability_fraction=math.nan, load_time_s=math.nan,
+               peak_force=math.nan, peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
+               load_end_reason=None, controller_error=False, failure="", preload=math.nan)
+    rec.update(fields)
+    return rec
+
+
 def _controller_for_trial(spec):
     """A fresh controller: a deep copy of an instance, or a factory's product."""
     if _is_controller(spec):
@@ -70,12 +81,8 @@ def _run_trial(spec, object_id: int, trial: int, seed: int, params: dict) -> dic
     dh = params["height_range"]
     grasp_height = obj.height / 2.0 + (float(gen.uniform(-dh, dh)) if dh > 0 else 0.0)
     ep_seed = int(gen.integers(0, 2 ** 63 - 1))
-    rec = dict(object_id=object_id, trial=trial, seed=ep_seed, grasp_offset=grasp_offset,
-               grasp_height=grasp_height, success=False, stop_reason="", final_force=math.nan,
-               f_min=obj.minimum_grasp_force, mu=obj.mu, final_ratio=math.nan,
-               below_stability_fraction=math.nan, load_time_s=math.nan, peak_force=math.nan,
-               peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
-               load_end_reason=None, controller_error=False, failure="", preload=math.nan)
+    rec = _failed_record(obj, object_id, trial, seed=ep_seed, grasp_offset=grasp_offset,
+                         grasp_height=grasp_height)
     trace = None
     try:
         ctrl = _controller_for_trial(spec)
@@ -133,10 +140,11 @@ def _failure(ep) -> str:
     if ep.stop_reason != "completed":
         return ep.stop_reason
     h = max(float(ep.height[-1]), 0.0)   # the lowest point; a resting object sits at ~0 (or -1e-9)
-    if ep.slip.any() and h < ep.params.get("success_height", 5e-3):
+    need = ep.params["success_height"]
+    if ep.slip.any() and h < need:
         return (f"slipped: {int(ep.slip.sum())} slip frames, the object ended {h * 1e3:.1f} mm above the "
-                f"ground (needs {ep.params.get('success_height', 5e-3) * 1e3:g} mm)")
-    if h < ep.params.get("success_height", 5e-3):
+                f"ground (needs {need * 1e3:g} mm)")
+    if h < need:
         return f"not lifted: the object ended {h * 1e3:.1f} mm above the ground"
     return "lost contact with a pad"
 
@@ -224,7 +232,7 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
     trial itself raised) is a failed record, the sweep goes on.  Bad input raises: TypeError for a
     non-controller, ValueError for ``trials < 1`` or an unknown object.
     """
-    from ..demos import _completed, _executor
+    from ..demos import _completed, _executor, _thread_sensor
 
     if isinstance(controller, str):
         raise TypeError(f"controller must be a controller instance or a factory, got the string "
@@ -261,18 +269,15 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
             # factories and lambdas work, and a network is not sent with every batch)
             token = _share(controller)
             spec = _Shared(token)
-        elif is_int:   # processes without fork: the controller travels by pickle
+        elif is_int or isinstance(workers, ProcessPoolExecutor):   # the controller travels by pickle
             try:
                 pickle.dumps(controller)
             except Exception as exc:
-                raise TypeError(f"controller must pickle to run on {workers} processes ({type(exc).__name__}: "
+                where = f"{workers} processes" if is_int else repr(workers)
+                raise TypeError(f"controller must pickle to run on {where} ({type(exc).__name__}: "
                                 f"{exc}); use a top-level class or workers=1") from None
-        elif not is_int and isinstance(workers, ProcessPoolExecutor):
-            try:
-                pickle.dumps(controller)
-            except Exception as exc:
-                raise TypeError(f"controller must pickle to run on {workers!r} ({type(exc).__name__}: "
-                                f"{exc}); use a top-level class or workers=1") from None
+        if is_int and "sensor" not in episode_kwargs:
+            _thread_sensor(episode_kwargs.get("noise_sigma"))  # forked workers inherit it (as generate_demos)
     n_workers = workers if is_int else 4
     n_batches = 1 if not multi else max(1, min(len(jobs), 4 * int(n_workers)))
     batches = [jobs[b::n_batches] for b in range(n_batches)] if multi else [[j] for j in jobs]
@@ -291,19 +296,12 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
                 try:
                     res = fut.result()
                 except Exception as exc:  # e.g. a worker died: the batch's trials fail, with the reason
-                    res = []
-                    for i, oid, t in futs[fut]:
-                        from ..objects import get_object
+                    from ..objects import get_object
 
-                        o = get_object(oid)
-                        res.append({"key": (i, t), "trace": None, "record": dict(
-                            object_id=oid, trial=t, seed=None, success=False,
-                            stop_reason=f"worker failed: {type(exc).__name__}: {exc}", final_force=math.nan,
-                            f_min=o.minimum_grasp_force, mu=o.mu, final_ratio=math.nan,
-                            below_stability_fraction=math.nan, load_time_s=math.nan, peak_force=math.nan,
-                            peak_overshoot=math.nan, peak_ratio=math.nan, slip_frames=0, frames=0,
-                            load_end_reason=None, controller_error=True,
-                            failure=f"worker failed: {type(exc).__name__}: {exc}")})
+                    msg = f"worker failed: {type(exc).__name__}: {exc}"
+                    res = [{"key": (i, t), "trace": None,
+                            "record": _failed_record(get_object(oid), oid, t, stop_reason=msg, failure=msg,
+                                                     controller_error=True)} for i, oid, t in futs[fut]]
                 out.extend(res)
                 bar.update(len(res))
     finally:
