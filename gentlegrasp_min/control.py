@@ -80,7 +80,7 @@ import numpy as np
 
 from ._checks import finite_array, integer, non_negative, positive, real, rng
 
-__all__ = ["safety_margin", "safety_margin_decreasing", "target_normal_force", "next_grasp_force",
+__all__ = ["is_controller", "safety_margin", "safety_margin_decreasing", "target_normal_force", "next_grasp_force",
            "Observation", "Controller", "ControllerProtocol", "ConstantForce", "DemoController",
            "synthetic_load_ramp", "ToyLoopResult", "simulate_toy_loop", "plot_toy_loop",
            "FRAME_RATE", "PAPER_MARGIN"]
@@ -234,6 +234,12 @@ class Observation:
             fmn, fmt = mer_forces(*flds)
             return float(fmn), float(fmt)
         return non_negative("f_mer_n", self.f_mer_n), non_negative("f_mer_t", self.f_mer_t)
+
+
+def is_controller(obj: Any) -> bool:
+    """True for a controller *instance*: callable, with a callable ``reset`` (a class is a factory of
+    controllers, not one)."""
+    return not isinstance(obj, type) and callable(obj) and callable(getattr(obj, "reset", None))
 
 
 @runtime_checkable

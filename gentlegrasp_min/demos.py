@@ -90,7 +90,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import __version__, _checks
-from .control import Controller, DemoController, Observation
+from .control import Controller, DemoController, Observation, is_controller
 from .grasp import G
 from .io import jsonable, load_arrays, save_arrays
 from .objects import GraspObject, get_object, objects_in
@@ -945,7 +945,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     lift_time = _checks.positive("lift_time", lift_time)
     friction_hold_time = _checks.positive("friction_hold_time", friction_hold_time)
     controller = DemoController() if controller is None else controller
-    if not callable(controller) or not callable(getattr(controller, "reset", None)):
+    if not is_controller(controller):
         raise TypeError("controller must have reset(**episode_info) and __call__(obs) "
                         "(see control.Controller)")
     _probe_controller(controller)

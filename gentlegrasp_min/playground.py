@@ -50,7 +50,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import _checks
-from .control import FRAME_RATE, Controller, DemoController, Observation
+from .control import FRAME_RATE, Controller, DemoController, Observation, is_controller
 
 __all__ = ["FRAME_BUDGET_S", "ContactFactorController", "FieldFrictionCFController",
            "extrapolate", "LeadCompensated", "ControllerReport", "check_controller", "controller_factory",
@@ -236,7 +236,7 @@ class LeadCompensated(Controller):
     name = "lead_compensated"
 
     def __init__(self, inner, *, lead: float = 1.2, window: int = 5):
-        if not (callable(inner) and callable(getattr(inner, "reset", None))):
+        if not is_controller(inner):
             raise TypeError(f"inner must be a controller (reset + __call__), got {type(inner).__name__}")
         self.inner = inner
         self.lead = _checks.non_negative("lead", lead)
@@ -272,13 +272,7 @@ class LeadCompensated(Controller):
 def controller_factory(controller) -> Callable[[], Any]:
     """A zero-argument factory giving a fresh controller per grasp from a controller class, a
     zero-argument factory or an instance (deep-copied).  TypeError for anything else."""
-    def is_ctrl(c):
-        return callable(c) and callable(getattr(c, "reset", None)) and not isinstance(c, type)
-
-    if isinstance(controller, type):
-        cls = controller
-        factory = lambda: cls()  # noqa: E731
-    elif is_ctrl(controller):
+    if is_controller(controller):
         proto = controller
         factory = lambda: copy.deepcopy(proto)  # noqa: E731
     elif callable(controller):
@@ -287,7 +281,7 @@ def controller_factory(controller) -> Callable[[], Any]:
         raise TypeError("controller must be a controller (reset(**info) + __call__(obs)), a controller "
                         f"class or a zero-argument factory, got {type(controller).__name__}")
     probe = factory()
-    if not is_ctrl(probe):
+    if not is_controller(probe):
         raise TypeError("controller: the factory must return a controller with reset(**episode_info) "
                         f"and __call__(obs) -> float, got {type(probe).__name__}")
     return factory
@@ -608,6 +602,7 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
     notebook 08 (the paper's frozen orange, mu about 0.3, and plush toy are objects 15 and 16)."""
     from .objects import get_object
     from .sim import run_episode
+    from .trials import load_time
 
     if parameter not in ("mu", "E"):
         raise ValueError(f"parameter must be 'mu' or 'E', got {parameter!r}")
@@ -619,7 +614,7 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
         ep = run_episode(changed, factory(), seed=seed, record_frames=False, sense_lift=False)
         out.append({parameter: float(v), "f_min": float(ep.f_min), "success": bool(ep.success),
                     "final_ratio": float(ep.final_ratio),
-                    "load_time_s": float((ep.load_end_frame or len(ep)) / FRAME_RATE),
+                    "load_time_s": load_time(ep),
                     "slip_frames": int(ep.slip.sum())})
     return out
 

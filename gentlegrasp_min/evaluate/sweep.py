@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import __version__, _checks
 from ..objects import GraspObject
+from ..control import is_controller
 from .controllers import make_controller
 from .result import EvalResult
 
@@ -36,11 +37,6 @@ def trial_seed(seed: int, object_id: int, trial: int) -> np.random.SeedSequence:
                                    _checks.integer("trial", trial, 0), EVAL_TAG])
 
 
-def _is_controller(c) -> bool:
-    """An instance with ``reset`` and ``__call__`` (a class is a factory, not a controller)."""
-    return not isinstance(c, type) and callable(c) and callable(getattr(c, "reset", None))
-
-
 def _failed_record(obj, object_id: int, trial: int, **fields) -> dict:
     """A trial's record before (or without) its episode: every field, as a failure; ``fields`` override."""
     rec = dict(object_id=object_id, trial=trial, seed=None, grasp_offset=math.nan, grasp_height=math.nan,
@@ -54,10 +50,10 @@ def _failed_record(obj, object_id: int, trial: int, **fields) -> dict:
 
 def _controller_for_trial(spec):
     """A fresh controller: a deep copy of an instance, or a factory's product."""
-    if _is_controller(spec):
+    if is_controller(spec):
         return copy.deepcopy(spec)
     made = spec()
-    if not _is_controller(made):
+    if not is_controller(made):
         raise TypeError(f"the controller factory returned {type(made).__name__}, not a controller "
                         f"(reset(**info) + __call__(obs))")
     return made
@@ -246,9 +242,9 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
     offset_range = _checks.in_range("offset_range", offset_range, 0.0, 0.02)
     height_range = _checks.in_range("height_range", height_range, 0.0, 0.02)
     probe = controller
-    if not _is_controller(controller):  # a factory: check once that it makes a controller
+    if not is_controller(controller):  # a factory: check once that it makes a controller
         probe = controller()
-        if not _is_controller(probe):
+        if not is_controller(probe):
             raise TypeError(f"controller: the factory returned {type(probe).__name__}, not a controller")
     label = name if name is not None else str(getattr(probe, "name", type(probe).__name__))
     _check_episode_kwargs(episode_kwargs)

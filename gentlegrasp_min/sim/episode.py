@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from ..control import Observation
+from ..control import Observation, is_controller
 from ..contact import mer_forces
 from ..grasp import SAFETY_FACTOR
 from ..markers import Frame
@@ -440,7 +440,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         obj = get_object(int(obj))
     else:
         raise TypeError(f"obj must be a GraspObject or an object id (int), got {type(obj).__name__}")
-    if not (callable(controller) and callable(getattr(controller, "reset", None))):
+    if not is_controller(controller):
         raise TypeError("controller must have reset(**episode_info) and __call__(obs) -> float "
                         f"(see gentlegrasp_min.control.Controller), got {type(controller).__name__}")
     preload = _checks.positive("preload", preload)
