@@ -12,6 +12,20 @@ from pathlib import Path
 from . import __version__
 
 
+def objects_arg(text: str):
+    """argparse type of ``--objects``: a group name of :data:`gentlegrasp_min.objects.SPLITS` or
+    comma-separated object ids."""
+    from .objects import SPLITS
+
+    if text in SPLITS:
+        return text
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--objects must be a group ({', '.join(SPLITS)}) or comma-separated "
+                                         f"ids, got {text!r}") from None
+
+
 def _cmd_forcemap(args: argparse.Namespace) -> int:
     from . import fem
 

@@ -74,6 +74,7 @@ the task function is a top-level function of plain arguments, so it pickles.
 
 from __future__ import annotations
 
+import argparse
 import copy
 import dataclasses
 import math
@@ -1032,14 +1033,13 @@ def paper_scale_spec() -> dict:
 def _cmd_generate(args) -> int:
     import time
 
-    objects = args.objects
-    if objects not in ("train", "online", "comparison", "ood"):
-        try:
-            objects = [int(x) for x in objects.split(",") if x.strip()]
-        except ValueError:
-            print(f"error: --objects must be a split name or comma-separated ids, got {args.objects!r}",
-                  file=sys.stderr)
-            return 2
+    from .cli import objects_arg
+
+    try:
+        objects = objects_arg(args.objects)
+    except argparse.ArgumentTypeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     workers = args.workers if args.workers > 0 else (os.cpu_count() or 1)
     t0 = time.perf_counter()
     ds = generate_demos(objects, args.grasps, seed=args.seed, workers=workers, progress=not args.no_progress,

@@ -15,17 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-
-def _objects(text: str):
-    from ..objects import SPLITS
-
-    if text in SPLITS:
-        return text
-    try:
-        return [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--objects must be a group ({', '.join(SPLITS)}) or comma-separated "
-                                         f"ids, got {text!r}") from None
+from ..cli import objects_arg
 
 
 def _cmd_evaluate(args) -> int:
@@ -73,7 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="dual_cnn",
                    help="dual_cnn (default), online_friction, slip_detection, oracle or constant")
     p.add_argument("--model", default=None, help="with dual_cnn: a saved model (default: the shipped one)")
-    p.add_argument("--objects", type=_objects, default="online",
+    p.add_argument("--objects", type=objects_arg, default="online",
                    help="group (train, online, comparison, ood) or comma-separated ids (default: online)")
     p.add_argument("--trials", type=int, default=30, help="trials per object (default 30, the paper's)")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
