@@ -137,13 +137,6 @@ class ContactFactorController(Controller):
                 f"mu_prior={self.mu_prior:g})")
 
 
-def _ring_friction_estimate(forces):
-    """``evaluate.ring_friction_estimate(forces)``, imported on first use (None: import only)."""
-    from .evaluate import ring_friction_estimate
-
-    return None if forces is None else ring_friction_estimate(forces)
-
-
 class FieldFrictionCFController(ContactFactorController):
     """:class:`ContactFactorController` whose friction belief comes from the tactile field.
 
@@ -165,7 +158,9 @@ class FieldFrictionCFController(ContactFactorController):
     name = "field_friction_cf"
 
     def __init__(self, *, mu_floor: float = 0.3, smoothing: float = 0.3, cf_target: float = 0.3, **kw):
-        _ring_friction_estimate(None)          # import the estimator now, not in the first frame
+        from .evaluate import ring_friction_estimate  # once here, not per frame (lazy: evaluate is a later stage)
+
+        self._ring = ring_friction_estimate
         self.mu_floor = _checks.positive("mu_floor", mu_floor)
         self.smoothing = _checks.in_range("smoothing", smoothing, 0.0, 1.0, lo_open=True)
         super().__init__(cf_target=cf_target, **kw)
@@ -180,7 +175,7 @@ class FieldFrictionCFController(ContactFactorController):
         flds = obs.fields()
         if flds is None:                       # scalar-only observation: keep the belief
             return self._mu_run
-        reading = _ring_friction_estimate(flds[0])[0]
+        reading = self._ring(flds[0])[0]
         if not math.isfinite(reading):         # no contact in this frame
             return self._mu_run
         a = self.smoothing
