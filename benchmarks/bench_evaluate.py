@@ -20,6 +20,8 @@ average 9, so every wall time below includes waiting for the cores):
   41.4 s wall (19.4 s CPU in the workers): 3.6 trials/s, within the 60 s budget even on the loaded
   machine; 1.7-1.8 ms CPU per frame, so about 10 s on two idle cores.
 * an earlier run at load average 4: workers=1 39.7 s wall (15.5 s CPU).
+* quiet machine (load average 0.8, after the sensor was built once before forking): workers=1
+  18.2 s wall, workers=2 9.1 s wall (16.5 trials/s, 1.57 ms CPU per frame); network alone 0.97 ms.
 
 Numbers are printed, never asserted.
 """
