@@ -3,12 +3,13 @@
 ``python -m gentlegrasp_min study virtual [--fast] [--ns ...] [--sensor ...]``: the many-virtual-objects
 study (:func:`gentlegrasp_min.study.run_virtual_study`).
 
-``python -m gentlegrasp_min study table1 [--fast] [--out STEM] [--workers N]``: Table I as a study
+``python -m gentlegrasp_min study table1 [--fast] [--sensor ...] [--out STEM] [--workers N]``: Table I as a study
 (:func:`gentlegrasp_min.study.run_table1_study`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -25,6 +26,8 @@ def _command(args) -> str:
     parts = ["python -m gentlegrasp_min study table1"]
     if args.fast:
         parts.append("--fast")
+    if args.sensor != "both":
+        parts.append(f"--sensor {args.sensor}")
     parts += [f"--out {args.out}", f"--seed {args.seed}", f"--workers {args.workers}"]
     return " ".join(parts)
 
@@ -38,7 +41,12 @@ def _cmd_table1(args) -> int:
         raise ValueError(f"--out {str(args.out)!r}: the folder {str(Path(args.out).parent)!r} does not exist")
     workers = resolve_workers(args.workers)
     t0 = time.perf_counter()
-    study = run_table1_study(args.out, scale="fast" if args.fast else "full", seed=args.seed, workers=workers,
+    from ..study import FAST, FULL
+
+    scale = FAST if args.fast else FULL
+    if args.sensor != "both":
+        scale = dataclasses.replace(scale, profiles=(args.sensor,))
+    study = run_table1_study(args.out, scale=scale, seed=args.seed, workers=workers,
                              progress=not args.no_progress, force=args.force, command=_command(args))
     md, js = study.paths(args.out)
     print(study.to_markdown())
@@ -97,7 +105,10 @@ def add_cli(subparsers) -> None:
                        "(and the other Table I rows at full data); write <out>.json and <out>.md. "
                        "Resumable: a rerun of the same command skips the finished trainings. "
                        "--fast: every kind of point on a small set (about 5 min on 2 cores).")
-    t.add_argument("--fast", action="store_true", help="5 grasps per object, 2 folds, few epochs")
+    t.add_argument("--fast", action="store_true", help="5 grasps per object, one fold, few epochs")
+    t.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both",
+                   help="the sensor profiles to train on (default both); a study of one profile keeps the "
+                        "other profile's finished trainings in --out")
     t.add_argument("--out", type=Path, default=Path("table1_study"),
                    help="output stem (default table1_study): <out>.json and <out>.md; a study of the same "
                         "settings there is resumed, any other file is refused without --force")

@@ -505,12 +505,36 @@ def load_table1_study(path=None) -> Table1Study:
 
 
 # ------------------------------------------------------------------------------------------ the run
+#: the parts of the package whose code makes a demonstration set (a change to any of them makes a
+#: cached set stale)
+_SIMULATOR_SOURCES = ("sim", "contact", "fem", "controllers", "objects.py", "demos.py", "markers.py",
+                      "control.py", "grasp.py", "runner.py")
+
+
+def simulator_fingerprint() -> str:
+    """12 hex digits of a SHA-256 over the source of the modules that make demonstrations
+    (:data:`_SIMULATOR_SOURCES`): the demonstration cache's key, so a changed simulator or sensor
+    model never reuses a set the old code made."""
+    import hashlib
+
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    for name in _SIMULATOR_SOURCES:
+        path = root / name
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            if f.is_file():
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def _demo_cache(profile: str, scale: StudyScale, seed: int) -> Path:
     from ..io import cache_dir
 
     objs = "-".join(str(o) for o in scale.objects)
-    return cache_dir() / (f"study-demos-{__version__}-{profile}-obj{objs}-g{scale.grasps}-s{seed}-"
-                          f"h{scale.friction_hold_time:g}.npz")
+    return cache_dir() / (f"study-demos-{__version__}-{simulator_fingerprint()}-{profile}-obj{objs}-"
+                          f"g{scale.grasps}-s{seed}-h{scale.friction_hold_time:g}.npz")
 
 
 def _datasets(scale: StudyScale, seed: int, data, workers: int, progress: bool, say) -> tuple[dict, dict]:
@@ -580,6 +604,7 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
     from tqdm.auto import tqdm
 
     from ..model.parallel import run_trainings, shared
+    from ..sim.profiles import PROFILES
 
     if isinstance(scale, str):
         if scale not in ("full", "fast"):
@@ -600,24 +625,45 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
     t_run = time.perf_counter()
     datasets, info = _datasets(scale, seed, data, workers, progress, say)
     tasks = study_plan(scale, datasets, seed=seed, variants=variants)
-    settings = {"scale": dataclasses.asdict(scale), "seed": seed,
-                "networks": {t["variant"]: t["config"].to_dict() for t in tasks},
-                "data_checksums": {p: i["data_checksum"] for p, i in info.items()}, "package_version": __version__}
-    settings = jsonable(settings)
-    study = Table1Study(params={**settings, "datasets": info, "workers": workers, "command": command,
-                                "n_trainings": len(tasks),
+    # The settings a resumed study must share.  The profiles and their demonstration sets are compared
+    # per profile below: a profile whose demonstrations changed (a new sensor model) is redone alone,
+    # and a study run for one profile keeps the other profile's finished trainings.
+    scale_d = {k: v for k, v in dataclasses.asdict(scale).items() if k != "profiles"}
+    settings = jsonable({"scale": scale_d, "seed": seed,
+                         "networks": {t["variant"]: t["config"].to_dict() for t in tasks},
+                         "package_version": __version__})
+    checksums = {p: i["data_checksum"] for p, i in info.items()}
+    per_profile = len(tasks) // len(scale.profiles)
+    study = Table1Study(params={**settings, "scale": jsonable(dataclasses.asdict(scale)),
+                                "data_checksums": checksums, "datasets": info, "workers": workers,
+                                "command": command, "n_trainings": len(tasks),
                                 "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(),
                                             "platform": platform.platform()}})
     kept = 0
     if out is not None and not force and Table1Study.paths(out)[1].exists():
         old = Table1Study.load(out)
         before = {k: old.params.get(k) for k in settings}
+        before["scale"] = {k: v for k, v in (before.get("scale") or {}).items() if k != "profiles"}
         if jsonable(before) != settings:
             diff = sorted(k for k in settings if jsonable(before[k]) != settings[k])
             raise FileExistsError(f"{Table1Study.paths(out)[1]} holds a study made with other settings ({', '.join(diff)} "
                                   f"differ): pass --force (force=True) to start it over, or choose another --out")
+        old_sums = old.params.get("data_checksums", {})
+        changed = sorted(p for p in scale.profiles if p in old_sums and old_sums[p] != checksums[p]
+                         and any(r["profile"] == p for r in old.runs))
+        for p in changed:
+            say(f"the {p} demonstrations differ from those of the study in {Table1Study.paths(out)[1]} (a changed "
+                f"simulator or sensor model): its {sum(r['profile'] == p for r in old.runs)} finished {p} "
+                f"trainings are redone")
         wanted = {t["key"] for t in tasks}
-        study.runs = [r for r in old.runs if _key(r) in wanted]
+        others = sorted({r["profile"] for r in old.runs} - set(scale.profiles))
+        study.runs = [r for r in old.runs
+                      if (r["profile"] in others) or (r["profile"] not in changed and _key(r) in wanted)]
+        for p in others:   # a study of one profile keeps the other's trainings, and says how they were made
+            study.params["data_checksums"][p] = old_sums.get(p)
+            study.params["datasets"][p] = old.params.get("datasets", {}).get(p, {})
+        study.params["scale"]["profiles"] = [p for p in PROFILES if p in set(scale.profiles) | set(others)]
+        study.params["n_trainings"] = per_profile * len(study.params["scale"]["profiles"])
         kept = len(study.runs)
         study.params["wall_s_before"] = float(old.params.get("wall_s", 0.0)) + \
             float(old.params.get("wall_s_before", 0.0))

@@ -140,6 +140,41 @@ def test_resume_skips_finished(tmp_path, scale, datasets, done, monkeypatch):
     assert not calls and _keyed(again) == _keyed(first)
 
 
+def test_a_changed_profile_is_redone_alone(tmp_path, scale, datasets, done, monkeypatch):
+    """New tac3d demonstrations (a changed sensor model): only the tac3d trainings are redone, the
+    ideal ones are kept; a study of one profile keeps the other profile's trainings and settings."""
+    import dataclasses
+    import shutil
+
+    out = tmp_path / "t1"
+    for suffix in (".json", ".md"):
+        shutil.copy(f"{done[0]}{suffix}", f"{out}{suffix}")
+    first = _keyed(done[1])
+    changed = {**datasets, "tac3d": synthetic(seed=2, shift=2e-6)}
+    real = T._study_task
+    calls = []
+    monkeypatch.setattr(T, "_study_task", lambda task: calls.append(task["key"]) or real(task))
+    again = _run(out, scale, changed)
+    assert calls and {k[2] for k in calls} == {"tac3d"}
+    assert len(calls) == sum(k[2] == "tac3d" for k in first)
+    new = _keyed(again)
+    assert {k: v for k, v in new.items() if k[2] == "ideal"} == {k: v for k, v in first.items() if k[2] == "ideal"}
+    assert again.params["data_checksums"]["tac3d"] != done[1].params["data_checksums"]["tac3d"]
+    # one profile only: nothing to do, and the tac3d trainings stay in the file
+    calls.clear()
+    only = _run(out, dataclasses.replace(scale, profiles=("ideal",)), {"ideal": datasets["ideal"]})
+    assert not calls and _keyed(only) == new
+    assert only.params["n_trainings"] == done[1].params["n_trainings"]
+    assert only.params["scale"]["profiles"] == ["ideal", "tac3d"]
+    assert only.params["data_checksums"] == again.params["data_checksums"]
+
+
+def test_simulator_fingerprint_keys_the_demo_cache():
+    fp = T.simulator_fingerprint()
+    assert len(fp) == 12 and fp == T.simulator_fingerprint()
+    assert fp in T._demo_cache("tac3d", T.FULL, 0).name
+
+
 def test_interruption_keeps_points(tmp_path, scale, datasets, done, monkeypatch):
     out = tmp_path / "t1"
     real = T._study_task
