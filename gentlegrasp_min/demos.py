@@ -307,6 +307,10 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
     step = _checks.in_range("step", step, 0.0, 0.5, lo_open=True)
     mu_guess = _checks.positive("mu_guess", mu_guess)
     max_trials = _checks.integer("max_trials", max_trials, 2)
+    from .sim.episode import requested_profile
+    from .sim.profiles import world_gel
+
+    world_kwargs = world_gel(world_kwargs, requested_profile(profile).nominal_pad)   # the load path of its gel
     f_max = float(world_kwargs.get("max_force", 20.0))
     force = 3.0 * obj.mass * G / (2.0 * mu_guess) if start is None else _checks.positive("start", start)
     force = min(force, f_max)

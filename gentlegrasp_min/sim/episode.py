@@ -55,7 +55,7 @@ from ..markers import Frame
 from ..objects import GraspObject, get_object
 from ..blas import ONE_BLAS_THREAD
 from . import plots
-from .profiles import get_profile, world_delays
+from .profiles import get_profile, world_kwargs_for
 from .protocol import LoadLiftProtocol, lowest_holding_force, measured_load
 from .sensor import DEFAULT_NOISE_SIGMA, TactileSensor
 from .world import FRAME_RATE, LEFT, GraspWorld
@@ -318,7 +318,8 @@ def check_episode_args(obj: GraspObject, *, preload: float = 0.4, grasp_offset: 
                                    default_sensor=False, profile=profile)
     LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol)
     prof = sensor.profile if sensor is not None else requested_profile(profile)
-    GraspWorld(obj, preload=preload, **world_delays(world_kwargs, prof))
+    pad = sensor.pad if sensor is not None else get_profile(prof).nominal_pad
+    GraspWorld(obj, preload=preload, **world_kwargs_for(world_kwargs, prof, pad))
 
 
 def _controller_failure(value, k: int) -> tuple[float | None, str | None]:
@@ -428,7 +429,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
 
     protocol = LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol,
                                 profile=sensor.profile)
-    world = GraspWorld(obj, preload=preload, seed=world_gen, **world_delays(world_kwargs, sensor.profile))
+    world = GraspWorld(obj, preload=preload, seed=world_gen, **world_kwargs_for(world_kwargs, sensor.profile, sensor.pad))
     n_max = protocol.max_load_frames + protocol.lift_frames + 1
     _check_episode_memory(n_max, sensor.pad.rows * sensor.pad.cols, record_raw)
     sensor.reset(noise_gen, frames=n_max)

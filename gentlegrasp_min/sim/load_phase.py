@@ -10,8 +10,9 @@ the finger and arm, :class:`~gentlegrasp_min.sim.GraspWorld`) and by the toleran
 * :func:`load_phase_lengths` runs grasps and reports the load-phase length per object against its
   mass (notebook 04 puts it next to the paper's 2-3 s);
 * :func:`load_phase_sensitivity` measures what moves that length: the gel the vendor's forces imply
-  (:data:`SDK_GEL`, about 3 times longer load phases: 1.9 s against 0.6 s on objects 2, 8, 10) and the
-  ends of the arm stiffness's stated range (:data:`ARM_RANGE`, 0.6-0.8 s).  ``python -m
+  (:data:`SDK_GEL`, 6 mm / 0.40 MPa, in the world's load path or as the whole sensor
+  :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`) and the ends of the arm stiffness's stated range
+  (:data:`ARM_RANGE`).  ``python -m
   gentlegrasp_min.sim.load_phase`` prints both for both profiles (about 30 s on one core).
 """
 
@@ -25,6 +26,7 @@ import numpy as np
 from .. import _checks
 from ..grasp import G
 from ..objects import GraspObject, get_object
+from .profiles import TAC3D_GEL, TAC3D_PAD
 from .world import FRAME_RATE, LEFT, GraspWorld
 
 __all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity", "SDK_GEL", "ARM_RANGE",
@@ -32,10 +34,11 @@ __all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity"
 
 OBJECTS = tuple(range(1, 17))
 
-#: The gel the vendor's recordings imply (``thickness`` m, ``E`` Pa): :func:`gentlegrasp_min.tac3d.fit_gel`
-#: on the Tac3D SDK's example data (``python -m gentlegrasp_min tac3d``) fits a gel about 6 mm thick with
-#: an implied modulus of 60-90 kPa; we take the middle, 75 kPa, against the nominal 2 mm / 0.3 MPa.
-SDK_GEL = {"thickness": 6.0e-3, "E": 75.0e3}
+#: The gel the vendor's recordings imply (``thickness`` m, ``E`` Pa):
+#: :data:`~gentlegrasp_min.sim.profiles.TAC3D_PAD`, fitted by :func:`gentlegrasp_min.tac3d.fit_gel` on the
+#: Tac3D SDK's example data: 6 mm, 0.40 MPa (AD2-0065L), against the nominal 2 mm / 0.3 MPa.  (Session
+#: notes once gave 75 kPa: that is the modulus the SDK's forces imply for a 2 mm pad, not for 6 mm.)
+SDK_GEL = {"thickness": TAC3D_PAD.thickness, "E": TAC3D_PAD.E}
 
 #: The stated range of the finger/arm stiffness (N/m, :data:`~gentlegrasp_min.sim.world.ARM_STIFFNESS`).
 ARM_RANGE = (5.0e3, 1.0e5)
@@ -113,26 +116,27 @@ def load_phase_lengths(objects=OBJECTS, *, profile="ideal", controller=None, see
 
 def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -> dict:
     """What moves the load-phase length: the teacher's mean load time (s) over ``objects`` and
-    ``seeds`` with the nominal world, with the gel of :data:`SDK_GEL` (its FEM shear law, layers
-    scaled with the thickness) and with the arm stiffness at either end of :data:`ARM_RANGE`.
+    ``seeds`` with the nominal world, with the world's load path through the gel of :data:`SDK_GEL`
+    (its FEM shear law; the sensor unchanged), with the arm stiffness at either end of
+    :data:`ARM_RANGE`, and on the whole measured-gel sensor
+    :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL` (its frames and its world).
 
-    Returns ``{case: {"load_time": mean s, "rows": the rows of load_phase_lengths}}`` with cases
-    ``"nominal"``, ``"sdk_gel"``, ``"arm_soft"``, ``"arm_stiff"``.  Defaults are not changed: each
-    case passes its ``world_kwargs`` to the episodes only.
+    Returns ``{case: {"load_time": mean s, "success": share of successful grasps, "rows": the rows of
+    load_phase_lengths, "world_kwargs", "profile"}}`` with cases ``"nominal"``, ``"sdk_gel"``,
+    ``"arm_soft"``, ``"arm_stiff"`` and ``"measured_gel_sensor"``.  Defaults are not changed: each
+    case passes its ``world_kwargs`` (or its profile) to the episodes only.
     """
-    from ..fem import GelPad
-
-    nominal = GelPad()
-    layers = max(1, round(nominal.layers * SDK_GEL["thickness"] / nominal.thickness))
-    cases = {"nominal": {},
-             "sdk_gel": {"gel_pad": GelPad(thickness=SDK_GEL["thickness"], E=SDK_GEL["E"], layers=layers)},
-             "arm_soft": {"arm_stiffness": ARM_RANGE[0]},
-             "arm_stiff": {"arm_stiffness": ARM_RANGE[1]}}
+    cases = {"nominal": (profile, {}),
+             "sdk_gel": (profile, {"gel_pad": TAC3D_PAD}),
+             "arm_soft": (profile, {"arm_stiffness": ARM_RANGE[0]}),
+             "arm_stiff": (profile, {"arm_stiffness": ARM_RANGE[1]}),
+             "measured_gel_sensor": (TAC3D_GEL, {})}
     out = {}
-    for name, kw in cases.items():
-        rows = load_phase_lengths(objects, profile=profile, seeds=seeds, **kw)
-        out[name] = {"load_time": float(np.mean([r["load_time"] for r in rows])), "rows": rows,
-                     "world_kwargs": kw}
+    for name, (prof, kw) in cases.items():
+        rows = load_phase_lengths(objects, profile=prof, seeds=seeds, **kw)
+        out[name] = {"load_time": float(np.mean([r["load_time"] for r in rows])),
+                     "success": float(np.mean([r["success"] for r in rows])), "rows": rows,
+                     "world_kwargs": kw, "profile": getattr(prof, "name", prof)}
     return out
 
 
@@ -145,7 +149,8 @@ def main(argv=None) -> int:
             print(f"  object {r['object_id']:2d}  {r['mass']:.2f} kg  load {r['load_time']:.2f} s "
                   f"({r['reason']}), lift-off {r['lift_off']:.2f} s, success {r['success']}")
     for name, case in load_phase_sensitivity().items():
-        print(f"ideal, objects 2, 8, 10, {name} {case['world_kwargs'] or ''}: mean load {case['load_time']:.2f} s")
+        print(f"objects 2, 8, 10, {name} ({case['profile']}) {case['world_kwargs'] or ''}: mean load "
+              f"{case['load_time']:.2f} s, success {100 * case['success']:.0f} %")
     return 0
 
 

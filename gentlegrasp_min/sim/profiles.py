@@ -58,6 +58,7 @@ import numpy as np
 
 from .. import _checks
 from ..contact.fem_contact import ThinLayerLaw
+from ..fem import GelPad
 from .tracking import IDEAL_NOISE, TAC3D_NOISE, TrackingNoise
 from .world import FRAME_RATE
 
@@ -96,6 +97,18 @@ class SensorProfile:
     ``latency`` : s, from a frame's exposure to the controller, in [0, 0.1]; added to the gripper's
         ``command_delay`` by :func:`world_delays`.
     ``drop_fraction`` : probability that a frame is lost on its way to the controller, in [0, 0.5].
+    ``pad`` : the nominal gel pad (:class:`~gentlegrasp_min.fem.GelPad`) of this sensor, or None for
+        ``GelPad()`` (2 mm, 0.3 MPa: the course's assumed pad).  It is the gel the reconstruction's
+        calibrated FEM models, the one whose shear stiffness the world's load path feels, and around
+        which :meth:`forward_pad` draws the gel that makes the data; a ``TactileSensor`` given no pad
+        uses it.
+    ``contact_threshold`` : N, the contact mask's threshold on ``|f_z|``, or None for the paper's
+        0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
+        5.7 mN on ``GelPad()``).  ``tac3d``: the vendor SDK's 0.030 N (its ``contact_F`` preset for the
+        A series, to which AD2-0065L belongs), since on the measured 6 mm gel the paper's 0.01 mm gives
+        2.5 mN, inside the measured tracking noise (on idle frames the simulated per-marker force
+        reaches 19 mN at its 99.9th percentile and 27 mN at most, and a 2.5 mN mask holds half the
+        markers); the SDK thresholds the force norm, the mask its normal part, as the paper says.
     ``dome_radius`` : m, radius of curvature of the undeformed pad surface at its apex, or None (flat);
         >= 5 mm.  The reference markers then lie on ``z = -(x^2 + y^2) / (2 R)``
         (:func:`dome_height`), the contact's forces act along the dome's normal, and the contact
@@ -115,6 +128,8 @@ class SensorProfile:
     latency: float = 0.0
     drop_fraction: float = 0.0
     dome_radius: float | None = None
+    pad: GelPad | None = None
+    contact_threshold: float | None = None
     sources: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self) -> None:
@@ -127,6 +142,11 @@ class SensorProfile:
         object.__setattr__(self, "frame_rate", _checks.in_range("frame_rate", self.frame_rate, 1.0, 1000.0))
         object.__setattr__(self, "latency", _checks.in_range("latency", self.latency, 0.0, 0.1))
         object.__setattr__(self, "drop_fraction", _checks.in_range("drop_fraction", self.drop_fraction, 0.0, 0.5))
+        if self.contact_threshold is not None:
+            object.__setattr__(self, "contact_threshold",
+                               _checks.in_range("contact_threshold", self.contact_threshold, 0.0, 1.0))
+        if self.pad is not None and not isinstance(self.pad, GelPad):
+            raise TypeError(f"pad must be a GelPad or None, got {type(self.pad).__name__}")
         if self.dome_radius is not None:
             object.__setattr__(self, "dome_radius", _checks.in_range("dome_radius", self.dome_radius, 5e-3, math.inf))
 
@@ -135,12 +155,17 @@ class SensorProfile:
         """True when the profile is the exact inverse of its reconstruction (today's sensor)."""
         return (self.forward_element is None and not self.reference_capture and not self.thin_layer
                 and not self.texture and not self.torsion and self.noise.is_white and self.ideal_timing
-                and self.dome_radius is None)
+                and self.dome_radius is None and self.nominal_pad == GelPad() and self.contact_threshold is None)
 
     @property
     def ideal_timing(self) -> bool:
         """True when frames reach the controller at once, one per loop step, none lost (today's)."""
         return self.latency == 0.0 and self.drop_fraction == 0.0 and self.frame_rate == FRAME_RATE
+
+    @property
+    def nominal_pad(self) -> GelPad:
+        """The sensor's nominal pad: ``pad``, or ``GelPad()`` when it is None."""
+        return GelPad() if self.pad is None else self.pad
 
     def forward_pad(self, pad: Any, seed: Any = 0) -> Any:
         """The gel that makes this sensor's data: ``pad`` with the forward element and a modulus and
@@ -160,15 +185,27 @@ class SensorProfile:
 
 IDEAL = SensorProfile(name="ideal", sources={"noise": IDEAL_NOISE.source})
 
+#: The Tac3D's gel as measured on the vendor's recordings: :func:`gentlegrasp_min.tac3d.fit_gel` scans
+#: the thickness (1-8 mm) with which the package's FEM best reproduces the SDK's forces from its
+#: displacements; every sensor's best is 6 mm (correlation 0.97-0.98 over all components, against
+#: 0.88 at 2 mm: a thin pad is too stiff in compression against its shear).  At 6 mm the SDK's normal
+#: force scale implies E = 0.40 MPa on AD2-0065L (6 element layers of 1 mm, the mesh below; 0.41 MPa
+#: with 12 layers) and 0.20 / 0.22 MPa on the two HDL1 sensors.  The profile follows AD2-0065L, the
+#: single sensor whose noise, timing and pitch (1.00-1.01 mm, the grid's 1.0 mm) it also takes; the
+#: HDL1 series is another product (pitch 1.10 mm), its two sensors 10 % apart, the profile's modulus
+#: spread.  ``tests/tac3d/test_gel_profile.py`` re-measures the modulus on the recording.
+TAC3D_PAD = GelPad(thickness=6.0e-3, layers=6, E=0.40e6)
+
 TAC3D = SensorProfile(
     name="tac3d", noise=TAC3D_NOISE, forward_element="hex8_bbar", modulus_spread=0.10,
     thickness_spread=0.10, reference_capture=True, thin_layer=True, texture=True, torsion=True,
     frame_rate=31.3, latency=0.010, drop_fraction=0.034, dome_radius=30e-3,
     sources={"noise": TAC3D_NOISE.source,
              "forward_element": "measured: hex8 locks ~15 % too stiff at nu 0.45 against B-bar (notebook 02)",
-             "modulus_spread": "assumption (10 %)", "thickness_spread": "assumption (10 %)",
+             "modulus_spread": "assumption (10 %; the two HDL1 sensors of one grasp imply moduli 10 % apart)",
+             "thickness_spread": "assumption (10 %)",
              "reference_capture": "the device captures its reference from the tracked markers at start-up",
-             "thin_layer": "measured: FEM contact on the pad (contact.fem_contact)",
+             "thin_layer": "measured: FEM contact on the pad (contact.fem_contact), a law in a/h",
              "texture": "assumption: Persson's full-contact pressure fluctuation E* slope / 2 at one "
                         "wavelength (TEXTURE_WAVELENGTH), iid per marker",
              "torsion": "assumption: thin bonded layer in shear, tau = G theta r / h, capped at mu p",
@@ -179,7 +216,26 @@ TAC3D = SensorProfile(
              "latency": "assumption (10 ms): the rest of the paper's 50 ms control-lag bound after the "
                         "gripper's default 20 ms command delay and 20 ms lag (sim.gripper)",
              "dome_radius": "measured: tac3d.grid_geometry, paraboloid fit 31.4 mm (AD2-0065L), 28.5 mm "
-                            "(HDL1-GWH0021/22), dome span 3.6-4.0 mm"})
+                            "(HDL1-GWH0021/22), dome span 3.6-4.0 mm",
+             "pad": "assumption: the course's nominal 2 mm, 0.3 MPa pad (GelPad()); the gel measured on "
+                    "the recordings is TAC3D_PAD, in the profile TAC3D_GEL"})
+
+
+#: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), with the contact
+#: threshold that gel needs (not yet the default: README, "The realistic sensor").  On this gel the
+#: paper's 0.01 mm read as a normal displacement is 2.5 mN, inside the simulated tracking noise (on
+#: idle frames the per-marker force reaches 19 mN at its 99.9th percentile and 27 mN at most, and a
+#: 2.5 mN mask holds half the markers); the vendor SDK's own threshold for the A series (AD2-0065L
+#: belongs to it), 0.030 N on the force norm (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`),
+#: lies just above that noise, and is taken here on ``|f_z|``, as the paper's mask is.
+TAC3D_GEL = TAC3D.with_(
+    name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.030,
+    sources={**TAC3D.sources,
+             "pad": "measured: tac3d.fit_gel, 6 mm (best of 1-8 mm on all three sensors), E 0.40 MPa on "
+                    "AD2-0065L (TAC3D_PAD); pitch 1.0 mm (AD2-0065L: 1.00-1.01 mm)",
+             "contact_threshold": "measured: the vendor SDK's contact_F preset for the A series (AD2-0065L), "
+                                  "0.030 N; the paper's 0.01 mm on this gel (2.5 mN) lies inside the "
+                                  "simulated idle-frame force noise"})
 
 
 def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:
@@ -206,6 +262,22 @@ def world_delays(world_kwargs: dict, profile: Any) -> dict:
         raise ValueError(f"command_delay + the sensor's latency must be at most 0.1 s, got {delay:g} + "
                          f"{latency:g} s; lower one of them")
     return {**world_kwargs, "command_delay": min(delay + latency, 0.1)}
+
+
+def world_gel(world_kwargs: dict, pad: GelPad) -> dict:
+    """``world_kwargs`` with the load path through the sensor's gel ``pad`` (its FEM shear stiffness,
+    :mod:`gentlegrasp_min.fem.shear`) when it is not the world's default ``GelPad()`` and the caller
+    fixed neither ``gel_pad`` nor ``gel_stiffness``."""
+    if pad != GelPad() and "gel_pad" not in world_kwargs and "gel_stiffness" not in world_kwargs:
+        return {**world_kwargs, "gel_pad": pad}
+    return world_kwargs
+
+
+def world_kwargs_for(world_kwargs: dict, profile: Any, pad: GelPad | None = None) -> dict:
+    """``world_kwargs`` for the world a sensor of ``profile`` grasps in: :func:`world_delays` and
+    :func:`world_gel` with the sensor's ``pad`` (default the profile's :attr:`~SensorProfile.nominal_pad`)."""
+    pad = get_profile(profile).nominal_pad if pad is None else pad
+    return world_gel(world_delays(world_kwargs, profile), pad)
 
 
 class FrameClock:

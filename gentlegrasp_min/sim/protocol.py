@@ -49,9 +49,10 @@ PHASES = ("preload", "load", "lift", "done")
 #: ``std(diff(F_MER,t)) / sqrt(2)`` (the std of a white signal with those differences), the largest
 #: over objects 1-16 held at 1.5 F_min with their weight's share as load, 120 frames each
 #: (:func:`gentlegrasp_min.sim.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
-#: re-measures it).  The ``tac3d`` profile's slow drift (its F_MER,t wanders by a std of up to 0.09 N
-#: over 4 s, the domed gel) is not in it: over one 0.2 s window the drift moves little.
-MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.01506}
+#: re-measures it; ``"tac3d-gel"`` is :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`, the rough object
+#: 11's).  The ``tac3d`` profile's slow drift (its F_MER,t wanders by a std of up to 0.09 N over 4 s,
+#: 0.044 N on the measured gel) is not in it: over one 0.2 s window the drift moves little.
+MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.01506, "tac3d-gel": 0.02622}
 
 #: The probability that a steady signal's window passes the steadiness test (the rule of
 #: :func:`steady_tolerance`).

@@ -358,13 +358,14 @@ class TactileSensor:
 
     Parameters
     ----------
-    pad : :class:`~gentlegrasp_min.fem.GelPad` (default ``GelPad()``); its cached force map is used
-        unless ``force_map`` is given.
+    pad : :class:`~gentlegrasp_min.fem.GelPad` (default the profile's nominal pad: ``GelPad()`` for
+        ``"ideal"``, the measured 6 mm gel for ``"tac3d"``); its cached force map is used unless
+        ``force_map`` is given.
     noise_sigma : m, std of the marker noise per component (scalar or per-axis ``(sx, sy, sz)``),
         default :data:`DEFAULT_NOISE_SIGMA` (3 µm).  0 gives noise-free frames.
     n_sub : sub-samples per cell and axis of the nodal-force quadrature (default 4).
-    contact_threshold : N, the contact-mask threshold on ``|f_z|`` (default: the paper's 0.01 mm read
-        as a normal displacement for this pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
+    contact_threshold : N, the contact-mask threshold on ``|f_z|`` (default: the profile's, else the
+        paper's 0.01 mm read as a normal displacement for this pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
         ``0`` keeps every marker with a non-zero normal force.
     seed : int or Generator for the noise (see :meth:`reset`).
     block : frames of noise drawn at once (rounded up so that a block ends on a whole
@@ -398,7 +399,7 @@ class TactileSensor:
         if pad is not None and not isinstance(pad, GelPad):
             raise TypeError(f"pad must be a GelPad, got {type(pad).__name__}")
         if force_map is None:
-            force_map = build_force_map(GelPad() if pad is None else pad)
+            force_map = build_force_map(self.profile.nominal_pad if pad is None else pad)
         elif not isinstance(force_map, ForceMap):
             raise TypeError(f"force_map must be a fem.ForceMap, got {type(force_map).__name__}")
         self.force_map = force_map
@@ -418,7 +419,9 @@ class TactileSensor:
             self.noise_sigma = tuple(float(v) for v in sig)
         self._sigma = np.tile(sig, pad.n_markers)            # per flat DOF
         self.n_sub = _checks.integer("n_sub", n_sub, 1, 64)
-        if contact_threshold is None:
+        if contact_threshold is None and self.profile.contact_threshold is not None:
+            self.contact_threshold = self.profile.contact_threshold
+        elif contact_threshold is None:
             self.contact_threshold = (DEFAULT_FORCE_THRESHOLD if pad == GelPad()
                                       else normal_force_threshold(pad))
         else:

@@ -371,6 +371,8 @@ class Table1Study:
                   f"{p.get('workers', '?')} at once; {n_done} of {n_all} trainings"
                   + (" (**incomplete**: rerun the same command to finish it)" if n_done < n_all else "")
                   + f"; wall time {p.get('wall_s', math.nan):.0f} s"
+                  + (f" in the last run, {p.get('wall_s', 0.0) + p['wall_s_before']:.0f} s over all runs"
+                     if p.get("wall_s_before") else "")
                   + (f" on {p['machine']['cpu_count']} cores" if "machine" in p else "") + ".", ""]
         for prof, ds in p.get("datasets", {}).items():
             lines.append(f"- profile `{prof}`: {ds.get('n_frames')} frames, {ds.get('n_grasps')} grasps "
@@ -670,7 +672,9 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
     done = {_key(r) for r in study.runs}
     todo = [t for t in tasks if t["key"] not in done]
     if kept:
-        say(f"resuming {Table1Study.paths(out)[1]}: {kept} of {len(tasks)} trainings already done")
+        mine = sum(r["profile"] in scale.profiles for r in study.runs)
+        say(f"resuming {Table1Study.paths(out)[1]}: {mine} of {len(tasks)} trainings of {'/'.join(scale.profiles)} "
+            f"already done" + (f" ({kept - mine} of other profiles kept)" if kept > mine else ""))
 
     def finished(i, result):
         m, s, p, f, sd = todo[i]["key"]
@@ -694,7 +698,7 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
         where = f"; they are in {Table1Study.paths(out)[1]}: rerun the same command to go on" if out is not None \
             else " (out=None: nothing was saved)"
         raise RunInterrupted(f"the Table I study was interrupted ({str(exc) or 'Ctrl-C'}) with {len(study.runs)} "
-                             f"of {len(tasks)} trainings finished{where}", partial=study) from None
+                             f"of {study.params['n_trainings']} trainings finished{where}", partial=study) from None
     study.params["wall_s"] = time.perf_counter() - t_run
     if out is not None:
         study.save(out, force=True)

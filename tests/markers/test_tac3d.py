@@ -239,6 +239,23 @@ def test_real_forces_against_our_force_map(examples):
     assert 50e3 < fit["E"] < 600e3
 
 
+def test_measured_gel_profile_is_the_recordings_gel(examples):
+    """TAC3D_PAD's modulus is the one the SDK's forces imply on AD2-0065L for a 6 mm gel on the pad's
+    mesh (6 layers), and 6 mm fits better than the nominal 2 mm there too."""
+    from gentlegrasp_min.fem import GelPad
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD
+
+    rec = tac3d.load_recording(examples / tac3d.EXAMPLES["AD2-0065L"])
+    g = tac3d.grid_geometry(rec)
+    pitch = 0.5 * (g["pitch_x"] + g["pitch_y"])
+    assert pitch == pytest.approx(TAC3D_PAD.pitch, rel=0.02)
+    fits = {h: tac3d.force_model_fit(rec, GelPad(pitch=pitch, thickness=h, layers=round(h / 1e-3)))
+            for h in (2e-3, TAC3D_PAD.thickness)}
+    assert fits[TAC3D_PAD.thickness]["corr_all"] > fits[2e-3]["corr_all"] + 0.05
+    assert fits[TAC3D_PAD.thickness]["E_implied_pa"] == pytest.approx(TAC3D_PAD.E, rel=0.03)
+    assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == tac3d.SDK_CONTACT_THRESHOLD["A"]
+
+
 def test_command_without_data_names_the_fetch(tmp_path, monkeypatch, capsys):
     from gentlegrasp_min import cli
 

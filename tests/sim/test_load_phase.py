@@ -235,15 +235,18 @@ def test_load_phase_lengths_rows():
 
 
 def test_sdk_gel_and_arm_range_move_the_load_time_by_the_series_law():
-    """load_phase_sensitivity's cases: the SDK-consistent gel (6 mm, 75 kPa) is softer in shear than the
-    nominal 2 mm / 0.3 MPa (G A / h: 1/12 at the same patch, plus the edge term), so a firm grip's load
-    phase follows the same closed form with its own k and lasts longer.  (The arm's end of the series
+    """load_phase_sensitivity's cases: the SDK-consistent gel (6 mm, 0.40 MPa) is softer in shear than
+    the nominal 2 mm / 0.3 MPa (G A / h: 0.44 at the same patch, plus the edge term), so a firm grip's
+    load phase follows the same closed form with its own k and lasts longer.  (The arm's end of the series
     is test_world_compliance_is_gel_and_arm_in_series; here only its ordering.)"""
     from gentlegrasp_min.sim.load_phase import ARM_RANGE, SDK_GEL
 
     obj = get_object(8)
     f = 2.0 * obj.minimum_grasp_force
-    sdk = GelPad(thickness=SDK_GEL["thickness"], E=SDK_GEL["E"], layers=12)
+    from gentlegrasp_min.sim.profiles import TAC3D_PAD
+
+    sdk = TAC3D_PAD
+    assert (SDK_GEL["thickness"], SDK_GEL["E"]) == (TAC3D_PAD.thickness, TAC3D_PAD.E)
     times, ks = {}, {}
     for name, kw in {"nominal": {}, "sdk_gel": {"gel_pad": sdk}}.items():
         ep = run_episode(obj, ConstantForce(f), preload=f, seed=0, record_frames=False, **kw)
@@ -254,7 +257,7 @@ def test_sdk_gel_and_arm_range_move_the_load_time_by_the_series_law():
         assert times[name] == pytest.approx(expect, abs=3.0 / FRAME_RATE), name
     assert times["sdk_gel"] > times["nominal"]
     soft, stiff = (GraspWorld(obj, preload=f, arm_stiffness=a).tangential_stiffness(f) for a in ARM_RANGE)
-    assert ks["sdk_gel"] < soft < ks["nominal"] < stiff
+    assert ks["sdk_gel"] < ks["nominal"] and soft < ks["nominal"] < stiff
     with pytest.raises(ValueError, match="gel_pad"):
         GraspWorld(obj, gel_stiffness=1e4, gel_pad=sdk)
 

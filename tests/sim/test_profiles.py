@@ -66,3 +66,67 @@ def test_sweep_parameter_measures_each_value_and_rejects_bad_ones():
         sweep_parameter("latency")
     with pytest.raises(ValueError, match="dome_radius must lie in"):
         sweep_parameter("dome_radius", (1e-3,))
+
+
+# ------------------------------------------------------------------ the measured gel (TAC3D_GEL)
+@pytest.mark.parametrize("shape", ["sphere", "cylinder"])
+def test_the_thin_layer_laws_hold_in_a_over_h_on_the_measured_gel(shape):
+    """The laws are fits in x = a_H / h: re-fitted on the 6 mm pad they give the same sizes over the
+    x its contacts reach (0.3-1.5), so the profile's laws carry over with the pad's thickness."""
+    import dataclasses
+
+    from gentlegrasp_min.sim.profiles import TAC3D_PAD
+
+    law = fc.thin_layer_law(shape, TAC3D_PAD, radii=(0.03, 0.05), loads=(0.5, 2.0, 8.0))
+    shipped = dataclasses.replace(THIN_LAYER_LAWS[shape], thickness=TAC3D_PAD.thickness)
+    x = np.linspace(0.3, 1.5, 7)
+    np.testing.assert_allclose(shipped.ratio(x), law.ratio(x), rtol=0.05)
+
+
+def test_a_profile_brings_its_pad_and_contact_threshold():
+    from gentlegrasp_min.sim import TactileSensor
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD, world_kwargs_for
+
+    assert TAC3D.nominal_pad == GelPad() and TAC3D.contact_threshold is None
+    assert not TAC3D_GEL.ideal and not IDEAL.with_(pad=TAC3D_PAD).ideal
+    assert not IDEAL.with_(contact_threshold=0.01).ideal
+    assert TAC3D_GEL.sources["pad"].startswith("measured")
+    assert TAC3D_GEL.sources["contact_threshold"].startswith("measured")
+    s = TactileSensor(profile=TAC3D_GEL)
+    assert s.pad == TAC3D_PAD and s.contact_threshold == 0.030
+    assert s.forward_pad != TAC3D_PAD and s.forward_pad.element == "hex8_bbar"
+    assert TactileSensor(profile=TAC3D_GEL, contact_threshold=0.01).contact_threshold == 0.01
+    # the world's load path goes through the sensor's gel, unless the caller fixed it
+    assert world_kwargs_for({}, TAC3D_GEL)["gel_pad"] == TAC3D_PAD
+    assert "gel_pad" not in world_kwargs_for({"gel_stiffness": 1e4}, TAC3D_GEL)
+    assert "gel_pad" not in world_kwargs_for({}, TAC3D) and "gel_pad" not in world_kwargs_for({}, IDEAL)
+    with pytest.raises(TypeError, match="pad"):
+        SensorProfile(name="x", pad="thick")
+    with pytest.raises(ValueError, match="contact_threshold"):
+        SensorProfile(name="x", contact_threshold=-1.0)
+
+
+def test_the_measured_gel_needs_the_sdk_threshold():
+    """On the 6 mm gel the paper's 0.01 mm (read as a normal displacement) is a few mN, inside the
+    tracking noise: on idle frames a mask at it holds a large part of the pad, the SDK's 0.030 N
+    almost nothing (the numbers TAC3D_GEL's docstring states)."""
+    import dataclasses
+
+    from gentlegrasp_min.fem import normal_force_threshold
+    from gentlegrasp_min.objects import get_object
+    from gentlegrasp_min.sim import GraspWorld, TactileSensor
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD
+    from gentlegrasp_min.sim.world import LEFT
+
+    paper = normal_force_threshold(TAC3D_PAD)
+    assert 2e-3 < paper < 3e-3
+    obj = get_object(1)
+    idle = dataclasses.replace(GraspWorld(obj).state, normal_force=np.zeros(2), tangential_force=np.zeros(2),
+                               contact=np.array([False, False]))
+    s = TactileSensor(profile=TAC3D_GEL)
+    s.reset(0, frames=120)
+    f = np.array([s.sense(idle, obj, LEFT).raw_forces for _ in range(120)])
+    fz = np.abs(f[..., 2])
+    assert np.mean(fz > paper) > 0.2                       # the paper's threshold: noise in the mask
+    assert np.mean(fz > TAC3D_GEL.contact_threshold) < 1e-3
+    assert 0.01 < np.quantile(np.linalg.norm(f, axis=-1), 0.999) < TAC3D_GEL.contact_threshold
