@@ -438,6 +438,45 @@ def noise_statistics(recording: Recording, *, settle: int = 3, min_length: int =
         frames=int(sum(b - a for a, b in runs)), run_lengths=tuple(int(b - a) for a, b in runs))
 
 
+def lag_structure(recording: Recording, *, max_lag: int = 16, settle: int = 3, min_length: int = 8) -> dict[str, Any]:
+    """How the tracking error of the idle frames grows with the time between two frames: the rms of
+    ``positions[k + L] - positions[k]`` per axis for lags ``L = 1 .. max_lag`` (pooled over the idle
+    runs of :func:`idle_segments`, over every marker), and the change of each marker's mean position
+    from one idle run to the next (the runs seconds apart, contacts between them), its rms per axis
+    after removing the change common to all markers.
+
+    A random-walk drift makes the first grow as ``sqrt(L)`` without bound and the second by the
+    walk over the seconds between the runs; a stationary drift makes both level off
+    (:meth:`gentlegrasp_min.sim.tracking.TrackingNoise.fit_lag_structure`).  Returns ``{"lags": (L,),
+    "rms_diff": (L, 3) m, "pairs": (L,) number of frame pairs, "run_change": (runs - 1, 3) m,
+    "run_gap": (runs - 1,) s between the runs' centres, "run_lengths"}``."""
+    max_lag = _checks.integer("max_lag", max_lag, minimum=1)
+    runs = idle_segments(recording, settle=settle, min_length=min_length)
+    if not runs:
+        raise ValueError(f"recording {recording.serial} has no run of {min_length} idle frames to measure noise on")
+    if max_lag >= max(b - a for a, b in runs):
+        raise ValueError(f"max_lag must be below the longest idle run ({max(b - a for a, b in runs)} frames), got {max_lag}")
+    pos = recording.positions
+    lags, rms, pairs = [], [], []
+    for L in range(1, max_lag + 1):
+        d = [pos[a + L:b] - pos[a:b - L] for a, b in runs if b - a > L]
+        d = np.concatenate(d).reshape(-1, 3)
+        lags.append(L)
+        rms.append(np.sqrt(np.mean(d ** 2, axis=0)))
+        pairs.append(len(d) // (recording.rows * recording.cols))
+    means = [pos[a:b].mean(axis=0).reshape(-1, 3) for a, b in runs]
+    change = []
+    for m0, m1 in zip(means[:-1], means[1:]):
+        dm = m1 - m0
+        dm = dm - dm.mean(axis=0)
+        change.append(np.sqrt(np.mean(dm ** 2, axis=0)))
+    t = recording.time
+    gaps = [float(0.5 * (t[a1] + t[b1 - 1]) - 0.5 * (t[a0] + t[b0 - 1])) for (a0, b0), (a1, b1) in zip(runs[:-1], runs[1:])]
+    return {"lags": np.asarray(lags), "rms_diff": np.asarray(rms), "pairs": np.asarray(pairs),
+            "run_change": np.asarray(change).reshape(-1, 3), "run_gap": np.asarray(gaps),
+            "run_lengths": tuple(int(b - a) for a, b in runs)}
+
+
 def grid_geometry(recording: Recording) -> dict[str, float]:
     """The undeformed marker surface of ``recording`` (its first frame's reference), in m.
 

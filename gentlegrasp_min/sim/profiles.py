@@ -224,10 +224,10 @@ TAC3D = SensorProfile(
 #: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), with the contact
 #: threshold that gel needs (not yet the default: README, "The realistic sensor").  On this gel the
 #: paper's 0.01 mm read as a normal displacement is 2.5 mN, inside the simulated tracking noise (on
-#: idle frames the per-marker force reaches 19 mN at its 99.9th percentile and 27 mN at most, and a
-#: 2.5 mN mask holds half the markers); the vendor SDK's own threshold for the A series (AD2-0065L
-#: belongs to it), 0.030 N on the force norm (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`),
-#: lies just above that noise, and is taken here on ``|f_z|``, as the paper's mask is.
+#: idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile and 12 mN at most, and a
+#: 2.5 mN mask holds a fifth of the markers); the vendor SDK's own threshold for the A series
+#: (AD2-0065L belongs to it), 0.030 N on the force norm (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`),
+#: lies above that noise, and is taken here on ``|f_z|``, as the paper's mask is.
 TAC3D_GEL = TAC3D.with_(
     name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.030,
     sources={**TAC3D.sources,

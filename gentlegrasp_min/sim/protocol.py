@@ -50,9 +50,10 @@ PHASES = ("preload", "load", "lift", "done")
 #: over objects 1-16 held at 1.5 F_min with their weight's share as load, 120 frames each
 #: (:func:`gentlegrasp_min.sim.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
 #: re-measures it; ``"tac3d-gel"`` is :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`, the rough object
-#: 11's).  The ``tac3d`` profile's slow drift (its F_MER,t wanders by a std of up to 0.09 N over 4 s,
-#: 0.044 N on the measured gel) is not in it: over one 0.2 s window the drift moves little.
-MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.01506, "tac3d-gel": 0.02622}
+#: 11's, as it is ``tac3d``'s).  The tracking drift's slow part (F_MER,t wanders by a std of up to
+#: 0.018 N over 4 s on ``tac3d``, 0.039 N on the measured gel) is in it only as far as it moves from
+#: frame to frame.
+MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.01361, "tac3d-gel": 0.03139}
 
 #: The probability that a steady signal's window passes the steadiness test (the rule of
 #: :func:`steady_tolerance`).
@@ -133,7 +134,7 @@ class LoadLiftProtocol:
         ... or as soon as the load force has stayed within ``steady_tol`` (N, max - min) over the last
         ``steady_window`` seconds (paper: 0.2 s).  ``steady_tol=None`` (default): the tolerance
         stated against the measured noise of the sensor ``profile``'s ``F_MER,t``
-        (:func:`steady_tolerance`: 0.049 N ideal, 0.074 N tac3d); it lies well below the load's rise
+        (:func:`steady_tolerance`: 0.049 N ideal, 0.067 N tac3d); it lies well below the load's rise
         over one window while the object is still being loaded (the gel and arm in series, 2-12 kN/m,
         x 1 mm/s x 0.2 s = 0.4-2.4 N).  ``0`` never ends the load phase early.  A frame without a
         measurement (NaN: no contact) is never steady: the window must hold measured values only.

@@ -404,9 +404,8 @@ class TactileSensor:
             raise TypeError(f"force_map must be a fem.ForceMap, got {type(force_map).__name__}")
         self.force_map = force_map
         self.pad = pad = force_map.pad
-        if self._real:   # the per-axis std of one frame's tracking noise (drift aside)
-            nz = self.profile.noise
-            noise_sigma = tuple(float(v) for v in np.hypot(nz.white_std, nz.common_std))
+        if self._real:   # the per-axis std of one frame's tracking noise, frame to frame (noise.frame_std)
+            noise_sigma = self.profile.noise.frame_std
         if np.ndim(noise_sigma) == 0:
             s = _checks.non_negative("noise_sigma", noise_sigma)
             self.noise_sigma = s

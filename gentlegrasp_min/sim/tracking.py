@@ -11,16 +11,21 @@ idle frames of ``AD2-0065L``) show four things the ideal sensor lacks, each a pa
 * ``common_std`` — a shift shared by every marker of a frame (the whole pad jitters together): it is
   what makes the frame-to-frame errors of neighbouring markers correlate, and their correlation does
   not fall with distance over the pad;
-* ``drift_step`` — a slow per-marker error, a random walk with this std per frame, starting at zero
-  when the reference is captured (the tracked positions of idle frames wander by more than the white
-  noise, and their errors are correlated from one frame to the next: a drift much slower than the
-  idle runs, which a random walk describes with one number);
+* ``drift_step`` and ``drift_corr`` — a slow per-marker error ``d_k = rho d_(k-1) + s e_k`` with
+  innovation std ``s`` (``drift_step``) and frame-to-frame correlation ``rho`` (``drift_corr``): with
+  ``rho = 1`` a random walk starting at zero when the reference is captured; with ``rho < 1`` a
+  stationary (Ornstein-Uhlenbeck) error of std ``s / sqrt(1 - rho^2)``, already present in the frame
+  the reference is captured from.  (The tracked positions of idle frames wander by more than the
+  white noise and their errors are correlated from one frame to the next; over longer lags the real
+  error levels off, :func:`gentlegrasp_min.tac3d.lag_structure`, which only the stationary drift
+  reproduces);
 * ``outlier_rate`` and ``outlier_scale`` — the probability per marker, axis and frame of a mis-tracked
-  marker, and its size as a multiple of ``white_std``.
+  marker, and its size as a multiple of the frame-to-frame std (:attr:`TrackingNoise.frame_std`).
 
-:data:`TAC3D_NOISE` holds the values derived from the real recording by :meth:`TrackingNoise.from_statistics`
-(``tests/sim/test_tracking.py`` re-derives them from the recording and checks they agree); :data:`IDEAL_NOISE`
-is today's 3 um white noise.
+:data:`TAC3D_NOISE` holds the values derived from the real recording by :meth:`TrackingNoise.fit_lag_structure`
+(``tests/sim/test_tracking.py`` re-derives them from the recording and checks they agree);
+:data:`TAC3D_NOISE_RANDOM_WALK` the earlier random-walk fit (:meth:`TrackingNoise.from_statistics`), which the
+recording's longer lags reject; :data:`IDEAL_NOISE` is today's 3 um white noise.
 """
 
 from __future__ import annotations
@@ -51,15 +56,86 @@ class TrackingNoise:
     white_std: tuple[float, float, float] = (3e-6, 3e-6, 3e-6)
     common_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     drift_step: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    drift_corr: tuple[float, float, float] = (1.0, 1.0, 1.0)
     outlier_rate: float = 0.0
     outlier_scale: float = 10.0
     source: str = field(default="assumption", compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("white_std", "common_std", "drift_step"):
+        for name in ("white_std", "common_std", "drift_step", "drift_corr"):
             object.__setattr__(self, name, _axes(name, getattr(self, name)))
+        if any(not (0.0 <= r <= 1.0) for r in self.drift_corr):
+            raise ValueError(f"drift_corr must lie in [0, 1] per axis (1: a random walk), got {list(self.drift_corr)}")
         object.__setattr__(self, "outlier_rate", _checks.in_range("outlier_rate", self.outlier_rate, 0.0, 0.1))
         object.__setattr__(self, "outlier_scale", _checks.non_negative("outlier_scale", self.outlier_scale))
+
+    @property
+    def stationary(self) -> bool:
+        """True when the drift is stationary (``drift_corr < 1`` on every axis that drifts)."""
+        return all(r < 1.0 for r, st in zip(self.drift_corr, self.drift_step) if st > 0)
+
+    @property
+    def frame_std(self) -> tuple[float, float, float]:
+        """The std per axis of one marker's frame-to-frame change over sqrt(2) (m): what
+        :func:`gentlegrasp_min.tac3d.noise_statistics` calls ``white_std``, ``sqrt(white^2 + common^2 +
+        s^2 / (1 + rho))``; the unit of the outliers' size."""
+        return tuple(float(math.sqrt(w * w + c * c + st * st / (1.0 + r)))
+                     for w, c, st, r in zip(self.white_std, self.common_std, self.drift_step, self.drift_corr))
+
+    @property
+    def drift_std(self) -> tuple[float, float, float]:
+        """The stationary std of the drift per axis (m; inf for a random walk that drifts)."""
+        return tuple(0.0 if st == 0 else (math.inf if r >= 1.0 else st / math.sqrt(1.0 - r * r))
+                     for st, r in zip(self.drift_step, self.drift_corr))
+
+    def lag_rms(self, lags) -> np.ndarray:
+        """The expected rms of ``error[k + L] - error[k]`` per axis for each lag ``L`` (m, ``(len(lags), 3)``):
+        ``2 (white^2 + common^2) + 2 var_d (1 - rho^L)`` for a stationary drift, ``... + L s^2`` for a
+        random walk (outliers left out): what :func:`gentlegrasp_min.tac3d.lag_structure` measures."""
+        L = np.asarray(lags, dtype=float)[:, None]
+        w2 = np.asarray(self.white_std) ** 2 + np.asarray(self.common_std) ** 2
+        s2 = np.asarray(self.drift_step) ** 2
+        rho = np.asarray(self.drift_corr)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            var_d = np.where(rho < 1.0, s2 / np.maximum(1.0 - rho ** 2, 1e-300), 0.0)
+        drift = np.where(rho < 1.0, 2.0 * var_d * (1.0 - rho ** L), L * s2)
+        return np.sqrt(2.0 * w2 + drift)
+
+    @classmethod
+    def fit_lag_structure(cls, lag: Any, stats: Any, *, outlier_rate: float = 0.0, outlier_scale: float = 10.0,
+                          source: str = "measured") -> "TrackingNoise":
+        """The white-plus-stationary-drift model whose :meth:`lag_rms` best fits a measured
+        :func:`gentlegrasp_min.tac3d.lag_structure` ``lag``, with the common (whole-pad) part read off
+        ``stats`` (a :class:`~gentlegrasp_min.tac3d.NoiseStatistics` of the same recording).
+
+        * The common part is the share of the frame-to-frame error all markers have: ``common =
+          sqrt(c) white_m``, ``c`` the measured neighbour correlation of those errors and ``white_m``
+          their std (as :meth:`from_statistics`).
+        * The rest of the squared rms difference, ``D(L)^2 - 2 common^2 = 2 a + 2 b (1 - rho^L)``, is
+          fitted per axis by least squares (each lag weighted alike) for the independent white
+          variance ``a``, the drift's stationary variance ``b`` and its frame-to-frame correlation
+          ``rho``; the drift's innovation std is then ``sqrt(b (1 - rho^2))``."""
+        from scipy.optimize import curve_fit
+
+        L = np.asarray(lag["lags"], dtype=float)
+        D2 = np.asarray(lag["rms_diff"], dtype=float) ** 2
+        if L.ndim != 1 or D2.shape != (len(L), 3) or len(L) < 4:
+            raise ValueError(f"lag must hold at least 4 lags with (lags, 3) rms_diff, got {L.shape} and {D2.shape}")
+        c = np.clip(np.asarray(stats.white_neighbour_corr, dtype=float), 0.0, 1.0)
+        common = np.sqrt(c) * np.asarray(stats.white_std, dtype=float)
+        white, step, rho = np.zeros(3), np.zeros(3), np.zeros(3)
+        for k in range(3):
+            y = np.maximum(D2[:, k] - 2.0 * common[k] ** 2, 0.0)
+            scale = float(max(y[-1], 1e-30))
+
+            def model(x, a, b, r):
+                return (2.0 * a + 2.0 * b * (1.0 - r ** x)) / scale
+
+            (a, b, r), _ = curve_fit(model, L, y / scale, p0=(y[0] / 4.0, y[-1] / 2.0, 0.7),
+                                     bounds=([0.0, 0.0, 0.0], [np.inf, np.inf, 0.999]))
+            white[k], rho[k], step[k] = math.sqrt(a), r, math.sqrt(b * (1.0 - r * r))
+        return cls(white_std=tuple(white), common_std=tuple(common), drift_step=tuple(step),
+                   drift_corr=tuple(rho), outlier_rate=outlier_rate, outlier_scale=outlier_scale, source=source)
 
     @property
     def is_white(self) -> bool:
@@ -142,20 +218,29 @@ class NoiseStream:
         base = _checks.rng(seed)
         self._white, self._common, self._steps, self._hit, self._size, self._capture = base.spawn(6)
         self._w = np.tile(np.asarray(noise.white_std), self.n // 3)
+        self._o = np.tile(noise.outlier_scale * np.asarray(noise.frame_std), self.n // 3)
         self._c = np.asarray(noise.common_std)
         self._s = np.tile(np.asarray(noise.drift_step), self.n // 3)
+        self._rho = np.tile(np.asarray(noise.drift_corr), self.n // 3)
         self._drift = np.zeros(self.n)
+        if any(noise.drift_step) and noise.stationary:
+            # a stationary drift is already there when the reference is captured (its own child, so
+            # the other parts draw as before)
+            (start,) = base.spawn(1)
+            std = np.tile(np.asarray(noise.drift_std), self.n // 3)
+            self._drift = start.standard_normal(self.n) * std
         self._first = True
 
     def capture(self) -> np.ndarray:
-        """One frame of the noise without drift: the error of a reference captured from one frame."""
+        """One frame of the noise at the reference capture: the error of a reference captured from
+        one frame (the drift of that moment included: zero for a random walk, which starts there)."""
         nz = self.noise
-        out = self._capture.standard_normal(self.n) * self._w
+        out = self._capture.standard_normal(self.n) * self._w + self._drift
         if any(nz.common_std):
             out += np.tile(self._capture.standard_normal(3) * self._c, self.n // 3)
         if nz.outlier_rate:
             hit = self._capture.random(self.n) < nz.outlier_rate
-            out += hit * self._capture.standard_normal(self.n) * (nz.outlier_scale * self._w)
+            out += hit * self._capture.standard_normal(self.n) * self._o
         return out
 
     def draw(self, frames: int) -> np.ndarray:
@@ -168,13 +253,20 @@ class NoiseStream:
         if any(nz.drift_step):
             steps = self._steps.standard_normal((frames, self.n)) * self._s
             if self._first:
-                steps[0] = 0.0            # zero at the reference capture
-            drift = np.cumsum(np.concatenate([self._drift[None], steps]), axis=0)[1:]
+                steps[0] = 0.0            # frame 0 is the capture's moment: the drift the reference holds
+            if nz.stationary:
+                drift = np.empty_like(steps)
+                d = self._drift
+                for k in range(frames):   # d_k = rho d_(k-1) + s e_k, the capture's drift at frame 0
+                    d = d if (self._first and k == 0) else self._rho * d + steps[k]
+                    drift[k] = d
+            else:
+                drift = np.cumsum(np.concatenate([self._drift[None], steps]), axis=0)[1:]
             self._drift = drift[-1].copy()
             out += drift
         if nz.outlier_rate:
             hit = self._hit.random((frames, self.n)) < nz.outlier_rate
-            out += hit * self._size.standard_normal((frames, self.n)) * (nz.outlier_scale * self._w)
+            out += hit * self._size.standard_normal((frames, self.n)) * self._o
         self._first = False
         return out
 
@@ -202,12 +294,28 @@ def _within_run_moments(kind: str, lengths: tuple[int, ...]) -> tuple[float, flo
 IDEAL_NOISE = TrackingNoise(source="assumption: 3 um white noise")
 
 #: measured on the idle frames of the Tac3D SDK's recording AD2-0065L (pytac3d 3.3.0.9, four idle runs of
-#: 12-34 frames) with ``TrackingNoise.from_statistics(tac3d.noise_statistics(rec), outlier_rate=3e-4)``,
-#: rounded to 0.01 um; tests/sim/test_tracking.py re-derives it from the recording.  The outlier rate and
-#: size are read off the same frames: about 5e-4 of the frame-to-frame errors lie beyond 6 robust
-#: sigma, with an rms of about 10 sigma (an outlier enters two differences, hence 3e-4 per frame).
-#: The drift is measured over runs of at most 34 frames (1.1 s); that it goes on as a random walk over
-#: a whole grasp (about 150 frames: 19 um in z) is an *assumption*.
-TAC3D_NOISE = TrackingNoise(white_std=(0.29e-6, 0.32e-6, 1.38e-6), common_std=(0.10e-6, 0.17e-6, 0.23e-6),
-                            drift_step=(0.34e-6, 0.37e-6, 1.58e-6), outlier_rate=3e-4, outlier_scale=10.0,
-                            source="measured: Tac3D AD2-0065L idle frames (pytac3d 3.3.0.9)")
+#: 12-34 frames, 2-3 s apart) with ``TrackingNoise.fit_lag_structure(tac3d.lag_structure(rec),
+#: tac3d.noise_statistics(rec), outlier_rate=3e-4)``, rounded to 0.001 um; tests/sim/test_tracking.py
+#: re-derives it from the recording.  The drift is stationary: the rms difference of two frames levels
+#: off (z: 2.5 um at one frame, 4.9 um at four, 5.8 um at sixteen) and each marker's mean position
+#: moves by 3.6-4.6 um (z) from one idle run to the next, seconds apart, where the random walk fitted to
+#: the short runs (:data:`TAC3D_NOISE_RANDOM_WALK`) would move it by 12-15 um.  This model moves it by
+#: 2.4-3.4 um and fits the lag curve within 15 %; the independent white part fits to zero (a single
+#: correlated error of 4.1 um in z, correlation 0.75 from frame to frame, plus the whole-pad jitter).
+#: The outlier rate and size are read off the same frames: about 5e-4 of the frame-to-frame errors lie
+#: beyond 6 robust sigma, with an rms of about 10 sigma (an outlier enters two differences, hence 3e-4
+#: per frame), scaled by the drift's frame-to-frame std where the white part is zero.
+TAC3D_NOISE = TrackingNoise(white_std=(0.0, 0.0, 0.0), common_std=(0.130e-6, 0.206e-6, 0.300e-6),
+                            drift_step=(0.561e-6, 0.623e-6, 2.697e-6), drift_corr=(0.758, 0.729, 0.748),
+                            outlier_rate=3e-4, outlier_scale=10.0,
+                            source="measured: Tac3D AD2-0065L idle frames (pytac3d 3.3.0.9), stationary drift "
+                                   "fitted to the lag structure (tac3d.lag_structure)")
+
+#: The previous ``tac3d`` noise: the same idle frames fitted with a random-walk drift
+#: (:meth:`TrackingNoise.from_statistics`), which matches the short runs' statistics but drifts without
+#: bound (19 um in z over a 150-frame grasp) and moves a marker's mean 3 times more from one idle run to
+#: the next than the recording does.  Kept for the comparison (notebook 04, tests/sim/test_tracking.py).
+TAC3D_NOISE_RANDOM_WALK = TrackingNoise(
+    white_std=(0.29e-6, 0.32e-6, 1.38e-6), common_std=(0.10e-6, 0.17e-6, 0.23e-6),
+    drift_step=(0.34e-6, 0.37e-6, 1.58e-6), outlier_rate=3e-4, outlier_scale=10.0,
+    source="measured: Tac3D AD2-0065L idle frames (pytac3d 3.3.0.9), random-walk drift (falsified over seconds)")

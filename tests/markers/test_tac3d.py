@@ -256,6 +256,19 @@ def test_measured_gel_profile_is_the_recordings_gel(examples):
     assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == tac3d.SDK_CONTACT_THRESHOLD["A"]
 
 
+def test_lag_structure_levels_off_and_rejects_bad_lags(examples):
+    rec = tac3d.load_recording(examples / tac3d.EXAMPLES["AD2-0065L"])
+    ls = tac3d.lag_structure(rec, max_lag=16)
+    z = ls["rms_diff"][:, 2]
+    assert ls["rms_diff"].shape == (16, 3) and np.all(np.diff(z) > -0.05e-6)      # grows ...
+    assert z[15] / z[3] < 1.3 < z[3] / z[0]                                        # ... and levels off
+    assert ls["run_change"].shape == (len(ls["run_lengths"]) - 1, 3) and np.all(ls["run_gap"] > 1.0)
+    with pytest.raises(ValueError, match="max_lag"):
+        tac3d.lag_structure(rec, max_lag=500)
+    with pytest.raises(ValueError, match="idle"):
+        tac3d.lag_structure(tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"]))
+
+
 def test_command_without_data_names_the_fetch(tmp_path, monkeypatch, capsys):
     from gentlegrasp_min import cli
 

@@ -127,6 +127,6 @@ def test_the_measured_gel_needs_the_sdk_threshold():
     s.reset(0, frames=120)
     f = np.array([s.sense(idle, obj, LEFT).raw_forces for _ in range(120)])
     fz = np.abs(f[..., 2])
-    assert np.mean(fz > paper) > 0.2                       # the paper's threshold: noise in the mask
-    assert np.mean(fz > TAC3D_GEL.contact_threshold) < 1e-3
-    assert 0.01 < np.quantile(np.linalg.norm(f, axis=-1), 0.999) < TAC3D_GEL.contact_threshold
+    assert np.mean(fz > paper) > 0.1                       # the paper's threshold: noise in the mask
+    assert np.mean(fz > TAC3D_GEL.contact_threshold) == 0.0
+    assert 3e-3 < np.quantile(np.linalg.norm(f, axis=-1), 0.999) < 0.02

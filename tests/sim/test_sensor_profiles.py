@@ -94,16 +94,17 @@ def test_the_tracking_noise_is_correlated_and_anisotropic():
     u = np.stack([sensor.sense_contact(None).displacements for _ in range(200)])
     steps = np.diff(u, axis=0) / np.sqrt(2.0)
     std = steps.std(axis=(0, 1, 2))
-    np.testing.assert_allclose(std, np.sqrt(np.hypot(TAC3D.noise.white_std, TAC3D.noise.common_std) ** 2
-                                            + np.square(TAC3D.noise.drift_step) / 2), rtol=0.1)
-    # the whole-pad common part: neighbouring markers' errors correlate as common^2 / white^2
+    np.testing.assert_allclose(std, TAC3D.noise.frame_std, rtol=0.1)
+    # the whole-pad common part: neighbouring markers' errors correlate as common^2 / frame_std^2
     y = steps[..., 1]
     corr = np.corrcoef(y[:, :, :-1].ravel(), y[:, :, 1:].ravel())[0, 1]
-    c = TAC3D.noise.common_std[1] ** 2 / (TAC3D.noise.common_std[1] ** 2 + TAC3D.noise.white_std[1] ** 2
-                                          + TAC3D.noise.drift_step[1] ** 2 / 2)
+    c = TAC3D.noise.common_std[1] ** 2 / TAC3D.noise.frame_std[1] ** 2
     assert corr == pytest.approx(c, abs=0.05)
-    # and it drifts: the last frame is further from the first than white noise would be
-    assert np.abs(u[-1] - u[0])[..., 2].std() > 3 * std[2]
+    # and it drifts: the last frame is further from the first than one frame's change, as the
+    # stationary drift's lag law says
+    far = np.sqrt(np.mean((u[-1] - u[0])[..., 2] ** 2))
+    assert far > 2 * std[2]
+    assert far == pytest.approx(TAC3D.noise.lag_rms([199])[0, 2], rel=0.15)
 
 
 def test_thin_layer_contact_is_smaller_than_hertz(ideal, tac3d):

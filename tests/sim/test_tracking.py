@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from gentlegrasp_min import tac3d
-from gentlegrasp_min.sim.tracking import IDEAL_NOISE, TAC3D_NOISE, TrackingNoise, _within_run_moments
+from gentlegrasp_min.sim.tracking import (IDEAL_NOISE, TAC3D_NOISE, TAC3D_NOISE_RANDOM_WALK, TrackingNoise,
+                                          _within_run_moments)
 
 
 def test_white_noise_has_its_std_and_nothing_else():
@@ -23,7 +24,7 @@ def test_each_part_of_the_model_on_its_own():
     common = TrackingNoise(white_std=0.0, common_std=(1e-6, 2e-6, 3e-6)).sample(400, seed=2)
     assert np.ptp(common, axis=(1, 2)).max() == 0.0           # shared by every marker of a frame
     np.testing.assert_allclose(common[:, 0, 0].std(axis=0), [1e-6, 2e-6, 3e-6], rtol=0.1)
-    walk = TrackingNoise(white_std=0.0, drift_step=1e-6).sample(100, seed=3)
+    walk = TrackingNoise(white_std=0.0, drift_step=1e-6).sample(100, seed=3)      # drift_corr 1: a walk
     assert np.all(walk[0] == 0.0)                              # zero at the reference capture
     steps = np.diff(walk, axis=0)
     np.testing.assert_allclose(steps.std(), 1e-6, rtol=0.02)
@@ -31,6 +32,39 @@ def test_each_part_of_the_model_on_its_own():
     out = TrackingNoise(white_std=1e-7, outlier_rate=0.01, outlier_scale=50.0).sample(200, seed=4)
     frac = np.mean(np.abs(out) > 10e-7)
     assert 0.006 < frac < 0.012
+
+
+def test_a_stationary_drift_has_its_std_correlation_and_lag_law():
+    nz = TrackingNoise(white_std=0.0, drift_step=(1e-6, 1e-6, 2e-6), drift_corr=(0.8, 0.8, 0.5))
+    assert nz.stationary and not TAC3D_NOISE_RANDOM_WALK.stationary
+    np.testing.assert_allclose(nz.drift_std, [1e-6 / 0.6, 1e-6 / 0.6, 2e-6 / np.sqrt(0.75)])
+    d = nz.sample(3000, seed=9)
+    np.testing.assert_allclose(d.std(axis=(0, 1, 2)), nz.drift_std, rtol=0.05)   # stationary from frame 0
+    x = d[..., 0].reshape(3000, -1)
+    assert np.corrcoef(x[1:].ravel(), x[:-1].ravel())[0, 1] == pytest.approx(0.8, abs=0.02)
+    lags = (1, 4, 16, 100)
+    got = np.array([np.sqrt(np.mean((d[L:] - d[:-L]) ** 2, axis=(0, 1, 2))) for L in lags])
+    np.testing.assert_allclose(got, nz.lag_rms(lags), rtol=0.05)
+    # the random walk's lag law grows without bound
+    rw = TAC3D_NOISE_RANDOM_WALK.lag_rms((1, 100, 10_000))[:, 2]
+    assert rw[2] > 9 * rw[1] / 1.2 and TAC3D_NOISE.lag_rms((10_000,))[0, 2] < 1e-5
+    # the frame-to-frame std, the outliers' unit
+    np.testing.assert_allclose(nz.frame_std, np.sqrt(np.square(nz.drift_step) / (1 + np.array(nz.drift_corr))))
+    with pytest.raises(ValueError, match="drift_corr"):
+        TrackingNoise(drift_corr=1.5)
+
+
+def test_the_lag_fit_recovers_a_known_stationary_model():
+    truth = TrackingNoise(white_std=(0.2e-6, 0.2e-6, 0.5e-6), common_std=(0.0, 0.0, 0.0),
+                          drift_step=(0.5e-6, 0.6e-6, 2.5e-6), drift_corr=(0.75, 0.75, 0.75))
+    d = truth.sample(400, seed=3)
+    lags = np.arange(1, 17)
+    lag = {"lags": lags, "rms_diff": np.array([np.sqrt(np.mean((d[L:] - d[:-L]) ** 2, axis=(0, 1, 2))) for L in lags])}
+    stats = type("S", (), {"white_neighbour_corr": (0.0, 0.0, 0.0), "white_std": truth.frame_std})()
+    fit = TrackingNoise.fit_lag_structure(lag, stats)
+    np.testing.assert_allclose(fit.drift_std, truth.drift_std, rtol=0.1)
+    np.testing.assert_allclose(fit.drift_corr, truth.drift_corr, atol=0.05)
+    np.testing.assert_allclose(fit.lag_rms(lags), lag["rms_diff"], rtol=0.05)
 
 
 def test_the_same_seed_gives_the_same_noise():
@@ -81,7 +115,7 @@ def _ci() -> bool:
 
 
 @pytest.fixture(scope="module")
-def real_stats(tmp_path_factory):
+def real_rec(tmp_path_factory):
     cache = os.environ.get("GENTLEGRASP_TAC3D_CACHE") or tmp_path_factory.mktemp("tac3d")
     try:
         root = tac3d.fetch_examples(cache)
@@ -89,14 +123,34 @@ def real_stats(tmp_path_factory):
         if _ci():
             pytest.fail(f"the Tac3D example recordings could not be fetched in CI: {exc}", pytrace=False)
         pytest.skip(f"the Tac3D example recordings could not be fetched: {exc}")
-    return tac3d.noise_statistics(tac3d.load_recording(root / tac3d.EXAMPLES["AD2-0065L"]))
+    return tac3d.load_recording(root / tac3d.EXAMPLES["AD2-0065L"])
 
 
-def test_the_shipped_constants_are_the_fit_of_the_recording(real_stats):
-    fit = TrackingNoise.from_statistics(real_stats, outlier_rate=TAC3D_NOISE.outlier_rate)
-    for name in ("white_std", "common_std", "drift_step"):
-        np.testing.assert_allclose(getattr(TAC3D_NOISE, name), getattr(fit, name), rtol=0.05, atol=0.01e-6,
+@pytest.fixture(scope="module")
+def real_stats(real_rec):
+    return tac3d.noise_statistics(real_rec)
+
+
+def _session_of(noise, rec, seed):
+    """``noise`` laid over the recording's own frames (its indices, gaps and contacts): a simulated
+    session measured exactly as the real one."""
+    samp = noise.sample(int(rec.index[-1] - rec.index[0] + 1), seed=seed)[rec.index - rec.index[0]]
+    return tac3d.Recording(serial="sim", source="test", index=rec.index, time=rec.time,
+                           positions=rec.reference[0][None] + samp, displacements=rec.displacements,
+                           forces=rec.forces, normals=None, resultant_force=rec.resultant_force,
+                           resultant_moment=rec.resultant_moment)
+
+
+def test_the_shipped_constants_are_the_fit_of_the_recording(real_rec, real_stats):
+    fit = TrackingNoise.fit_lag_structure(tac3d.lag_structure(real_rec), real_stats,
+                                          outlier_rate=TAC3D_NOISE.outlier_rate)
+    for name in ("white_std", "common_std", "drift_step", "drift_corr"):
+        np.testing.assert_allclose(getattr(TAC3D_NOISE, name), getattr(fit, name), rtol=0.02, atol=0.01e-6,
                                    err_msg=name)
+    old = TrackingNoise.from_statistics(real_stats, outlier_rate=TAC3D_NOISE_RANDOM_WALK.outlier_rate)
+    for name in ("white_std", "common_std", "drift_step"):
+        np.testing.assert_allclose(getattr(TAC3D_NOISE_RANDOM_WALK, name), getattr(old, name), rtol=0.05,
+                                   atol=0.01e-6, err_msg=name)
 
 
 def test_the_tac3d_noise_measures_like_the_real_sensor(real_stats):
@@ -113,6 +167,20 @@ def test_the_tac3d_noise_measures_like_the_real_sensor(real_stats):
     ideal = IDEAL_NOISE.idle_statistics(real_stats.run_lengths, seed=0)
     assert ideal.white_std[0] / real_stats.white_std[0] > 5
     assert abs(ideal.lag1_corr[2] - real_stats.lag1_corr[2]) > 0.5
+
+
+def test_the_drift_is_stationary_over_seconds_as_the_recording_says(real_rec):
+    """Over lags of 1-16 frames and from one idle run to the next (2-3 s apart) the stationary model
+    follows the recording; the random walk fitted to the short runs moves each marker's mean three
+    times too far between the runs."""
+    real = tac3d.lag_structure(real_rec)
+    np.testing.assert_allclose(TAC3D_NOISE.lag_rms(real["lags"]), real["rms_diff"], rtol=0.2)
+    for seed in range(3):
+        st = tac3d.lag_structure(_session_of(TAC3D_NOISE, real_rec, seed))["run_change"][:, 2]
+        rw = tac3d.lag_structure(_session_of(TAC3D_NOISE_RANDOM_WALK, real_rec, seed))["run_change"][:, 2]
+        ratio_st, ratio_rw = st / real["run_change"][:, 2], rw / real["run_change"][:, 2]
+        assert np.all((0.5 < ratio_st) & (ratio_st < 1.5)), ratio_st
+        assert np.all(ratio_rw > 2.0), ratio_rw
 
 
 def test_a_stream_is_the_same_whatever_the_blocks():
