@@ -16,7 +16,7 @@ assumption (:class:`SensorProfile`):
   and displacements are taken against that measured reference; the drift of the tracking noise
   starts there;
 * **tracking noise**: :data:`gentlegrasp_min.sim.tracking.TAC3D_NOISE`, measured on the real idle
-  frames (anisotropic, a whole-pad common part, a random-walk drift, rare outliers);
+  frames (anisotropic, a whole-pad common part, a stationary correlated drift, rare outliers);
 * **contact on a thin gel**: the Hertz contact size corrected by the thin-layer law fitted to the FEM
   contact (:class:`gentlegrasp_min.contact.fem_contact.ThinLayerLaw`), since half-space Hertz
   over-estimates the contact on the 2 mm pad by 13-44 %;
