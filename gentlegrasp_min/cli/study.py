@@ -5,6 +5,10 @@ study (:func:`gentlegrasp_min.study.run_virtual_study`).
 
 ``python -m gentlegrasp_min study table1 [--fast] [--sensor ...] [--out STEM] [--workers N]``: Table I as a study
 (:func:`gentlegrasp_min.study.run_table1_study`).
+
+``python -m gentlegrasp_min study readings`` and ``study history``: both readings of eq. 13
+(:func:`gentlegrasp_min.study.measure_readings`) and what time and history inputs buy
+(:func:`gentlegrasp_min.study.measure_history`).
 """
 
 from __future__ import annotations
@@ -92,6 +96,52 @@ def _cmd_readings(args) -> int:
     return 0
 
 
+def _history_ours(path: Path) -> bool:
+    """Whether ``path`` belongs to a result ``study history`` wrote (the JSON beside it carries its kind)."""
+    from ..study.history import HISTORY_KIND
+
+    try:
+        d = read_json(Path(path).with_suffix(".json"), "history result")
+    except (ValueError, OSError):
+        return False
+    return isinstance(d, dict) and d.get("kind") == HISTORY_KIND
+
+
+def _cmd_history(args) -> int:
+    from ..study import measure_history
+
+    js, md = Path(f"{args.out}.json"), Path(f"{args.out}.md")
+    for target in (js, md):   # before the work, not after it
+        refuse_overwrite(target, force=args.force, ours=_history_ours)
+    for name in ("grasps", "epochs"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
+    if args.trials < 0:
+        raise ValueError(f"--trials must be at least 0, got {args.trials}")
+    profiles = ("ideal", "tac3d") if args.sensor == "both" else (args.sensor,)
+    command = " ".join(["python -m gentlegrasp_min study history", f"--sensor {args.sensor}",
+                        f"--grasps {args.grasps}", f"--epochs {args.epochs}", f"--trials {args.trials}",
+                        "--seeds " + " ".join(map(str, args.seeds)), f"--out {args.out}"])
+    t0 = time.perf_counter()
+    parts, texts = {}, []
+    for prof in profiles:
+        res = measure_history(grasps=args.grasps, seeds=tuple(args.seeds), epochs=args.epochs, trials=args.trials,
+                              profile=prof, workers=resolve_workers(args.workers), progress=not args.no_progress)
+        parts[prof] = res.to_dict()
+        texts.append(f"## Sensor profile `{prof}`\n\n" + res.to_markdown())
+    elapsed = time.perf_counter() - t0
+    from ..study.history import HISTORY_KIND
+
+    d = {"kind": HISTORY_KIND, "command": command, "elapsed_s": elapsed, "profiles": parts}
+    text = ("# What the frame index and a short history buy the Dual-CNN\n\n" + "\n\n".join(texts)
+            + f"\n\nMade by `{command}` in {elapsed:.0f} s.\n")
+    atomic_write_bytes(js, lambda f: f.write(json.dumps(d, indent=1, allow_nan=False).encode()))
+    atomic_write_bytes(md, lambda f: f.write(text.encode()))
+    print(text)
+    print(f"wrote {md} and {js}")
+    return 0
+
+
 def add_cli(subparsers) -> None:
     """Register ``study`` and its sub-commands (``python -m gentlegrasp_min study table1 --help``)."""
     p = subparsers.add_parser("study", help="the paper's claims as experiments: curves with their spread "
@@ -136,3 +186,19 @@ def add_cli(subparsers) -> None:
     r.add_argument("--force", action="store_true", help="overwrite files this command did not write")
     r.add_argument("--no-progress", action="store_true")
     r.set_defaults(func=_cmd_readings, clean_errors=True)
+    h = sub.add_parser("history", help="what the frame index and a short history buy the Dual-CNN, offline and "
+                                       "in the closed loop (issue 16, section 3)",
+                       description="Train the one-frame Dual-CNN and the dual_history network on the same "
+                       "frames (random and unseen-grasp splits, each seed), run the random-split models in "
+                       "closed loop on objects 8-12, and write <out>.json and <out>.md.")
+    h.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both", help="sensor profile(s) (default both)")
+    h.add_argument("--grasps", type=int, default=12, help="demonstration grasps per training object (default 12)")
+    h.add_argument("--epochs", type=int, default=8, help="epochs per training (default 8)")
+    h.add_argument("--trials", type=int, default=10, help="closed-loop trials per object and seed (default 10)")
+    h.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (default 0 1 2)")
+    h.add_argument("--workers", type=workers_arg, default=0, help="processes (default 0: one per core)")
+    h.add_argument("--out", type=Path, default=Path("history_study"),
+                   help="output stem: <out>.json and <out>.md (default history_study)")
+    h.add_argument("--force", action="store_true", help="overwrite files this command did not write")
+    h.add_argument("--no-progress", action="store_true")
+    h.set_defaults(func=_cmd_history, clean_errors=True)

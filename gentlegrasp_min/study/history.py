@@ -19,7 +19,10 @@ import numpy as np
 
 from .. import _checks
 
-__all__ = ["HISTORY_MODELS", "HistoryStudy", "measure_history"]
+__all__ = ["HISTORY_MODELS", "HISTORY_KIND", "HistoryStudy", "measure_history"]
+
+#: ``kind`` of a saved history study JSON (``python -m gentlegrasp_min study history``)
+HISTORY_KIND = "gentlegrasp_min.study.history"
 
 #: the two networks compared: the paper's one-frame Dual-CNN and the one with time and history inputs
 HISTORY_MODELS = ("dual_3x3", "dual_history")
@@ -50,6 +53,13 @@ class HistoryStudy:
                     d[k + "_std"] = float(v.std(ddof=1)) if v.size > 1 else math.nan
                 out.append(d)
         return out
+
+    def to_dict(self) -> dict:
+        """A JSON-ready dict: ``kind``, ``offline``, ``online``, ``summary``, ``params``."""
+        from ..io import jsonable
+
+        return jsonable({"kind": HISTORY_KIND, "offline": self.offline, "online": self.online,
+                         "summary": self.summary(), "params": self.params})
 
     def to_markdown(self) -> str:
         lines = ["| model | offline test MSE / N² (random frames) | (unseen grasps) | online success | online gentle |",
@@ -99,7 +109,7 @@ def measure_history(data=None, *, grasps: int = 30, data_seed: int = 0, seeds=(0
     prof = {} if profile is None else {"profile": profile}
     if data is None:
         data = generate_demos("train", _checks.integer("grasps", grasps, 1), seed=data_seed, workers=workers,
-                              progress=progress, **prof)
+                              progress=progress, episode_kwargs=dict(prof))
     d = as_data(data, variant("dual_history"))
     n = len(d)
     study = HistoryStudy(params={"seeds": list(seeds), "epochs": epochs, "splits": list(splits), "n_frames": n,
