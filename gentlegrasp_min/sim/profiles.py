@@ -227,7 +227,12 @@ TAC3D = SensorProfile(
 #: idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile and 12 mN at most, and a
 #: 2.5 mN mask holds a fifth of the markers); the vendor SDK's own threshold for the A series
 #: (AD2-0065L belongs to it), 0.030 N on the force norm (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`),
-#: lies above that noise, and is taken here on ``|f_z|``, as the paper's mask is.
+#: lies above that noise, and is taken here on ``|f_z|``, as the paper's mask is.  On the recordings
+#: themselves the same holds: the package's 6 mm FEM applied to the SDK's displacements keeps a far
+#: field the SDK's forces lack (1.9-2.7 mN median where the SDK reports under 1 mN), so at 2.5 mN it
+#: marks 220-280 markers against the SDK field's 76-150, while at 0.030 N both mark the same contact
+#: (47-64 against 49-69 markers).  Why the SDK's far field is quiet (another force model, a smoothing)
+#: the recordings do not say.
 TAC3D_GEL = TAC3D.with_(
     name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.030,
     sources={**TAC3D.sources,

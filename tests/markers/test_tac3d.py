@@ -256,6 +256,29 @@ def test_measured_gel_profile_is_the_recordings_gel(examples):
     assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == tac3d.SDK_CONTACT_THRESHOLD["A"]
 
 
+def test_the_sdk_threshold_gives_the_sdks_contact_region_on_our_gel(examples):
+    """Our 6 mm FEM applied to the SDK's own displacements (at the modulus its forces imply) keeps a
+    far field the SDK's forces do not have: where the SDK reports under 1 mN our map gives a few mN, so
+    a 2.5 mN mask (the paper's 0.01 mm on this gel) holds far more markers than the SDK's field; at the
+    SDK's 0.030 N both hold the same contact region (TAC3D_GEL's threshold)."""
+    from gentlegrasp_min.fem import GelPad, build_force_map
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL
+
+    rec = tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"])
+    g = tac3d.grid_geometry(rec)
+    pad = GelPad(pitch=0.5 * (g["pitch_x"] + g["pitch_y"]), thickness=6e-3, layers=6)
+    scale = tac3d.force_model_fit(rec, pad)["scale_z"]
+    u = rec.displacements[rec.in_contact]
+    f = scale * (u.reshape(len(u), -1) @ build_force_map(pad).stiffness.T).reshape(u.shape)
+    sdk = np.linalg.norm(rec.forces[rec.in_contact], axis=-1)
+    ours = np.linalg.norm(f, axis=-1)
+    assert np.median(np.abs(f[..., 2])[sdk < 1e-3]) > 1e-3                  # our far field
+    count = lambda x, t: np.median((x > t).sum(axis=(1, 2)))                # noqa: E731
+    assert count(np.abs(f[..., 2]), 2.5e-3) > 2 * count(np.abs(rec.forces[rec.in_contact][..., 2]), 2.5e-3)
+    t = TAC3D_GEL.contact_threshold
+    assert count(ours, t) == pytest.approx(count(sdk, t), rel=0.15)
+
+
 def test_lag_structure_levels_off_and_rejects_bad_lags(examples):
     rec = tac3d.load_recording(examples / tac3d.EXAMPLES["AD2-0065L"])
     ls = tac3d.lag_structure(rec, max_lag=16)
