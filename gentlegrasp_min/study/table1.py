@@ -445,6 +445,26 @@ class Table1Study:
                   "of a seed see the same frames).", ""]
         return "\n".join(lines)
 
+    def ratio_markdown(self) -> str:
+        """The CoordCNN / Dual-CNN ratio alone, one row per (profile, split) and one column per fraction
+        of the demonstrations: ``mean ± std`` over the seeds (``–`` where a point is missing), for the
+        random and unseen-grasp splits and the mean over the held-out objects."""
+        rat = {(q["split"], q["profile"], q["fraction"]): q for q in self.ratios}
+        fractions = sorted({q["fraction"] for q in self.ratios})
+        profiles = list(dict.fromkeys(q["profile"] for q in self.ratios))
+        names = {"random": "random frames", "grasp": "unseen grasps", "object:mean": "object held out (mean)"}
+        lines = ["| profile | split | " + " | ".join(f"{100 * f:g} %" for f in fractions) + " |",
+                 "|" + " --- |" * (2 + len(fractions))]
+        for prof in profiles:
+            for split, label in names.items():
+                qs = [rat.get((split, prof, f)) for f in fractions]
+                if not any(qs):
+                    continue
+                cells = ["–" if q is None else f"{q['ratio_mean']:.2f}" +
+                         ("" if not math.isfinite(q["ratio_std"]) else f" ± {q['ratio_std']:.2f}") for q in qs]
+                lines.append(f"| {prof} | {label} | " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
     # ------------------------------------------------------------------------------------ files
     @staticmethod
     def paths(path) -> tuple[Path, Path]:

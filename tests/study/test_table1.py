@@ -90,6 +90,17 @@ def test_ratio_summary(done):
     assert {r["split"] for r in study.ratios} == {"random", "grasp", "object:1", "object:mean"}
 
 
+def test_ratio_markdown_lists_each_profile_split_and_fraction(done):
+    _, study = done
+    md = study.ratio_markdown()
+    lines = md.splitlines()
+    assert lines[0].startswith("| profile | split | 50 % | 100 % |")
+    assert any(l.startswith("| ideal | random frames |") for l in lines)
+    assert any(l.startswith("| tac3d | object held out (mean) |") for l in lines)
+    q = next(q for q in study.ratios if q["split"] == "grasp" and q["profile"] == "tac3d" and q["fraction"] == 1.0)
+    assert f"{q['ratio_mean']:.2f} ± {q['ratio_std']:.2f}" in md
+
+
 def test_whole_grasps_and_splits(scale, datasets):
     d = datasets["ideal"]
     tasks = T.study_plan(scale, datasets, seed=0, variants=TINY)
