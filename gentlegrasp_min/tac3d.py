@@ -621,6 +621,22 @@ def describe(cache: str | os.PathLike | None = None) -> str:
 # real frames through the pipeline
 # ----------------------------------------------------------------------------------------------------
 
+def training_grid(model: Any, rows: int = ROWS, cols: int = COLS) -> np.ndarray:
+    """The undeformed marker surface ``(rows, cols, 3)`` (m) of the sensor whose demonstrations trained
+    ``model`` (:func:`gentlegrasp_min.model.trained_profile`): the package's flat grid, raised onto the
+    profile's dome where it has one (:func:`gentlegrasp_min.sim.profiles.dome_height`), so that real
+    displacements reach the network on the surface its simulated frames had."""
+    from .markers import marker_grid
+    from .model import trained_profile
+    from .sim.profiles import dome_height, get_profile
+
+    grid = marker_grid(rows, cols).copy()
+    radius = get_profile(trained_profile(model)).dome_radius
+    if radius is not None:
+        grid[..., 2] = dome_height(grid[..., 0], grid[..., 1], radius)
+    return grid
+
+
 def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "sdk",
                      mu: float | None = None) -> dict[str, np.ndarray]:
     """Run the package's contact measures and a Dual-CNN on every frame of a real recording.
@@ -629,8 +645,9 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     ``"fem"`` (the package's default force map applied to the recorded displacements).  The contact
     region is the package's mask (``|f_z|`` above :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`).
     Eqs. 9-10 use the recorded (domed) surface for the normals.  The network gets what it was trained
-    on: coordinates on the package's flat grid plus the recorded displacements, and the masked
-    forces.  ``model``: a network (default :func:`gentlegrasp_min.model.load_pretrained`); ``mu``: a
+    on: coordinates on the undeformed surface of the sensor profile its demonstrations came from
+    (:func:`training_grid`: the flat grid for ``ideal``, the dome for ``tac3d``) plus the recorded
+    displacements, and the masked forces.  ``model``: a network (default :func:`gentlegrasp_min.model.load_pretrained`); ``mu``: a
     friction coefficient for the contact factor (eq. 8; NaN without it).
 
     Returns per-frame ``(T,)`` arrays: ``time``, ``in_contact``, ``markers`` (in the mask),
@@ -663,7 +680,7 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
         out["f_mer_n"][idx], out["f_mer_t"][idx] = n, t
         if mu is not None:
             out["contact_factor"][idx] = 1.0 - np.asarray(t) / (mu * np.asarray(n))
-        coords = marker_grid(recording.rows, recording.cols)[None] + recording.displacements[idx]
+        coords = training_grid(model, recording.rows, recording.cols)[None] + recording.displacements[idx]
         out["target"][idx] = model.predict(coords, fm[idx])
     out.update(time=recording.time.copy(), in_contact=contact, markers=mask.sum(axis=(1, 2)),
                sdk_markers=(np.linalg.norm(recording.forces, axis=-1) > SDK_CONTACT_THRESHOLD["A"]).sum(axis=(1, 2)),

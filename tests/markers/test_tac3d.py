@@ -314,16 +314,20 @@ def test_command_prints_the_measurements(examples, monkeypatch, capsys):
 def test_simulated_frames_through_the_real_data_pipeline_match_the_controller():
     """On simulated frames the pipeline gives what the closed loop computes: the same F_MER and the
     same Dual-CNN target as ``model.predict`` on the reading's coordinates and forces."""
-    from gentlegrasp_min.model import load_pretrained
+    from gentlegrasp_min.model import load_pretrained, trained_profile
     from gentlegrasp_min.objects import get_object
+    from gentlegrasp_min.sim.profiles import get_profile
     from gentlegrasp_min.sim.sensor import TactileSensor
 
-    sensor = TactileSensor()
+    net = load_pretrained()
+    # the sensor the model was trained on, with its reference known exactly (a captured reference
+    # would shift the recorded displacements against the surface by the capture's error)
+    sensor = TactileSensor(profile=get_profile(trained_profile(net)).with_(reference_capture=False))
+    np.testing.assert_allclose(tac3d.training_grid(net), sensor.reference, atol=1e-15)
     sensor.reset(0)
     obj = get_object(3)
     readings = [sensor.sense_contact(sensor.contact(obj, 1.0 + 0.2 * k, 0.1 * k)) for k in range(6)]
     rec = tac3d.recording_from_frames([r.frame for r in readings])
-    net = load_pretrained()
     out = tac3d.through_pipeline(rec, model=net, mu=obj.mu)
     want = net.predict(np.stack([r.positions for r in readings]), np.stack([r.forces for r in readings]))
     np.testing.assert_allclose(out["target"], want, rtol=1e-6, atol=1e-9)
@@ -344,3 +348,14 @@ def test_real_frames_through_the_pipeline(examples):
     # our 2 mm, 300 kPa force map reads the real displacements several times too stiff
     fem = tac3d.through_pipeline(rec, forces="fem")
     assert np.median(fem["grasp_force"]) > 3 * np.median(out["grasp_force"])
+
+
+def test_training_grid_is_the_surface_of_the_models_sensor():
+    from gentlegrasp_min.sim.profiles import TAC3D, dome_height
+
+    flat = tac3d.training_grid({"metadata": {"profile": "ideal"}})
+    np.testing.assert_array_equal(flat, mk.marker_grid())
+    dome = tac3d.training_grid({"metadata": {"profile": "tac3d"}})
+    np.testing.assert_array_equal(dome[..., :2], flat[..., :2])
+    np.testing.assert_allclose(dome[..., 2], dome_height(flat[..., 0], flat[..., 1], TAC3D.dome_radius))
+    assert dome[..., 2].min() < -1e-3                       # the corners lie over a millimetre below the apex
