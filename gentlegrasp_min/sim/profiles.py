@@ -104,11 +104,11 @@ class SensorProfile:
         uses it.
     ``contact_threshold`` : N, the contact mask's threshold on ``|f_z|``, or None for the paper's
         0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
-        5.7 mN on ``GelPad()``).  ``tac3d``: the vendor SDK's 0.030 N (its ``contact_F`` preset for the
-        A series, to which AD2-0065L belongs), since on the measured 6 mm gel the paper's 0.01 mm gives
-        2.5 mN, inside the measured tracking noise (on idle frames the simulated per-marker force
-        reaches 19 mN at its 99.9th percentile and 27 mN at most, and a 2.5 mN mask holds half the
-        markers); the SDK thresholds the force norm, the mask its normal part, as the paper says.
+        5.7 mN on ``GelPad()``; ``ideal`` and ``tac3d``).  :data:`TAC3D_GEL`: the vendor SDK's 0.030 N
+        (its ``contact_F`` preset for the A series, to which AD2-0065L belongs), since on the measured
+        6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the measured tracking noise (a 2.5 mN mask
+        holds a fifth of the markers of an idle frame); the SDK thresholds the force norm, the mask
+        its normal part, as the paper says.
     ``dome_radius`` : m, radius of curvature of the undeformed pad surface at its apex, or None (flat);
         >= 5 mm.  The reference markers then lie on ``z = -(x^2 + y^2) / (2 R)``
         (:func:`dome_height`), the contact's forces act along the dome's normal, and the contact
@@ -222,7 +222,7 @@ TAC3D = SensorProfile(
 
 
 #: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), with the contact
-#: threshold that gel needs (not yet the default: README, "The realistic sensor").  On this gel the
+#: threshold that gel needs (not yet the default: README, "The sensor: ideal or like a real Tac3D").  On this gel the
 #: paper's 0.01 mm read as a normal displacement is 2.5 mN, inside the simulated tracking noise (on
 #: idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile and 12 mN at most, and a
 #: 2.5 mN mask holds a fifth of the markers); the vendor SDK's own threshold for the A series
