@@ -62,22 +62,38 @@ def _cmd_table1(args) -> int:
 READINGS_KIND = "gentlegrasp_min.study.readings"
 
 
-def _readings_ours(path: Path) -> bool:
-    """Whether ``path`` (``<out>.json`` or ``.md``) belongs to a result ``study readings`` wrote: the JSON
-    beside it carries its kind."""
-    try:
-        d = read_json(Path(path).with_suffix(".json"), "readings result")
-    except (ValueError, OSError):
-        return False
-    return isinstance(d, dict) and d.get("kind") == READINGS_KIND
+def _written_by(kind: str):
+    """A check for ``refuse_overwrite``: whether a path (``<out>.json`` or ``.md``) belongs to a result
+    of ``kind`` (the JSON beside it carries that kind)."""
+    def ours(path: Path) -> bool:
+        try:
+            d = read_json(Path(path).with_suffix(".json"), "study result")
+        except (ValueError, OSError):
+            return False
+        return isinstance(d, dict) and d.get("kind") == kind
+    return ours
+
+
+def _outputs(args, kind: str) -> tuple[Path, Path]:
+    """``<out>.json`` and ``<out>.md``, refused before any work when they hold a file of someone else's."""
+    js, md = Path(f"{args.out}.json"), Path(f"{args.out}.md")
+    for target in (js, md):
+        refuse_overwrite(target, force=args.force, ours=_written_by(kind))
+    return js, md
+
+
+def _write_result(js: Path, md: Path, d: dict, text: str) -> None:
+    """Write the result's JSON and markdown atomically and say so."""
+    atomic_write_bytes(js, lambda f: f.write(json.dumps(d, indent=1, allow_nan=False).encode()))
+    atomic_write_bytes(md, lambda f: f.write(text.encode()))
+    print(text)
+    print(f"wrote {md} and {js}")
 
 
 def _cmd_readings(args) -> int:
     from ..study import measure_readings
 
-    js, md = Path(f"{args.out}.json"), Path(f"{args.out}.md")
-    for target in (js, md):   # before the work, not after it
-        refuse_overwrite(target, force=args.force, ours=_readings_ours)
+    js, md = _outputs(args, READINGS_KIND)   # before the work, not after it
     parts = ["python -m gentlegrasp_min study readings", f"--trials {args.trials}",
              "--seeds " + " ".join(map(str, args.seeds)), f"--out {args.out}"]
     if args.objects:
@@ -89,30 +105,15 @@ def _cmd_readings(args) -> int:
     command = " ".join(parts)
     d = {"kind": READINGS_KIND, "command": command, "elapsed_s": elapsed, **res.to_dict()}
     text = res.to_markdown() + f"\n\nMade by `{command}` in {elapsed:.0f} s.\n"
-    atomic_write_bytes(js, lambda f: f.write(json.dumps(d, indent=1, allow_nan=False).encode()))
-    atomic_write_bytes(md, lambda f: f.write(text.encode()))
-    print(text)
-    print(f"wrote {md} and {js}")
+    _write_result(js, md, d, text)
     return 0
-
-
-def _history_ours(path: Path) -> bool:
-    """Whether ``path`` belongs to a result ``study history`` wrote (the JSON beside it carries its kind)."""
-    from ..study.history import HISTORY_KIND
-
-    try:
-        d = read_json(Path(path).with_suffix(".json"), "history result")
-    except (ValueError, OSError):
-        return False
-    return isinstance(d, dict) and d.get("kind") == HISTORY_KIND
 
 
 def _cmd_history(args) -> int:
     from ..study import measure_history
+    from ..study.history import HISTORY_KIND
 
-    js, md = Path(f"{args.out}.json"), Path(f"{args.out}.md")
-    for target in (js, md):   # before the work, not after it
-        refuse_overwrite(target, force=args.force, ours=_history_ours)
+    js, md = _outputs(args, HISTORY_KIND)   # before the work, not after it
     for name in ("grasps", "epochs"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name} must be at least 1, got {getattr(args, name)}")
@@ -130,16 +131,21 @@ def _cmd_history(args) -> int:
         parts[prof] = res.to_dict()
         texts.append(f"## Sensor profile `{prof}`\n\n" + res.to_markdown())
     elapsed = time.perf_counter() - t0
-    from ..study.history import HISTORY_KIND
-
     d = {"kind": HISTORY_KIND, "command": command, "elapsed_s": elapsed, "profiles": parts}
     text = ("# What the frame index and a short history buy the Dual-CNN\n\n" + "\n\n".join(texts)
             + f"\n\nMade by `{command}` in {elapsed:.0f} s.\n")
-    atomic_write_bytes(js, lambda f: f.write(json.dumps(d, indent=1, allow_nan=False).encode()))
-    atomic_write_bytes(md, lambda f: f.write(text.encode()))
-    print(text)
-    print(f"wrote {md} and {js}")
+    _write_result(js, md, d, text)
     return 0
+
+
+def _result_options(p, stem: str, func) -> None:
+    """The options every one-shot study command shares: seeds, workers, the output stem, --force."""
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (default 0 1 2)")
+    p.add_argument("--workers", type=workers_arg, default=0, help="processes (default 0: one per core)")
+    p.add_argument("--out", type=Path, default=Path(stem), help=f"output stem: <out>.json and <out>.md (default {stem})")
+    p.add_argument("--force", action="store_true", help="overwrite files this command did not write")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=func, clean_errors=True)
 
 
 def add_cli(subparsers) -> None:
@@ -178,14 +184,8 @@ def add_cli(subparsers) -> None:
                        "and paper_time load protocols; write <out>.json and <out>.md with the verdict on "
                        "Fig. 7(d)'s 'most within 1.6'.")
     r.add_argument("--trials", type=int, default=4, help="trials per object and seed (default 4)")
-    r.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (default 0 1 2)")
     r.add_argument("--objects", type=int, nargs="+", default=None, help="catalog ids (default 1-16)")
-    r.add_argument("--workers", type=workers_arg, default=0, help="processes (default 0: one per core)")
-    r.add_argument("--out", type=Path, default=Path("eq13_readings"),
-                   help="output stem: <out>.json and <out>.md (default eq13_readings)")
-    r.add_argument("--force", action="store_true", help="overwrite files this command did not write")
-    r.add_argument("--no-progress", action="store_true")
-    r.set_defaults(func=_cmd_readings, clean_errors=True)
+    _result_options(r, "eq13_readings", _cmd_readings)
     h = sub.add_parser("history", help="what the frame index and a short history buy the Dual-CNN, offline and "
                                        "in the closed loop (issue 16, section 3)",
                        description="Train the one-frame Dual-CNN and the dual_history network on the same "
@@ -195,10 +195,4 @@ def add_cli(subparsers) -> None:
     h.add_argument("--grasps", type=int, default=12, help="demonstration grasps per training object (default 12)")
     h.add_argument("--epochs", type=int, default=8, help="epochs per training (default 8)")
     h.add_argument("--trials", type=int, default=10, help="closed-loop trials per object and seed (default 10)")
-    h.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (default 0 1 2)")
-    h.add_argument("--workers", type=workers_arg, default=0, help="processes (default 0: one per core)")
-    h.add_argument("--out", type=Path, default=Path("history_study"),
-                   help="output stem: <out>.json and <out>.md (default history_study)")
-    h.add_argument("--force", action="store_true", help="overwrite files this command did not write")
-    h.add_argument("--no-progress", action="store_true")
-    h.set_defaults(func=_cmd_history, clean_errors=True)
+    _result_options(h, "history_study", _cmd_history)
