@@ -325,7 +325,7 @@ class EvalResult:
         ax.set_xlabel("object")
         ax.set_ylabel("final grasp force / F_min")
         ax.set_title(f"{self.name}: final grasp force")
-        ax.legend()
+        plotstyle.legend_outside(ax, where="below", ncol=2)   # the points reach any height: never over them
         return ax
 
 
