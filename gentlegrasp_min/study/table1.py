@@ -790,7 +790,7 @@ def plot_table1_study(study, axes=None):
             ax.set_xlabel("fraction of demos")
         plotstyle.log_ticks(ax, "y")
     axes[0, 0].legend(fontsize=8, loc="best")
-    axes[0, len(kinds)].legend(fontsize=8, loc="best")
+    plotstyle.legend_outside(axes[0, len(kinds)], fontsize=8)   # beside the panel: the ratios reach any height
     fr = [float(x) for x in study.params.get("scale", {}).get("fractions", FRACTIONS)] or list(FRACTIONS)
     for ax in axes.ravel():   # the study's fractions as the ticks, whatever part of it has run
         ax.set_xlim(min(fr) / 1.5, max(fr) * 1.5)
