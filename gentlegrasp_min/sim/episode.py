@@ -318,8 +318,7 @@ def check_episode_args(obj: GraspObject, *, preload: float = 0.4, grasp_offset: 
                                    default_sensor=False, profile=profile)
     LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol)
     prof = sensor.profile if sensor is not None else requested_profile(profile)
-    pad = sensor.pad if sensor is not None else get_profile(prof).nominal_pad
-    GraspWorld(obj, preload=preload, **world_kwargs_for(world_kwargs, prof, pad))
+    GraspWorld(obj, preload=preload, **world_kwargs_for(world_kwargs, prof, sensor.pad if sensor is not None else None))
 
 
 def _controller_failure(value, k: int) -> tuple[float | None, str | None]:

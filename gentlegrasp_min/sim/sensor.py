@@ -359,7 +359,7 @@ class TactileSensor:
     Parameters
     ----------
     pad : :class:`~gentlegrasp_min.fem.GelPad` (default the profile's nominal pad: ``GelPad()`` for
-        ``"ideal"``, the measured 6 mm gel for ``"tac3d"``); its cached force map is used unless
+        ``"ideal"`` and ``"tac3d"``, the measured 6 mm gel for ``profiles.TAC3D_GEL``); its cached force map is used unless
         ``force_map`` is given.
     noise_sigma : m, std of the marker noise per component (scalar or per-axis ``(sx, sy, sz)``),
         default :data:`DEFAULT_NOISE_SIGMA` (3 µm).  0 gives noise-free frames.

@@ -223,11 +223,11 @@ class NoiseStream:
         self._s = np.tile(np.asarray(noise.drift_step), self.n // 3)
         self._rho = np.tile(np.asarray(noise.drift_corr), self.n // 3)
         self._drift = np.zeros(self.n)
-        if any(noise.drift_step) and noise.stationary:
+        if any(s > 0 and r < 1.0 for s, r in zip(noise.drift_step, noise.drift_corr)):
             # a stationary drift is already there when the reference is captured (its own child, so
-            # the other parts draw as before)
+            # the other parts draw as before); a random-walk axis starts at zero there
             (start,) = base.spawn(1)
-            std = np.tile(np.asarray(noise.drift_std), self.n // 3)
+            std = np.tile([0.0 if math.isinf(v) else v for v in noise.drift_std], self.n // 3)
             self._drift = start.standard_normal(self.n) * std
         self._first = True
 
@@ -254,14 +254,14 @@ class NoiseStream:
             steps = self._steps.standard_normal((frames, self.n)) * self._s
             if self._first:
                 steps[0] = 0.0            # frame 0 is the capture's moment: the drift the reference holds
-            if nz.stationary:
+            if all(r == 1.0 for r in nz.drift_corr):   # a random walk: the running sum
+                drift = np.cumsum(np.concatenate([self._drift[None], steps]), axis=0)[1:]
+            else:   # d_k = rho d_(k-1) + s e_k per axis (rho = 1 on an axis: its walk), frame 0 the capture's
                 drift = np.empty_like(steps)
                 d = self._drift
-                for k in range(frames):   # d_k = rho d_(k-1) + s e_k, the capture's drift at frame 0
+                for k in range(frames):
                     d = d if (self._first and k == 0) else self._rho * d + steps[k]
                     drift[k] = d
-            else:
-                drift = np.cumsum(np.concatenate([self._drift[None], steps]), axis=0)[1:]
             self._drift = drift[-1].copy()
             out += drift
         if nz.outlier_rate:

@@ -52,6 +52,14 @@ def test_a_stationary_drift_has_its_std_correlation_and_lag_law():
     np.testing.assert_allclose(nz.frame_std, np.sqrt(np.square(nz.drift_step) / (1 + np.array(nz.drift_corr))))
     with pytest.raises(ValueError, match="drift_corr"):
         TrackingNoise(drift_corr=1.5)
+    # a walk on one axis and a stationary drift on another: each follows its own law
+    mixed = TrackingNoise(white_std=0.0, drift_step=1e-6, drift_corr=(1.0, 1.0, 0.5))
+    m = mixed.sample(400, seed=4)
+    assert np.all(m[0, ..., 0] == 0.0) and np.all(m[0, ..., 2] != 0.0)      # the walk starts at the capture
+    assert m[-1, ..., 0].std() > 5 * m[-1, ..., 2].std()                    # the walk grows, the other does not
+    np.testing.assert_allclose(m[..., 2].std(), mixed.drift_std[2], rtol=0.05)
+    st = mixed.stream(seed=1)
+    np.testing.assert_array_equal(np.concatenate([st.draw(7), st.draw(5)]), mixed.stream(seed=1).draw(12))
 
 
 def test_the_lag_fit_recovers_a_known_stationary_model():
