@@ -179,7 +179,9 @@ class VirtualStudy:
     ``trials``, ``successes``, ``success_rate``, ``gentle``, ``gentle_rate``, ``outside_count`` (how
     many of the group's objects lie outside the training envelope in some quantity), ``per_object``
     ({id: ``success_rate``, ``gentle_rate``, ``outside``}) and ``seconds`` per stage.
-    ``command`` — how the points were made, ``meta`` — package version and the like."""
+    ``command`` — how the points were made, ``meta`` — package version and ``runs``: one dict per
+    sitting that computed points (``points``, ``workers``, ``wall_s`` up to its last point), so the
+    table states what the study cost (:meth:`time_note`)."""
 
     sizes: dict
     points: list = field(default_factory=list)
@@ -250,6 +252,7 @@ class VirtualStudy:
                 f"gentle: lifted with the final applied grip in [1, 1.6] F_min, over all trials.  "
                 f"outside: evaluation objects with some quantity outside the training envelope "
                 f"(`objects.envelope(training).outside`), mean over seeds.")
+        note += "  " + self.time_note()
         cut = [p for p in self.points if p.get("training_stopped") not in (None, "epochs")]
         if cut:
             note += (f"  {len(cut)} of the {len(self.points)} trainings ended before their last epoch "
@@ -257,6 +260,29 @@ class VirtualStudy:
         if self.command:
             note += f"  Made by `{self.command}`."
         return "\n".join(lines) + "\n\n" + note + "\n"
+
+    def seconds(self) -> dict[str, float]:
+        """The points' own time, summed over the points per stage (``demos``, ``train``, ``evaluate``)
+        and in all (``total``), s: each point's wall time in its process, so with ``workers`` points at
+        once the study's wall time is about ``total / workers``."""
+        out = {k: float(sum(p.get("seconds", {}).get(k, 0.0) for p in self.points))
+               for k in ("demos", "train", "evaluate")}
+        out["total"] = sum(out.values())
+        return out
+
+    def time_note(self) -> str:
+        """What the study cost, measured: the points' summed time per stage, and the wall time of the
+        sittings that made them (``meta["runs"]``; a file from before runs were recorded has none)."""
+        s = self.seconds()
+        note = (f"Time: the points' own time sums to {s['total'] / 60:.0f} min (demonstrations "
+                f"{s['demos'] / 60:.0f}, training {s['train'] / 60:.0f}, closed loop {s['evaluate'] / 60:.0f}).")
+        runs = [r for r in self.meta.get("runs", []) if r.get("points")]
+        if runs:
+            wall = sum(r["wall_s"] for r in runs)
+            note += (f"  Wall time {wall / 60:.0f} min over {len(runs)} sitting{'s' if len(runs) > 1 else ''} ("
+                     + "; ".join(f"{r['points']} points on {r['workers']} workers in {r['wall_s'] / 60:.0f} min"
+                                 for r in runs) + ").")
+        return note
 
     def plot(self, axes=None):
         """Online success rate and gentle rate against N (log axis), mean ± std over the seeds, for
@@ -534,9 +560,17 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
 
     from ..runner import RunInterrupted, completed, make_executor, sigterm_interrupts, stop_executor, submit
 
+    runs = study.meta.setdefault("runs", [])
+    this_run = {"points": 0, "workers": int(min(workers, max(1, len(todo)))), "wall_s": 0.0}
+    if todo:
+        runs.append(this_run)
+    t_run = time.perf_counter()
+
     def keep(point: dict) -> None:
         study.points.append(point)
         study.points.sort(key=_order)
+        this_run["points"] += 1
+        this_run["wall_s"] = time.perf_counter() - t_run
         if out is not None:
             study.save(out)
 

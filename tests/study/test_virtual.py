@@ -95,6 +95,21 @@ def test_resume_does_not_recompute_and_adds_new_points(tiny, monkeypatch):
     assert ran == [("tac3d", "sampled", 3, 0)]
     assert set(bigger.keys()) == {("tac3d", "catalog", 7, 0), ("tac3d", "sampled", 2, 0), ("tac3d", "sampled", 3, 0)}
     assert VirtualStudy.load(out).keys() == bigger.keys()
+    # the sittings that computed points are recorded with their wall time; one that ran none is not
+    runs = VirtualStudy.load(out).meta["runs"]
+    assert [(r["points"], r["workers"]) for r in runs] == [(2, 1), (1, 1)]
+    assert all(r["wall_s"] > 0 for r in runs)
+
+
+def test_table_states_the_measured_time(tiny):
+    study, _ = tiny
+    s = study.seconds()
+    assert s["total"] == pytest.approx(sum(sum(p["seconds"].values()) for p in study.points))
+    assert s["total"] == pytest.approx(s["demos"] + s["train"] + s["evaluate"])
+    table = study.to_markdown()
+    assert "Time: the points' own time sums to" in table and "Wall time" in table and "1 sitting" in table
+    old = VirtualStudy(sizes=study.sizes, points=study.points, meta={})     # a file from before runs were kept
+    assert "Time: the points' own time" in old.to_markdown() and "Wall time" not in old.to_markdown()
 
 
 def test_resume_refuses_other_sizes_and_other_files(tiny, tmp_path):
