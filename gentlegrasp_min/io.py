@@ -264,6 +264,19 @@ def refuse_overwrite(path, *, force: bool, ours, flag: str = "--force") -> None:
                               f"since): refusing to overwrite it; choose another name or pass {flag}")
 
 
+def result_written_by(kind: str):
+    """A check for :func:`refuse_overwrite`: whether a result's file (``<stem>.json`` or the
+    ``<stem>.md`` beside it) belongs to a result of ``kind``, i.e. the JSON beside it carries that
+    ``kind`` (a table beside a missing or foreign JSON is somebody else's)."""
+    def ours(path) -> bool:
+        try:
+            d = read_json(Path(path).with_suffix(".json"), "study result")
+        except (ValueError, OSError):
+            return False
+        return isinstance(d, dict) and d.get("kind") == kind
+    return ours
+
+
 def _sha256_file(path: Path) -> str | None:
     try:
         return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -18,7 +18,7 @@ import json
 import time
 from pathlib import Path
 
-from ..io import atomic_write_bytes, read_json, refuse_overwrite
+from ..io import atomic_write_bytes, refuse_overwrite, result_written_by
 
 from .args import resolve_workers, workers_arg
 
@@ -62,23 +62,11 @@ def _cmd_table1(args) -> int:
 READINGS_KIND = "gentlegrasp_min.study.readings"
 
 
-def _written_by(kind: str):
-    """A check for ``refuse_overwrite``: whether a path (``<out>.json`` or ``.md``) belongs to a result
-    of ``kind`` (the JSON beside it carries that kind)."""
-    def ours(path: Path) -> bool:
-        try:
-            d = read_json(Path(path).with_suffix(".json"), "study result")
-        except (ValueError, OSError):
-            return False
-        return isinstance(d, dict) and d.get("kind") == kind
-    return ours
-
-
 def _outputs(args, kind: str) -> tuple[Path, Path]:
     """``<out>.json`` and ``<out>.md``, refused before any work when they hold a file of someone else's."""
     js, md = Path(f"{args.out}.json"), Path(f"{args.out}.md")
     for target in (js, md):
-        refuse_overwrite(target, force=args.force, ours=_written_by(kind))
+        refuse_overwrite(target, force=args.force, ours=result_written_by(kind))
     return js, md
 
 

@@ -54,7 +54,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .. import __version__, _checks
-from ..io import atomic_write_bytes, jsonable, read_kind
+from ..io import atomic_write_bytes, jsonable, read_kind, refuse_overwrite, result_written_by
 
 __all__ = ["run_virtual_study", "VirtualStudy", "VirtualSizes", "FULL", "FAST", "EVAL_GROUPS",
            "TRAININGS", "STUDY_KIND", "DEFAULT_PATH", "add_cli", "run_point", "training_objects"]
@@ -628,6 +628,8 @@ def add_cli(subparsers) -> None:
     p.add_argument("--fast", action="store_true", help="tiny sizes (a couple of minutes)")
     p.add_argument("--out", default=str(DEFAULT_PATH),
                    help="result JSON (resumable; default data/virtual_study.json; the table goes beside it as .md)")
+    p.add_argument("--force", action="store_true",
+                   help="replace a .md beside --out that this command did not write")
     p.set_defaults(func=_cli_main, clean_errors=True)
 
 
@@ -648,11 +650,16 @@ def _command_of(args) -> str:
 
 
 def _cli_main(args) -> int:
+    md = Path(args.out).with_suffix(".md")
+    if md == Path(args.out):
+        raise ValueError(f"--out {args.out!r} must be a .json file name (the table goes beside it as .md)")
+    # the table beside the result is ours only if the JSON beside it is a study of this kind (a user's
+    # notes.md beside a new notes.json is not): refused before any work, not after it
+    refuse_overwrite(md, force=args.force, ours=result_written_by(STUDY_KIND))
     study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
                               grasps_per_object=args.grasps_per_object, epochs=args.epochs,
                               trials=args.trials, baseline=args.baseline, workers=args.workers,
                               out=args.out, fast=args.fast, command=_command_of(args))
-    md = Path(args.out).with_suffix(".md")
     table = study.to_markdown()
     atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
     print(table)

@@ -237,6 +237,25 @@ def test_cli_runs_a_tiny_study_and_writes_json_and_table(tmp_path, capsys):
     assert "2 sampled objects" in capsys.readouterr().out
 
 
+def test_cli_never_overwrites_a_table_it_did_not_write(tmp_path, capsys):
+    from gentlegrasp_min.cli.args import run_command
+
+    out = tmp_path / "notes.json"
+    mine = out.with_suffix(".md")
+    mine.write_text("# my notes\n")
+    argv = ["virtual", "--fast", "--ns", "2", "--seeds", "0", "--no-baseline", "--total-grasps", "2",
+            "--epochs", "1", "--trials", "1", "--workers", "1", "--out", str(out)]
+    args = _parser().parse_args(argv)
+    assert run_command(args.func, args) == 2                      # refused before any work
+    assert "notes.md exists and was not written by gentlegrasp_min" in capsys.readouterr().err
+    assert mine.read_text() == "# my notes\n" and not out.exists()
+    args = _parser().parse_args(argv + ["--force"])
+    assert run_command(args.func, args) == 0
+    assert mine.read_text() == VirtualStudy.load(out).to_markdown()
+    args = _parser().parse_args(argv)                             # its own table: rewritten on resume
+    assert run_command(args.func, args) == 0
+
+
 def test_cli_bad_arguments_are_one_clean_error(tmp_path, capsys):
     from gentlegrasp_min.cli.args import run_command
 
