@@ -24,7 +24,8 @@ SDK itself (and its vtk / opencv / vedo dependencies) is never installed or impo
 downloaded unless asked: ``python -m gentlegrasp_min tac3d --fetch``.
 
 The measurements (:func:`noise_statistics`, :func:`grid_geometry`, :func:`frame_timing`,
-:func:`force_model_fit`, :func:`resultant_mismatch`) are what the realistic sensor profile is built on;
+:func:`force_model_fit`, :func:`resultant_mismatch`, :func:`contact_readings`) are what the realistic
+sensor profile is built on;
 ``python -m gentlegrasp_min tac3d`` prints them for the three recordings.
 """
 
@@ -40,7 +41,7 @@ import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -60,6 +61,21 @@ EXAMPLES: dict[str, str] = {
 #: The SDK's contact threshold on the per-marker force norm, N, by sensor series
 #: (``PyTac3D/Presets.py`` of pytac3d 3.3.0.9: ``contact_F``).  The package's own mask is 5.7 mN.
 SDK_CONTACT_THRESHOLD = {"A": 0.030, "DL": 0.030, "DM": 0.020, "DS": 0.025, "other": 0.025}
+#: The SDK's sensor models and the series whose preset each uses (``Presets._config_table``).
+SDK_MODEL_SERIES = {"A1": "A", "AD2": "A", "HDL1": "DL", "DL1": "DL", "DM1": "DM", "DS1": "DS",
+                    "DSt1": "DS", "B1": "DS"}
+
+
+def sdk_contact_threshold(serial: str) -> float:
+    """The SDK's contact threshold (N, on the per-marker force norm) for a sensor's serial number, looked
+    up as the SDK does (``Presets.getModelName``: the part before the first ``-``, a leading ``Y``
+    dropped; an unknown model takes the ``"other"`` preset)."""
+    if not isinstance(serial, str):
+        raise TypeError(f"serial must be a string such as 'AD2-0065L', got {type(serial).__name__}")
+    model = serial.split("-")[0]
+    model = model[1:] if model.startswith("Y") else model
+    return SDK_CONTACT_THRESHOLD[SDK_MODEL_SERIES.get(model, "other")]
+
 
 #: The fields of a recorder folder: name -> (required, trailing shape, or None for ``(T,)``).
 _FIELDS: dict[str, tuple[bool, str]] = {
@@ -584,6 +600,73 @@ def fit_gel(recording: Recording, thicknesses: Any = FIT_THICKNESSES, *, nu: flo
             "pitch": pitch}
 
 
+#: The paper's contact threshold, "0.01 mm" (Section III-B), m.
+PAPER_THRESHOLD = 0.01e-3
+
+
+def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: float | None = None) -> dict[str, Any]:
+    """How many markers each reading of the paper's contact mask marks on the recording's contact frames.
+
+    The paper: "the region where the normal force exceeds the threshold value (set to 0.01 mm) is
+    considered as the contact region".  A force threshold given in mm has two readings, and the SDK
+    has a third mask of its own; per contact frame this counts the markers of
+
+    * ``"sdk"``: the SDK's own detection (``Analyzer.detectContact``): SDK force norm > ``sdk_threshold``
+      (default :func:`sdk_contact_threshold` of the recording's serial number);
+    * ``"ours_sdk_threshold"``: the same threshold on the force norm of ``pad``'s FEM applied to the
+      SDK's displacements (scaled to the SDK's normal forces, :func:`force_model_fit`);
+    * ``"ours_paper_force"``: ``|f_z|`` of that field > the paper's 0.01 mm read as a normal
+      displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold` at the implied modulus);
+    * ``"displacement"``: ``|u_z|`` > 0.01 mm, the threshold read literally as a normal displacement
+      of the SDK's displacement field;
+
+    and, on the idle runs (:func:`idle_segments`; the SDK zeroes their displacements, so only the
+    tracking's own error can be counted there), ``"idle_displacement"``: the fraction of idle markers
+    whose z lies more than 0.01 mm from its mean over the run (None without an idle run).  ``pad`` defaults to the measured gel
+    (:data:`gentlegrasp_min.sim.profiles.TAC3D_PAD` geometry with the recording's pitch).  Returns
+    per reading the ``(frames,)`` counts and their median over the frames of the largest tenth of
+    normal load (``"<reading>_median_loaded"``)."""
+    from .fem import GelPad, build_force_map, normal_force_threshold
+    from .sim.profiles import TAC3D_PAD
+
+    c = recording.in_contact
+    if not np.any(c):
+        raise ValueError(f"recording {recording.serial} has no contact frame")
+    t_sdk = (sdk_contact_threshold(recording.serial) if sdk_threshold is None
+             else _checks.positive("sdk_threshold", sdk_threshold))
+    g = grid_geometry(recording)
+    pitch = 0.5 * (g["pitch_x"] + g["pitch_y"])
+    if pad is None:
+        pad = GelPad(rows=recording.rows, cols=recording.cols, pitch=pitch, thickness=TAC3D_PAD.thickness,
+                     layers=TAC3D_PAD.layers)
+    scale = force_model_fit(recording, pad)["scale_z"]
+    u = recording.displacements[c]
+    ours = scale * build_force_map(pad).forces(u)
+    paper_force = normal_force_threshold(dataclasses.replace(pad, E=scale * pad.E), PAPER_THRESHOLD)
+    counts = {
+        "sdk": (np.linalg.norm(recording.forces[c], axis=-1) > t_sdk).sum(axis=(1, 2)),
+        "ours_sdk_threshold": (np.linalg.norm(ours, axis=-1) > t_sdk).sum(axis=(1, 2)),
+        "ours_paper_force": (np.abs(ours[..., 2]) > paper_force).sum(axis=(1, 2)),
+        "displacement": (np.abs(u[..., 2]) > PAPER_THRESHOLD).sum(axis=(1, 2)),
+    }
+    load = np.abs(recording.resultant_force[c, 2])
+    loaded = load >= np.quantile(load, 0.9)
+    out: dict[str, Any] = {"serial": recording.serial, "markers": recording.rows * recording.cols,
+                           "sdk_threshold_n": float(t_sdk), "paper_force_threshold_n": float(paper_force),
+                           "frames": int(c.sum())}
+    for k, v in counts.items():
+        out[k] = v.astype(int)
+        out[f"{k}_median_loaded"] = float(np.median(v[loaded]))
+    runs = idle_segments(recording)
+    if runs:
+        dev = np.concatenate([recording.positions[lo:hi, ..., 2] - recording.positions[lo:hi, ..., 2].mean(axis=0)
+                              for lo, hi in runs])
+        out["idle_displacement"] = float((np.abs(dev) > PAPER_THRESHOLD).mean())
+    else:
+        out["idle_displacement"] = None
+    return out
+
+
 def describe(cache: str | os.PathLike | None = None) -> str:
     """The measurements of every example recording as a readable report (mm, um, N)."""
     root = fetch_examples(cache, download=False)
@@ -614,6 +697,13 @@ def describe(cache: str | os.PathLike | None = None) -> str:
         lines.append(f"  SDK forces vs our force map on its displacements: corr x/y/z {fm['corr_x']:.2f}/"
                      f"{fm['corr_y']:.2f}/{fm['corr_z']:.2f} (all {fm['corr_all']:.2f}), scale x/y/z "
                      f"{fm['scale_x']:.3f}/{fm['scale_y']:.3f}/{fm['scale_z']:.3f} -> E ~ {fm['E_implied_pa'] / 1e3:.0f} kPa")
+        cr = contact_readings(rec)
+        lines.append(f"  contact region at the largest loads (markers of {cr['markers']}): SDK "
+                     f"{cr['sdk_median_loaded']:.0f} (> {cr['sdk_threshold_n']:.3f} N); our 6 mm FEM on its "
+                     f"displacements {cr['ours_sdk_threshold_median_loaded']:.0f} at that threshold, "
+                     f"{cr['ours_paper_force_median_loaded']:.0f} at the paper's 0.01 mm read as a force "
+                     f"({cr['paper_force_threshold_n'] * 1e3:.1f} mN); |u_z| > 0.01 mm: "
+                     f"{cr['displacement_median_loaded']:.0f}")
     return "\n".join(lines)
 
 
@@ -658,7 +748,6 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     """
     from .contact import mer_forces
     from .fem import DEFAULT_FORCE_THRESHOLD, build_force_map
-    from .markers import marker_grid
 
     if forces not in ("sdk", "fem"):
         raise ValueError(f"forces must be 'sdk' or 'fem', got {forces!r}")
@@ -683,6 +772,7 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
         coords = training_grid(model, recording.rows, recording.cols)[None] + recording.displacements[idx]
         out["target"][idx] = model.predict(coords, fm[idx])
     out.update(time=recording.time.copy(), in_contact=contact, markers=mask.sum(axis=(1, 2)),
-               sdk_markers=(np.linalg.norm(recording.forces, axis=-1) > SDK_CONTACT_THRESHOLD["A"]).sum(axis=(1, 2)),
+               sdk_markers=(np.linalg.norm(recording.forces, axis=-1)
+                            > sdk_contact_threshold(recording.serial)).sum(axis=(1, 2)),
                normal_force=-recording.resultant_force[:, 2], grasp_force=-fm[..., 2].sum(axis=(1, 2)))
     return out

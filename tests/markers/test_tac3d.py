@@ -256,27 +256,39 @@ def test_measured_gel_profile_is_the_recordings_gel(examples):
     assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == tac3d.SDK_CONTACT_THRESHOLD["A"]
 
 
-def test_the_sdk_threshold_gives_the_sdks_contact_region_on_our_gel(examples):
+@pytest.mark.parametrize("serial", ["HDL1-GWH0021", "AD2-0065L"])
+def test_the_sdk_threshold_gives_the_sdks_contact_region_on_our_gel(examples, serial):
     """Our 6 mm FEM applied to the SDK's own displacements (at the modulus its forces imply) keeps a
-    far field the SDK's forces do not have: where the SDK reports under 1 mN our map gives a few mN, so
-    a 2.5 mN mask (the paper's 0.01 mm on this gel) holds far more markers than the SDK's field; at the
-    SDK's 0.030 N both hold the same contact region (TAC3D_GEL's threshold)."""
-    from gentlegrasp_min.fem import GelPad, build_force_map
+    far field the SDK's forces do not have, so neither reading of the paper's "0.01 mm" marks a
+    contact region on the real gel: as a force (2.5 mN on this gel) or literally as a normal
+    displacement, each holds most of the pad at the recorded grasps, against the SDK's 50-75
+    markers; at the SDK's 0.030 N our field holds the SDK's region (TAC3D_GEL's threshold)."""
     from gentlegrasp_min.sim.profiles import TAC3D_GEL
 
-    rec = tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"])
-    g = tac3d.grid_geometry(rec)
-    pad = GelPad(pitch=0.5 * (g["pitch_x"] + g["pitch_y"]), thickness=6e-3, layers=6)
-    scale = tac3d.force_model_fit(rec, pad)["scale_z"]
-    u = rec.displacements[rec.in_contact]
-    f = scale * (u.reshape(len(u), -1) @ build_force_map(pad).stiffness.T).reshape(u.shape)
-    sdk = np.linalg.norm(rec.forces[rec.in_contact], axis=-1)
-    ours = np.linalg.norm(f, axis=-1)
-    assert np.median(np.abs(f[..., 2])[sdk < 1e-3]) > 1e-3                  # our far field
-    count = lambda x, t: np.median((x > t).sum(axis=(1, 2)))                # noqa: E731
-    assert count(np.abs(f[..., 2]), 2.5e-3) > 2 * count(np.abs(rec.forces[rec.in_contact][..., 2]), 2.5e-3)
-    t = TAC3D_GEL.contact_threshold
-    assert count(ours, t) == pytest.approx(count(sdk, t), rel=0.15)
+    rec = tac3d.load_recording(examples / tac3d.EXAMPLES[serial])
+    r = tac3d.contact_readings(rec)
+    assert r["sdk_threshold_n"] == TAC3D_GEL.contact_threshold == 0.030
+    assert r["frames"] == int(rec.in_contact.sum()) and r["sdk"].shape == (r["frames"],)
+    sdk = r["sdk_median_loaded"]
+    assert 40 <= sdk <= 90
+    assert r["ours_sdk_threshold_median_loaded"] == pytest.approx(sdk, rel=0.15)
+    assert r["ours_paper_force_median_loaded"] > 3 * sdk and r["displacement_median_loaded"] > 3 * sdk
+    assert r["displacement_median_loaded"] > 0.75 * r["markers"]
+    if serial == "AD2-0065L":          # its idle runs: the tracking alone seldom moves a marker 0.01 mm
+        assert 0.0 < r["idle_displacement"] < 0.05
+    else:
+        assert r["idle_displacement"] is None
+    with pytest.raises(ValueError, match="sdk_threshold"):
+        tac3d.contact_readings(rec, sdk_threshold=-1.0)
+
+
+def test_sdk_contact_threshold_follows_the_sdks_model_lookup():
+    assert tac3d.sdk_contact_threshold("AD2-0065L") == tac3d.sdk_contact_threshold("HDL1-GWH0021") == 0.030
+    assert tac3d.sdk_contact_threshold("YDM1-0001") == 0.020          # a leading Y is dropped
+    assert tac3d.sdk_contact_threshold("DSt1-0001") == 0.025
+    assert tac3d.sdk_contact_threshold("XYZ-1") == tac3d.SDK_CONTACT_THRESHOLD["other"]
+    with pytest.raises(TypeError, match="serial"):
+        tac3d.sdk_contact_threshold(65)
 
 
 def test_lag_structure_levels_off_and_rejects_bad_lags(examples):
@@ -308,7 +320,7 @@ def test_command_prints_the_measurements(examples, monkeypatch, capsys):
     out = capsys.readouterr().out
     for serial in tac3d.EXAMPLES:
         assert serial in out
-    assert "noise on" in out and "dome span" in out
+    assert "noise on" in out and "dome span" in out and "contact region at the largest loads" in out
 
 
 def test_simulated_frames_through_the_real_data_pipeline_match_the_controller():
