@@ -1,0 +1,49 @@
+"""The studies committed in ``data/``: each is complete, was made by the command it records, and its
+table (the ``.md`` that README and the notebooks quote) is what its JSON says, so a table can be
+neither typed in nor left stale after the JSON changed."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+
+
+def test_table1_study_is_complete_and_its_table_is_its_json():
+    from gentlegrasp_min.io import listed_in
+    from gentlegrasp_min.study import load_table1_study
+    from gentlegrasp_min.study.table1 import STUDY_KIND
+
+    study = load_table1_study(DATA / "table1_study")
+    assert len(study.runs) == study.params["n_trainings"] == 558
+    assert sorted(study.params["scale"]["profiles"]) == ["ideal", "tac3d"]
+    assert (DATA / "table1_study.md").read_text().rstrip() == study.to_markdown().rstrip()
+    assert listed_in(DATA / "table1_study.json", STUDY_KIND)(DATA / "table1_study.md")   # its checksum
+
+
+def test_virtual_study_is_complete_at_full_size_and_its_table_is_its_json():
+    from gentlegrasp_min.study.virtual import FULL, STUDY_KIND, TRAININGS, VirtualStudy
+
+    js = DATA / "virtual_study.json"
+    study = VirtualStudy.load(js)
+    assert json.loads(js.read_text())["kind"] == STUDY_KIND
+    assert study.sizes == FULL.to_dict()
+    want = {(p, t, n, s) for p in ("ideal", "tac3d") for s in (0, 1, 2)
+            for t, n in (("catalog", 7), ("sampled", 7), ("sampled", 30), ("sampled", 100))}
+    assert set(study.keys()) == want and len(study.keys()) == len(want)
+    assert set(TRAININGS) == {p["training"] for p in study.points}
+    assert all(p["training_stopped"] == "epochs" and p["epochs_run"] == FULL.epochs for p in study.points)
+    assert study.command.startswith("python -m gentlegrasp_min study virtual")
+    assert (DATA / "virtual_study.md").read_text() == study.to_markdown()
+
+
+@pytest.mark.parametrize("stem, kind", [("history_study", "gentlegrasp_min.study.history"),
+                                        ("eq13_readings", "gentlegrasp_min.study.readings")])
+def test_one_shot_studies_record_their_command_and_time(stem, kind):
+    d = json.loads((DATA / f"{stem}.json").read_text())
+    assert d["kind"] == kind and d["command"].startswith("python -m gentlegrasp_min study ")
+    assert f"--out data/{stem}" in d["command"]
+    assert (DATA / f"{stem}.md").read_text().rstrip().endswith(
+        f"Made by `{d['command']}` in {d['elapsed_s']:.0f} s.")
