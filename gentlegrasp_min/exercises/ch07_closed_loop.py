@@ -215,3 +215,118 @@ def _(f):
     ep = run_episode(9, DemoController(), record_frames=False, sense_lift=False)
     got = as_number(f(ep), "band_fraction(episode)")
     assert_close(got, band_fraction(ep), "band fraction of a demonstration grasp of object 9", atol=1e-12)
+
+
+# ----------------------------------------------------------------------------------------------------
+ex_paired = exercise("07.paired_gain", "What N sampled training objects buy in gentle rate, paired by seed",
+                     "gentlegrasp_min.study.virtual:paired_gain")
+
+
+def _toy_point(profile, training, n, seed, gentle, success, *, group_15=(0.0, 0.0)):
+    """One point of a virtual study, made by hand: its rates on objects 8-14 (and 15-16)."""
+    from ..study.virtual import EVAL_GROUPS, TRAININGS
+
+    rates = {"8-14": (gentle, success), "15-16": group_15}
+    groups = {}
+    for g, ids in EVAL_GROUPS.items():
+        gr, sr = rates[g]
+        trials = 30 * len(ids)
+        groups[g] = {"object_ids": list(ids), "trials": trials, "successes": round(sr * trials),
+                     "success_rate": sr, "gentle": round(gr * trials), "gentle_rate": gr,
+                     "outside_count": 0, "per_object": {}}
+    return {"profile": profile, "training": training, "n_objects": n, "seed": seed,
+            "label": TRAININGS["catalog"] if training == "catalog" else f"{n} sampled objects",
+            "object_ids": [], "grasps_per_object": 1, "demo_grasps": n, "skipped_grasps": 0, "frames": 1,
+            "test_mse": 0.0, "epochs_run": 1, "training_stopped": "epochs", "groups": groups, "seconds": {}}
+
+
+def _toy_study(points):
+    from ..study.virtual import FULL, VirtualStudy
+
+    return VirtualStudy(sizes=FULL.to_dict(), points=list(points))
+
+
+def _same_values(values, expected) -> bool:
+    """Whether ``values`` hold the numbers ``expected`` in some order (to 1e-9)."""
+    a, b = sorted(values), sorted(expected)
+    return len(a) == len(b) and all(math.isclose(x, y, abs_tol=1e-9) for x, y in zip(a, b))
+
+
+def _gains(f, study, n, what, **kw):
+    got = f(study, n, **kw)
+    if not isinstance(got, dict):
+        raise AssertionError(f"{what} must return a dict {{seed: difference}}, got {type(got).__name__}")
+    return {int(k): as_number(v, f"{what}[{k}]") for k, v in got.items()}
+
+
+@ex_paired.check("one seed: the gentle rate of the N-object row minus the catalog row's")
+def _(f):
+    study = _toy_study([_toy_point("tac3d", "catalog", 7, 0, gentle=0.25, success=0.8),
+                        _toy_point("tac3d", "sampled", 30, 0, gentle=0.45, success=0.85)])
+    got = _gains(f, study, 30, "paired_gain(study, 30)")
+    if set(got) != {0}:
+        raise AssertionError(f"the study holds seed 0 only: expected the key {{0}}, got {sorted(got)}")
+    if math.isclose(got[0], -0.2, abs_tol=1e-9):
+        raise AssertionError("got -0.2: the gain is the N-object row minus the catalog row, not the reverse")
+    if math.isclose(got[0], 0.05, abs_tol=1e-9):
+        raise AssertionError("got 0.05, the difference of the success rates: the gain asked for is in the gentle rate")
+    assert_close(got[0], 0.2, "gentle rate 0.45 (30 sampled objects) minus 0.25 (the catalog)", atol=1e-12)
+
+
+@ex_paired.check("the rows are paired by their seed, whatever order the points come in")
+def _(f):
+    pts = [_toy_point("tac3d", "sampled", 30, 2, gentle=0.50, success=0.8),
+           _toy_point("tac3d", "catalog", 7, 0, gentle=0.20, success=0.8),
+           _toy_point("tac3d", "sampled", 30, 0, gentle=0.30, success=0.8),
+           _toy_point("tac3d", "catalog", 7, 2, gentle=0.40, success=0.8),
+           _toy_point("tac3d", "sampled", 30, 1, gentle=0.35, success=0.8),
+           _toy_point("tac3d", "catalog", 7, 1, gentle=0.30, success=0.8)]
+    got = _gains(f, _toy_study(pts), 30, "paired_gain(study, 30)")
+    want = {0: 0.10, 1: 0.05, 2: 0.10}
+    if set(got) != set(want):
+        raise AssertionError(f"expected one difference per seed, keys {sorted(want)}, got {sorted(got)}")
+    if any(not math.isclose(got[s], want[s], abs_tol=1e-9) for s in want):
+        by_place = (0.3, -0.1, 0.05)            # each N = 30 point minus the catalog point at its place
+        hint = ""
+        if _same_values(got.values(), by_place):
+            hint = (": subtract the catalog row *of the same seed* (p['seed']), not the row that "
+                    "comes at the same place in the list")
+        elif all(math.isclose(v, 0.0, abs_tol=1e-12) for v in got.values()):
+            hint = ": every success rate here is 0.8, so a difference of success rates is 0; use the gentle rate"
+        raise AssertionError(f"expected {want}, got { {s: round(v, 4) for s, v in got.items()} }{hint}")
+
+
+@ex_paired.check("only the asked profile, the asked N and the group of objects 8-14 count")
+def _(f):
+    pts = [_toy_point("tac3d", "catalog", 7, 0, gentle=0.2, success=0.8, group_15=(0.9, 0.9)),
+           _toy_point("tac3d", "sampled", 30, 0, gentle=0.5, success=0.8, group_15=(0.1, 0.1)),
+           _toy_point("tac3d", "sampled", 100, 0, gentle=0.9, success=0.8),
+           _toy_point("ideal", "catalog", 7, 0, gentle=0.6, success=0.8),
+           _toy_point("ideal", "sampled", 30, 0, gentle=0.7, success=0.8)]
+    study = _toy_study(pts)
+    got = _gains(f, study, 30, "paired_gain(study, 30, profile='tac3d')", profile="tac3d")
+    if math.isclose(got.get(0, math.nan), 0.1, abs_tol=1e-9):
+        raise AssertionError("got 0.1, the ideal sensor's gain: keep only the points whose p['profile'] is the asked one")
+    if math.isclose(got.get(0, math.nan), 0.7, abs_tol=1e-9):
+        raise AssertionError("got 0.7, the N = 100 row's gain: keep only the points with p['n_objects'] == n")
+    if math.isclose(got.get(0, math.nan), -0.8, abs_tol=1e-9):
+        raise AssertionError("got -0.8, the gain on objects 15-16: read p['groups']['8-14']")
+    assert_close(got.get(0, math.nan), 0.3, "the tac3d gain of 30 sampled objects on objects 8-14", atol=1e-12)
+    got = _gains(f, study, 30, "paired_gain(study, 30, profile='ideal')", profile="ideal")
+    assert_close(got.get(0, math.nan), 0.1, "the ideal sensor's gain of 30 sampled objects", atol=1e-12)
+
+
+@ex_paired.check("a seed that only one of the two rows holds has no pair and is left out")
+def _(f):
+    pts = [_toy_point("tac3d", "catalog", 7, 0, gentle=0.2, success=0.8),
+           _toy_point("tac3d", "catalog", 7, 1, gentle=0.3, success=0.8),
+           _toy_point("tac3d", "sampled", 30, 1, gentle=0.6, success=0.8),
+           _toy_point("tac3d", "sampled", 30, 2, gentle=0.9, success=0.8)]
+    try:
+        got = _gains(f, _toy_study(pts), 30, "paired_gain(study, 30)")
+    except KeyError as exc:
+        raise AssertionError(f"KeyError {exc}: seed 0 has no N = 30 row and seed 2 no catalog row; "
+                             "keep only the seeds both rows hold") from None
+    if set(got) != {1}:
+        raise AssertionError(f"only seed 1 is held by both rows: expected the key {{1}}, got {sorted(got)}")
+    assert_close(got[1], 0.3, "the gain of seed 1", atol=1e-12)

@@ -56,7 +56,7 @@ import numpy as np
 from .. import __version__, _checks
 from ..io import atomic_write_bytes, jsonable, read_kind, refuse_overwrite, result_written_by
 
-__all__ = ["run_virtual_study", "VirtualStudy", "VirtualSizes", "FULL", "FAST", "EVAL_GROUPS",
+__all__ = ["run_virtual_study", "VirtualStudy", "paired_gain", "VirtualSizes", "FULL", "FAST", "EVAL_GROUPS",
            "TRAININGS", "STUDY_KIND", "DEFAULT_PATH", "add_cli", "run_point", "training_objects"]
 
 #: where the committed study lives (``python -m gentlegrasp_min study virtual`` writes it)
@@ -261,6 +261,33 @@ class VirtualStudy:
             note += f"  Made by `{self.command}`."
         return "\n".join(lines) + "\n\n" + note + "\n"
 
+    def paired_difference(self, n: int, *, quantity: str = "gentle", group: str = "8-14",
+                          profile: str | None = None, training: str = "sampled",
+                          baseline: str = "catalog") -> dict[int, float]:
+        """Per seed, the ``quantity`` rate (``"gentle"`` or ``"success"``) on the evaluation ``group``
+        of the ``(training, n)`` row minus that of the ``baseline`` row (the catalog's 7-object model)
+        *of the same seed*.  The rows of one seed share their closed-loop trial seeds, so this is a
+        paired comparison: the luck of the trials cancels in each difference and what is left is
+        the training set's.  Only seeds that both rows hold count; ``profile`` may be left out when
+        the study holds one profile.  ``{seed: difference}``, ordered by seed."""
+        if quantity not in ("gentle", "success"):
+            raise ValueError(f"quantity must be 'gentle' or 'success', got {quantity!r}")
+        if group not in EVAL_GROUPS:
+            raise ValueError(f"group must be one of {list(EVAL_GROUPS)}, got {group!r}")
+        if profile is None:
+            if len(self.profiles) != 1:
+                raise ValueError(f"the study holds the profiles {self.profiles}: name one with profile=")
+            profile = self.profiles[0]
+
+        def rates(train: str, size: int | None) -> dict[int, float]:
+            return {int(p["seed"]): float(p["groups"][group][f"{quantity}_rate"]) for p in self.points
+                    if p["profile"] == profile and p["training"] == train and (size is None or p["n_objects"] == size)}
+
+        row, base = rates(training, int(n)), rates(baseline, None)
+        if not row:
+            raise KeyError(f"no {training!r} row with N={n} under profile {profile!r}; held: {self.keys()}")
+        return {s: row[s] - base[s] for s in sorted(set(row) & set(base))}
+
     def seconds(self) -> dict[str, float]:
         """The points' own time, summed over the points per stage (``demos``, ``train``, ``evaluate``)
         and in all (``total``), s: each point's wall time in its process, so with ``workers`` points at
@@ -350,6 +377,13 @@ class VirtualStudy:
         d = read_kind(Path(path), "virtual-object study", STUDY_KIND, version=FORMAT_VERSION)
         return cls(sizes=d["sizes"], points=list(d.get("points", [])), command=d.get("command"),
                    meta=d.get("meta", {}))
+
+
+def paired_gain(study: VirtualStudy, n: int, profile: str = "tac3d") -> dict[int, float]:
+    """Notebook 07's exercise: per seed, the gentle rate on objects 8-14 of the model trained on ``n``
+    sampled objects minus that of the catalog's 7-object model of the same seed
+    (:meth:`VirtualStudy.paired_difference`)."""
+    return study.paired_difference(n, quantity="gentle", group="8-14", profile=profile)
 
 
 def _check_list(name: str, values, minimum: int) -> tuple[int, ...]:

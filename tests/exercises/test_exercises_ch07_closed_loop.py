@@ -140,3 +140,47 @@ def test_band_reference_matches_the_spelled_out_version():
     report = run_checks(get_exercise("07.band_fraction"),
                         lambda ep, factor=1.6, tol=0.01: _band(ep, factor=factor, tol=tol))
     assert report.passed, str(report)
+
+
+# ------------------------------------------------------------------------------- 07.paired_gain
+def _unpaired_gain(study, n, profile="tac3d"):
+    """The usual slip: zip the two rows in list order instead of by seed."""
+    a = [p for p in study.points if p["profile"] == profile and p["training"] == "sampled" and p["n_objects"] == n]
+    b = [p for p in study.points if p["profile"] == profile and p["training"] == "catalog"]
+    return {p["seed"]: p["groups"]["8-14"]["gentle_rate"] - q["groups"]["8-14"]["gentle_rate"] for p, q in zip(a, b)}
+
+
+def _any_profile_gain(study, n, profile="tac3d"):
+    a = {p["seed"]: p["groups"]["8-14"]["gentle_rate"] for p in study.points
+         if p["training"] == "sampled" and p["n_objects"] == n}
+    b = {p["seed"]: p["groups"]["8-14"]["gentle_rate"] for p in study.points if p["training"] == "catalog"}
+    return {k: a[k] - b[k] for k in a if k in b}
+
+
+@pytest.mark.parametrize("wrong, hint", [
+    (_unpaired_gain, "of the same seed"),
+    (_any_profile_gain, "p['profile']"),
+    (lambda study, n, profile="tac3d": study.paired_difference(n, quantity="success", profile=profile),
+     "success rates"),
+    (lambda study, n, profile="tac3d": {s: -v for s, v in study.paired_difference(n, profile=profile).items()},
+     "not the reverse"),
+    (lambda study, n, profile="tac3d": study.paired_difference(n, group="15-16", profile=profile), "8-14"),
+])
+def test_paired_gain_wrong_answers_fail_with_their_hint(wrong, hint):
+    report = _fails("07.paired_gain", wrong)
+    assert any(hint in r.message for r in report.results), str(report)
+
+
+def test_paired_gain_on_the_committed_study():
+    """The reference on the committed study: one difference per seed, the difference of the two rows'
+    gentle rates of that seed."""
+    from gentlegrasp_min.study.virtual import DEFAULT_PATH, VirtualStudy, paired_gain
+
+    study = VirtualStudy.load(DEFAULT_PATH)
+    for profile in ("ideal", "tac3d"):
+        got = paired_gain(study, 30, profile=profile)
+        assert list(got) == [0, 1, 2]
+        for s, v in got.items():
+            want = (study.point("sampled", 30, s, profile)["groups"]["8-14"]["gentle_rate"]
+                    - study.point("catalog", 7, s, profile)["groups"]["8-14"]["gentle_rate"])
+            assert v == pytest.approx(want, abs=1e-15)

@@ -286,3 +286,23 @@ def test_profiles_are_part_of_the_point(tiny):
     assert plotstyle.audit(fig) == []
     assert any(", ideal, " in s for s in fig.axes[0].get_legend_handles_labels()[1])
     plt.close(fig)
+
+
+def test_paired_difference_pairs_by_seed_and_rejects_bad_arguments():
+    points = [_fake_point("sampled", 30, s, x, g) for s, x, g in ((2, 0.9, 0.5), (0, 0.5, 0.3), (1, 0.7, 0.1))]
+    points += [_fake_point("catalog", 7, s, 0.8, g) for s, g in ((1, 0.2), (0, 0.1))]
+    study = VirtualStudy(sizes=V.FULL.to_dict(), points=points)
+    got = study.paired_difference(30)
+    assert list(got) == [0, 1] and got[0] == pytest.approx(0.2) and got[1] == pytest.approx(-0.1)   # seed 2: no pair
+    assert study.paired_difference(30, quantity="success") == pytest.approx({0: -0.3, 1: -0.1})
+    assert V.paired_gain(study, 30) == got
+    with pytest.raises(ValueError, match="quantity"):
+        study.paired_difference(30, quantity="drops")
+    with pytest.raises(ValueError, match="group"):
+        study.paired_difference(30, group="1-7")
+    with pytest.raises(KeyError, match="N=100"):
+        study.paired_difference(100)
+    both = VirtualStudy(sizes=study.sizes, points=points + [dict(points[0], profile="ideal")])
+    with pytest.raises(ValueError, match="name one with profile"):
+        both.paired_difference(30)
+    assert both.paired_difference(30, profile="tac3d") == got
