@@ -27,6 +27,12 @@ frames), 0.41 ms per frame-epoch of training, 0.07 s per closed-loop trial; esti
 (one profile) 92 min of CPU, so about 46 min on 2 idle cores, and 93 min of wall at that load; a
 point takes 7-11 min of CPU, its training (65,000 frames x 12 epochs, ~5 min) the largest share,
 the friction measurement of 100 objects the next.  Both profiles: twice that.
+
+Measured on the full study itself (``python -m gentlegrasp_min study virtual --sensor tac3d ideal
+--workers 2``, December 2026, 2 cores, a test run beside it for its first 15 minutes): 60 min 19 s
+of wall for both profiles (24 points), the points' own time 119 min (demonstrations 40, training
+72, closed loop 7; ``VirtualStudy.seconds``), so about 30 min per profile: the estimate above is an
+upper bound by about half.
 """
 
 from __future__ import annotations

@@ -261,6 +261,25 @@ class VirtualStudy:
             note += f"  Made by `{self.command}`."
         return "\n".join(lines) + "\n\n" + note + "\n"
 
+    def per_object_markdown(self, quantity: str = "success") -> str:
+        """One row per (profile, training, N), one column per evaluation object: its ``quantity`` rate
+        (``"success"`` or ``"gentle"``) as the mean over the seeds, in %, so a row's mean can be read
+        object by object (which object a larger training set wins, and which it loses)."""
+        if quantity not in ("gentle", "success"):
+            raise ValueError(f"quantity must be 'gentle' or 'success', got {quantity!r}")
+        ids = [str(i) for ids in EVAL_GROUPS.values() for i in ids]
+        lines = ["| sensor | training | N | seeds | " + " | ".join(ids) + " |", "|" + "---|" * (4 + len(ids))]
+        for r in self.rows():
+            pts = [p for p in self.points if p["profile"] == r["profile"] and p["training"] == r["training"]
+                   and p["n_objects"] == r["n_objects"]]
+            cells = []
+            for oid in ids:
+                v = [p["groups"][g]["per_object"][oid][f"{quantity}_rate"] for p in pts
+                     for g in EVAL_GROUPS if oid in p["groups"][g]["per_object"]]
+                cells.append(f"{100 * np.mean(v):.0f}" if v else "n/a")
+            lines.append(f"| {r['profile']} | {r['label']} | {r['n_objects']} | {r['seeds']} | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + f"\n\n{quantity} rate per evaluation object, %, mean over the seeds.\n"
+
     def paired_difference(self, n: int, *, quantity: str = "gentle", group: str = "8-14",
                           profile: str | None = None, training: str = "sampled",
                           baseline: str = "catalog") -> dict[int, float]:

@@ -306,3 +306,15 @@ def test_paired_difference_pairs_by_seed_and_rejects_bad_arguments():
     with pytest.raises(ValueError, match="name one with profile"):
         both.paired_difference(30)
     assert both.paired_difference(30, profile="tac3d") == got
+
+
+def test_per_object_table_is_the_mean_over_seeds(tiny):
+    study, _ = tiny
+    table = study.per_object_markdown("gentle")
+    head = table.splitlines()[0]
+    assert all(f" {i} |" in head for i in range(8, 17))
+    p = study.point("sampled", 2, 0)
+    want = f"{100 * p['groups']['15-16']['per_object']['16']['gentle_rate']:.0f}"
+    assert table.splitlines()[3].rstrip(" |").endswith(want) and "mean over the seeds" in table
+    with pytest.raises(ValueError, match="quantity"):
+        study.per_object_markdown("drops")
