@@ -148,7 +148,7 @@ def add_cli(subparsers) -> None:
                        "leave-one-object-out splits under the ideal and tac3d sensor profiles, 3 seeds each "
                        "(and the other Table I rows at full data); write <out>.json and <out>.md. "
                        "Resumable: a rerun of the same command skips the finished trainings. "
-                       "--fast: every kind of point on a small set (about 5 min on 2 cores).")
+                       "--fast: every kind of point on a small set (about 2 min on 2 idle cores).")
     t.add_argument("--fast", action="store_true", help="5 grasps per object, one fold, few epochs")
     t.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both",
                    help="the sensor profiles to train on (default both); a study of one profile keeps the "
