@@ -600,10 +600,6 @@ def fit_gel(recording: Recording, thicknesses: Any = FIT_THICKNESSES, *, nu: flo
             "pitch": pitch}
 
 
-#: The paper's contact threshold, "0.01 mm" (Section III-B), m.
-PAPER_THRESHOLD = 0.01e-3
-
-
 def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: float | None = None) -> dict[str, Any]:
     """How many markers each reading of the paper's contact mask marks on the recording's contact frames.
 
@@ -626,7 +622,7 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
     (:data:`gentlegrasp_min.sim.profiles.TAC3D_PAD` geometry with the recording's pitch).  Returns
     per reading the ``(frames,)`` counts and their median over the frames of the largest tenth of
     normal load (``"<reading>_median_loaded"``)."""
-    from .fem import GelPad, build_force_map, normal_force_threshold
+    from .fem import PAPER_THRESHOLD_DISPLACEMENT as PAPER_THRESHOLD, GelPad, build_force_map, normal_force_threshold
     from .sim.profiles import TAC3D_PAD
 
     c = recording.in_contact
@@ -642,7 +638,7 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
     scale = force_model_fit(recording, pad)["scale_z"]
     u = recording.displacements[c]
     ours = scale * build_force_map(pad).forces(u)
-    paper_force = normal_force_threshold(dataclasses.replace(pad, E=scale * pad.E), PAPER_THRESHOLD)
+    paper_force = normal_force_threshold(dataclasses.replace(pad, E=scale * pad.E))
     counts = {
         "sdk": (np.linalg.norm(recording.forces[c], axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_sdk_threshold": (np.linalg.norm(ours, axis=-1) > t_sdk).sum(axis=(1, 2)),
