@@ -76,7 +76,7 @@ def graded_class(tmp_path_factory):
     _student(folder, "hal", edit=_patch_check_in_the_import_cell, add=[("cell-006", FAKE_DISPLAY)])
     before = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in folder.iterdir()}
     out = folder.parent / "grades.csv"
-    args = build_parser().parse_args(["grade", str(folder), "--out", str(out), "--timeout", "40"])
+    args = build_parser().parse_args(["grade", str(folder), "--out", str(out), "--timeout", "20"])
     assert args.func(args) == 0
     after = {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in folder.iterdir()}
     assert after == before, "submissions are read, never modified (and nothing is added to their folder)"
@@ -96,7 +96,7 @@ def test_one_row_per_student_with_each_exercise_status_and_a_total(graded_class)
 def test_unreadable_endless_and_crashing_notebooks_get_their_row_with_the_reason(graded_class):
     rows, _, _ = graded_class
     assert "not a readable notebook" in rows["dora"]["reason"] and rows["dora"]["passed"] == "0"
-    assert "time limit of 40 s" in rows["emil"]["reason"] and rows["emil"][EXERCISE] == "ERROR"
+    assert "time limit of 20 s" in rows["emil"]["reason"] and rows["emil"][EXERCISE] == "ERROR"
     assert "kernel died" in rows["fay"]["reason"] and rows["fay"][EXERCISE] == "ERROR"
 
 

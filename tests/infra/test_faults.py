@@ -18,42 +18,71 @@ from gentlegrasp_min import io
 
 ROOT = Path(__file__).resolve().parents[2]
 
-#: run in a child: count every os.open / os.fsync / os.replace of the save and die (os._exit, as a
-#: kill -9 would) at call number STEP; prints "done" when the save finished before that step
+#: a child that runs SETUP once, then for each step number read from stdin forks a writer that counts
+#: every os.open / os.fsync / os.replace of SAVE and dies (os._exit, as a kill -9 would) at call
+#: number STEP, or exits 0 when the save finished first; the child answers "rc=<exit code>" per step.
+#: One import of the package and one SETUP for all the steps (a fresh interpreter per step spent a
+#: second and a half importing torch each time); SETUP limits torch to one thread, so that a forked
+#: writer never waits for a thread pool it did not inherit.
 _CRASHER = textwrap.dedent("""
     import os, sys
-    step = int(sys.argv[1])
-    calls = [0]
-    def wrap(fn):
-        def inner(*a, **k):
-            calls[0] += 1
-            if calls[0] == step:
-                os._exit(9)
-            return fn(*a, **k)
-        return inner
     import numpy as np
+    import torch
+    torch.set_num_threads(1)
     from gentlegrasp_min import io
     SETUP
-    os.open, os.fsync, os.replace = wrap(os.open), wrap(os.fsync), wrap(os.replace)
-    SAVE
-    print("done")
+    for line in sys.stdin:
+        step = int(line)
+        pid = os.fork()
+        if pid == 0:
+            calls = [0]
+            def wrap(fn):
+                def inner(*a, **k):
+                    calls[0] += 1
+                    if calls[0] == step:
+                        os._exit(9)
+                    return fn(*a, **k)
+                return inner
+            try:
+                os.open, os.fsync, os.replace = wrap(os.open), wrap(os.fsync), wrap(os.replace)
+                SAVE
+            except BaseException:
+                import traceback
+                traceback.print_exc()
+                os._exit(1)
+            os._exit(0)
+        _, status = os.waitpid(pid, 0)
+        print(f"rc={os.waitstatus_to_exitcode(status)}", flush=True)
 """)
 
 
 def _crash_at_each_step(tmp_path, setup: str, save: str, check, max_steps: int = 60):
-    """Run ``save`` in a child killed at step 1, 2, ... until it completes; after each kill ``check()``
+    """Run ``save`` in a writer killed at step 1, 2, ... until it completes; after each kill ``check()``
     (in this process) must see the old result or the new one.  Returns the number of steps."""
-    script = _CRASHER.replace("SETUP", setup).replace("SAVE", save)
+    script = _CRASHER.replace("SETUP", setup.strip() or "pass").replace("SAVE", save)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    for step in range(1, max_steps):
-        r = subprocess.run([sys.executable, "-c", script, str(step)], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=120)
-        finished = r.returncode == 0 and "done" in r.stdout
-        assert finished or r.returncode == 9, r.stderr
-        check(step, finished)
-        if finished:
-            return step
-    raise AssertionError("the save never finished")
+    with open(tmp_path.parent / f"{tmp_path.name}-crasher.err", "w+") as err, subprocess.Popen(
+            [sys.executable, "-c", script], cwd=tmp_path, env=env, stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE, stderr=err, text=True) as child:
+        try:
+            for step in range(1, max_steps):
+                child.stdin.write(f"{step}\n")
+                child.stdin.flush()
+                line = child.stdout.readline()
+                while line and not line.startswith("rc="):   # anything the save printed
+                    line = child.stdout.readline()
+                err.seek(0)
+                assert line, f"the crasher ended: {err.read()}"
+                rc = int(line[3:])
+                finished = rc == 0
+                assert finished or rc == 9, err.read()
+                check(step, finished)
+                if finished:
+                    return step
+            raise AssertionError("the save never finished")
+        finally:
+            child.stdin.close()
+            child.wait(timeout=60)
 
 
 def _leftovers(folder: Path) -> list[str]:
