@@ -36,11 +36,13 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import nbformat
+from typing import TYPE_CHECKING
 
 from . import FAST_ENV
 from .exercises import ERROR, FAIL, GRADE_MIME, PASS, TODO
+
+if TYPE_CHECKING:   # imported where used (1.5 s with jsonschema, paid by every CLI command)
+    import nbformat
 
 STATUS = {PASS: "PASS", FAIL: "FAIL", ERROR: "ERROR", TODO: "TODO"}
 DEFAULT_TIMEOUT = 600.0
@@ -139,6 +141,8 @@ def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.
 
     Returns ``(notebook, {cell index: (exercise id, nonce)}, review notes, exercise cells found)``.
     """
+    import nbformat
+
     from .notebooks import make_student_version
 
     stubs = {c.id: c for c in make_student_version(solution, name=name).cells}
@@ -203,6 +207,7 @@ def _missing(ex_id: str, why: str) -> dict:
 
 def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOUT, fast: bool = True) -> Graded:
     """Grade one submitted notebook (never raises for a bad submission: the reason is in the result)."""
+    import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 

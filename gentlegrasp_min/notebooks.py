@@ -39,9 +39,10 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Iterator
+from typing import TYPE_CHECKING, Iterable, Iterator
 
-import nbformat
+if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) costs 1.5 s, which every CLI command paid
+    import nbformat
 
 from . import FAST_ENV
 
@@ -75,6 +76,8 @@ def course_notebooks(directory: str | os.PathLike | None = None) -> list[Path]:
 
 
 def read(path: str | os.PathLike) -> nbformat.NotebookNode:
+    import nbformat
+
     return nbformat.read(os.fspath(path), as_version=NB_VERSION)
 
 
@@ -96,6 +99,8 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
 
 def write(nb: nbformat.NotebookNode, path: str | os.PathLike) -> Path:
     """Write a notebook atomically, in nbformat's canonical JSON (stable diffs)."""
+    import nbformat
+
     text = nbformat.writes(nb)
     if not text.endswith("\n"):
         text += "\n"
@@ -167,6 +172,8 @@ def make_student_version(nb: nbformat.NotebookNode, *, name: str = "notebook") -
 
     Deterministic: the same solution notebook always gives byte-identical student JSON.
     """
+    import nbformat
+
     student = clean(nbformat.from_dict(json.loads(json.dumps(nb))))
     for i, cell in enumerate(student.cells):
         if cell.cell_type == "code":
@@ -375,6 +382,7 @@ def run_notebook(path: str | os.PathLike | nbformat.NotebookNode, *, fast: bool 
     ``allow_errors=False`` the first failing cell raises ``nbclient.exceptions.CellExecutionError``
     naming the cell.  ``cwd`` defaults to the notebook's folder (or ``notebooks/``).
     """
+    import nbformat
     from nbclient import NotebookClient
 
     if isinstance(path, nbformat.NotebookNode):
@@ -440,6 +448,8 @@ def from_percent(text: str) -> nbformat.NotebookNode:
             buf.append(line)
     if kind is not None:
         cells.append((kind, buf))
+    import nbformat
+
     nb = nbformat.v4.new_notebook()
     nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
                    "language_info": {"name": "python"}}
