@@ -61,6 +61,9 @@ EXAMPLES: dict[str, str] = {
 #: The SDK's contact threshold on the per-marker force norm, N, by sensor series
 #: (``PyTac3D/Presets.py`` of pytac3d 3.3.0.9: ``contact_F``).  The package's own mask is 5.7 mN.
 SDK_CONTACT_THRESHOLD = {"A": 0.030, "DL": 0.030, "DM": 0.020, "DS": 0.025, "other": 0.025}
+#: N: the range of resultant normal load counted as "at the preload" by :func:`contact_readings`,
+#: around the paper's 0.4 N preload.
+PRELOAD_RANGE = (0.2, 1.0)
 #: The SDK's sensor models and the series whose preset each uses (``Presets._config_table``).
 SDK_MODEL_SERIES = {"A1": "A", "AD2": "A", "HDL1": "DL", "DL1": "DL", "DM1": "DM", "DS1": "DS",
                     "DSt1": "DS", "B1": "DS"}
@@ -615,14 +618,20 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
       displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold` at the implied modulus);
     * ``"displacement"``: ``|u_z|`` > 0.01 mm, the threshold read literally as a normal displacement
       of the SDK's displacement field;
+    * ``"sdk_newton"`` and ``"ours_newton"``: ``|f_z|`` > 0.01 N
+      (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`: the unit read as a misprint, since the
+      sentence thresholds a force) on the SDK's forces and on ``pad``'s;
 
     and, on the idle runs (:func:`idle_segments`; the SDK zeroes their displacements, so only the
     tracking's own error can be counted there), ``"idle_displacement"``: the fraction of idle markers
     whose z lies more than 0.01 mm from its mean over the run (None without an idle run).  ``pad`` defaults to the measured gel
     (:data:`gentlegrasp_min.sim.profiles.TAC3D_PAD` geometry with the recording's pitch).  Returns
-    per reading the ``(frames,)`` counts and their median over the frames of the largest tenth of
-    normal load (``"<reading>_median_loaded"``)."""
-    from .fem import PAPER_THRESHOLD_DISPLACEMENT as PAPER_THRESHOLD, GelPad, build_force_map, normal_force_threshold
+    per reading the ``(frames,)`` counts, their median over the frames of the largest tenth of
+    normal load (``"<reading>_median_loaded"``) and over the frames whose resultant normal load lies
+    in :data:`PRELOAD_RANGE` around the paper's 0.4 N preload (``"<reading>_median_preload"``, None
+    when no frame does; ``"preload_frames"`` counts them)."""
+    from .fem import (PAPER_THRESHOLD_DISPLACEMENT as PAPER_THRESHOLD, PAPER_THRESHOLD_NEWTON, GelPad, build_force_map,
+                      normal_force_threshold)
     from .sim.profiles import TAC3D_PAD
 
     c = recording.in_contact
@@ -644,15 +653,19 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
         "ours_sdk_threshold": (np.linalg.norm(ours, axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_paper_force": (np.abs(ours[..., 2]) > paper_force).sum(axis=(1, 2)),
         "displacement": (np.abs(u[..., 2]) > PAPER_THRESHOLD).sum(axis=(1, 2)),
+        "sdk_newton": (np.abs(recording.forces[c][..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
+        "ours_newton": (np.abs(ours[..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
     }
     load = np.abs(recording.resultant_force[c, 2])
     loaded = load >= np.quantile(load, 0.9)
+    preload = (load >= PRELOAD_RANGE[0]) & (load <= PRELOAD_RANGE[1])
     out: dict[str, Any] = {"serial": recording.serial, "markers": recording.rows * recording.cols,
                            "sdk_threshold_n": float(t_sdk), "paper_force_threshold_n": float(paper_force),
-                           "frames": int(c.sum())}
+                           "frames": int(c.sum()), "preload_frames": int(preload.sum())}
     for k, v in counts.items():
         out[k] = v.astype(int)
         out[f"{k}_median_loaded"] = float(np.median(v[loaded]))
+        out[f"{k}_median_preload"] = float(np.median(v[preload])) if preload.any() else None
     runs = idle_segments(recording)
     if runs:
         dev = np.concatenate([recording.positions[lo:hi, ..., 2] - recording.positions[lo:hi, ..., 2].mean(axis=0)
@@ -661,6 +674,63 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
     else:
         out["idle_displacement"] = None
     return out
+
+
+#: N: bins of the normal load over which :func:`contact_region_by_load` counts the contact region
+#: (the first around the paper's 0.4 N preload, the last two those of the recordings' grasps).
+LOAD_BINS = ((0.2, 1.0), (1.0, 2.5), (2.5, 4.0), (4.0, 8.0))
+#: N: the thresholds on ``|f_z|`` compared by :func:`contact_region_by_load`: the paper's 0.01 read
+#: in N and the vendor SDK's 0.030 N (A and DL series).
+REGION_THRESHOLDS = (0.010, 0.030)
+
+
+def contact_region_by_load(fz: Any, load: Any, *, thresholds=REGION_THRESHOLDS, bins=LOAD_BINS) -> list[dict]:
+    """The contact region's size against the normal load: per bin of ``load`` (N, ``(T,)``), the
+    frames in it and the median number of markers whose normal force ``fz`` (N, ``(T, rows, cols)``,
+    sign ignored) exceeds each threshold.  Rows ``{"bin": (lo, hi), "frames", "markers": {threshold:
+    median or None}}``; a bin without frames has None.  The same count for a real recording
+    (:func:`recording_contact_fields`) and for simulated grasps (:func:`simulated_contact_fields`)
+    compares the two sensors' contact at equal load."""
+    fz = np.abs(np.asarray(fz, dtype=float))
+    load = np.asarray(load, dtype=float)
+    if fz.ndim != 3 or load.shape != fz.shape[:1]:
+        raise ValueError(f"fz must be (T, rows, cols) and load (T,), got {fz.shape} and {load.shape}")
+    thresholds = tuple(_checks.positive("thresholds[]", t) for t in thresholds)
+    rows = []
+    for lo, hi in bins:
+        if not 0.0 <= lo < hi:
+            raise ValueError(f"bins must be (lo, hi) with 0 <= lo < hi, got {(lo, hi)}")
+        sel = (load >= lo) & (load < hi)
+        rows.append({"bin": (float(lo), float(hi)), "frames": int(sel.sum()),
+                     "markers": {t: (float(np.median((fz[sel] > t).sum(axis=(1, 2)))) if sel.any() else None)
+                                 for t in thresholds}})
+    return rows
+
+
+def recording_contact_fields(recording: Recording) -> tuple[np.ndarray, np.ndarray]:
+    """``(fz, load)`` of a recording's contact frames: the SDK's per-marker normal forces (N,
+    ``(T, rows, cols)``) and the resultant's normal component (N, ``(T,)``, sign dropped)."""
+    c = recording.in_contact
+    return recording.forces[c][..., 2], np.abs(recording.resultant_force[c, 2])
+
+
+def simulated_contact_fields(profile: Any, objects=range(1, 8), seeds=(0,)) -> tuple[np.ndarray, np.ndarray]:
+    """``(fz, load)`` of simulated grasps: the teacher (:class:`~gentlegrasp_min.control.DemoController`)
+    grasps ``objects`` under sensor ``profile``, and every frame in contact gives the reconstructed
+    normal forces before the mask (N, ``(T, rows, cols)``) and the world's normal force on the read pad
+    (N, ``(T,)``): the simulated counterpart of :func:`recording_contact_fields`."""
+    from .control import DemoController
+    from .objects import get_object
+    from .sim import run_episode
+
+    fz, load = [], []
+    for oid in objects:
+        for seed in seeds:
+            ep = run_episode(get_object(oid), DemoController(), seed=seed, profile=profile, record_raw=True)
+            on = ep.normal_force > 0
+            fz.append(ep.raw_forces[on][..., 2])
+            load.append(ep.normal_force[on])
+    return np.concatenate(fz), np.concatenate(load)
 
 
 def describe(cache: str | os.PathLike | None = None) -> str:
@@ -699,7 +769,13 @@ def describe(cache: str | os.PathLike | None = None) -> str:
                      f"displacements {cr['ours_sdk_threshold_median_loaded']:.0f} at that threshold, "
                      f"{cr['ours_paper_force_median_loaded']:.0f} at the paper's 0.01 mm read as a force "
                      f"({cr['paper_force_threshold_n'] * 1e3:.1f} mN); |u_z| > 0.01 mm: "
-                     f"{cr['displacement_median_loaded']:.0f}")
+                     f"{cr['displacement_median_loaded']:.0f}; |f_z| > 0.01 N (the paper's number read in N): "
+                     f"SDK {cr['sdk_newton_median_loaded']:.0f}, ours {cr['ours_newton_median_loaded']:.0f}")
+        region = contact_region_by_load(*recording_contact_fields(rec))
+        lines.append("  contact region against the load (median markers with |f_z| > 0.010 / 0.030 N): " + "; ".join(
+            f"{r['bin'][0]:g}-{r['bin'][1]:g} N ({r['frames']} frames) "
+            + "/".join(f"{v:.0f}" for v in r["markers"].values())
+            for r in region if r["frames"]))
     return "\n".join(lines)
 
 

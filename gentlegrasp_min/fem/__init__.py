@@ -25,7 +25,8 @@ from .forcemap import (CACHE_KIND, ELEMENTS, FEM_MODEL_VERSION, ForceMap, GelPad
                        pad_stiffness, plot_section, solve, surface_loads)
 from .hex8 import (HEX8_GAUSS, HEX8_NODES, box_coords, elasticity_matrix, hex8_B, hex8_shape,
                    hex8_stiffness, hex8_stress, lame, rigid_body_modes, volumetric_split)
-from .noise import (DEFAULT_FORCE_THRESHOLD, PAPER_THRESHOLD_DISPLACEMENT, NoiseAmplification,
+from .noise import (DEFAULT_FORCE_THRESHOLD, PAPER_THRESHOLD_DISPLACEMENT, PAPER_THRESHOLD_NEWTON,
+                    NoiseAmplification,
                     condition_number, contact_mask, mask_forces, noise_amplification, normal_force_threshold,
                     plot_force_field, stiffness_spectrum)
 from .plane import (QUAD4_GAUSS, QUAD4_NODES, plane_strain_matrix, plot_quad_mesh, quad4_B, quad4_mesh,
@@ -76,7 +77,7 @@ __all__ = [
     "box_coords", "rigid_body_modes", "HEX8_NODES", "HEX8_GAUSS",
     "assemble", "condense", "solve_linear", "element_dofs",
     "noise_amplification", "NoiseAmplification", "contact_mask", "mask_forces", "normal_force_threshold",
-    "DEFAULT_FORCE_THRESHOLD", "PAPER_THRESHOLD_DISPLACEMENT", "stiffness_spectrum", "condition_number",
+    "DEFAULT_FORCE_THRESHOLD", "PAPER_THRESHOLD_DISPLACEMENT", "PAPER_THRESHOLD_NEWTON", "stiffness_spectrum", "condition_number",
     "plot_force_field",
     "patch_test_hex8", "patch_test_quad4", "oedometric_deflection", "shear_deflection", "bump_pressure",
     "load_weighted_deflection", "convergence_rate",

@@ -12,7 +12,9 @@ the finger and arm, :class:`~gentlegrasp_min.sim.GraspWorld`) and by the toleran
 * :func:`load_phase_sensitivity` measures what moves that length: the gel the vendor's forces imply
   (:data:`SDK_GEL`, 6 mm / 0.40 MPa, in the world's load path or as the whole sensor
   :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`) and the ends of the arm stiffness's stated range
-  (:data:`ARM_RANGE`).  ``python -m
+  (:data:`ARM_RANGE`);
+* :func:`threshold_sensitivity` runs the measured-gel sensor over the range of its contact threshold
+  (:data:`THRESHOLD_RANGE`), each with the steadiness tolerance of its own measured noise.  ``python -m
   gentlegrasp_min.sim.load_phase`` prints both for both profiles (about 30 s on one core).
 """
 
@@ -25,12 +27,13 @@ import numpy as np
 
 from .. import _checks
 from ..grasp import G
+from ..fem import normal_force_threshold
 from ..objects import GraspObject, get_object
 from .profiles import TAC3D_GEL, TAC3D_PAD
 from .world import FRAME_RATE, LEFT, GraspWorld
 
-__all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity", "SDK_GEL", "ARM_RANGE",
-           "main"]
+__all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity", "threshold_sensitivity",
+           "SDK_GEL", "ARM_RANGE", "THRESHOLD_RANGE", "main"]
 
 OBJECTS = tuple(range(1, 17))
 
@@ -42,6 +45,12 @@ SDK_GEL = {"thickness": TAC3D_PAD.thickness, "E": TAC3D_PAD.E}
 
 #: The stated range of the finger/arm stiffness (N/m, :data:`~gentlegrasp_min.sim.world.ARM_STIFFNESS`).
 ARM_RANGE = (5.0e3, 1.0e5)
+
+#: N: the contact thresholds (on ``|f_z|``) over which :func:`threshold_sensitivity` runs the
+#: measured-gel sensor: the paper's 0.01 mm read as a normal displacement of that gel (2.5 mN,
+#: :func:`gentlegrasp_min.fem.normal_force_threshold`), its 0.01 read in N (the profile's), and the
+#: vendor SDK's presets 0.020 N (DM series) and 0.030 N (A and DL series).
+THRESHOLD_RANGE = (round(normal_force_threshold(TAC3D_PAD), 5), 0.010, 0.020, 0.030)
 
 
 def _objects(objects) -> list[GraspObject]:
@@ -137,6 +146,41 @@ def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -
         out[name] = {"load_time": float(np.mean([r["load_time"] for r in rows])),
                      "success": float(np.mean([r["success"] for r in rows])), "rows": rows,
                      "world_kwargs": kw, "profile": getattr(prof, "name", prof)}
+    return out
+
+
+def threshold_sensitivity(thresholds=THRESHOLD_RANGE, objects=OBJECTS, *, seeds=(0,),
+                          noise_objects=OBJECTS) -> list[dict]:
+    """The load phase of the measured-gel sensor (:data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`) over
+    a range of its contact threshold (N, default :data:`THRESHOLD_RANGE`).
+
+    Per threshold: the sensor with that ``contact_threshold``; the frame-to-frame noise of its
+    measured F_MER,t (:func:`measure_mer_t_noise` over ``noise_objects``, the largest, as
+    :data:`~gentlegrasp_min.sim.protocol.MER_T_NOISE` is measured); the steadiness tolerance that
+    noise gives (:func:`~gentlegrasp_min.sim.protocol.steady_tolerance`); and the teacher's grasps of
+    ``objects`` x ``seeds`` with it (:func:`load_phase_lengths`).  A threshold changes both what the
+    mask holds and the noise the robot's steadiness test must ignore, so each gets its own tolerance.
+    Rows ``{"threshold", "sigma" (N), "steady_tol" (N), "load_time" (mean s), "success" (share of the
+    grasps lifted and held), "held", "grasps", "failed" (ids of objects dropped at least once),
+    "rows"}``.
+    """
+    from .protocol import steady_tolerance
+
+    thresholds = [_checks.in_range("thresholds[]", t, 0.0, 1.0, lo_open=True) for t in thresholds]
+    if not thresholds:
+        raise ValueError("thresholds: need at least one threshold")
+    objects, noise_objects = _objects(objects), _objects(noise_objects)
+    out = []
+    for t in thresholds:
+        profile = TAC3D_GEL.with_(contact_threshold=t)
+        sigma = measure_mer_t_noise(profile, noise_objects)["sigma"]
+        tol = steady_tolerance(sigma=sigma)
+        rows = load_phase_lengths(objects, profile=profile, seeds=seeds, steady_tol=tol)
+        held = sum(r["success"] for r in rows)
+        out.append({"threshold": t, "sigma": sigma, "steady_tol": tol,
+                    "load_time": float(np.mean([r["load_time"] for r in rows])), "success": held / len(rows),
+                    "held": held, "grasps": len(rows),
+                    "failed": sorted({r["object_id"] for r in rows if not r["success"]}), "rows": rows})
     return out
 
 

@@ -104,11 +104,10 @@ class SensorProfile:
         uses it.
     ``contact_threshold`` : N, the contact mask's threshold on ``|f_z|``, or None for the paper's
         0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
-        5.7 mN on ``GelPad()``; ``ideal`` and ``tac3d``).  :data:`TAC3D_GEL`: the vendor SDK's 0.030 N
-        (its ``contact_F`` preset for the A series, to which AD2-0065L belongs), since on the measured
-        6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the measured tracking noise (a 2.5 mN mask
-        holds a fifth of the markers of an idle frame); the SDK thresholds the force norm, the mask
-        its normal part, as the paper says.
+        5.7 mN on ``GelPad()``; ``ideal`` and ``tac3d``).  :data:`TAC3D_GEL`: 0.010 N, the paper's 0.01
+        read in newtons, since on the measured 6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the
+        measured tracking noise (a 2.5 mN mask holds a fifth of the markers of an idle frame); the
+        mask thresholds the normal part, as the paper says.
     ``dome_radius`` : m, radius of curvature of the undeformed pad surface at its apex, or None (flat);
         >= 5 mm.  The reference markers then lie on ``z = -(x^2 + y^2) / (2 R)``
         (:func:`dome_height`), the contact's forces act along the dome's normal, and the contact
@@ -221,26 +220,37 @@ TAC3D = SensorProfile(
                     "the recordings is TAC3D_PAD, in the profile TAC3D_GEL"})
 
 
-#: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), with the contact
-#: threshold that gel needs (not yet the default: README, "The sensor: ideal or like a real Tac3D").  On this gel the
-#: paper's 0.01 mm read as a normal displacement is 2.5 mN, inside the simulated tracking noise (on
-#: idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile and 12 mN at most, and a
-#: 2.5 mN mask holds a fifth of the markers); the vendor SDK's own threshold for the A series
-#: (AD2-0065L belongs to it), 0.030 N on the force norm (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`),
-#: lies above that noise, and is taken here on ``|f_z|``, as the paper's mask is.  On the recordings
-#: themselves the same holds: the package's 6 mm FEM applied to the SDK's displacements keeps a far
-#: field the SDK's forces lack (1.9-2.7 mN median where the SDK reports under 1 mN), so at 2.5 mN it
-#: marks 220-280 markers against the SDK field's 76-150, while at 0.030 N both mark the same contact
-#: (47-64 against 49-69 markers).  Why the SDK's far field is quiet (another force model, a smoothing)
-#: the recordings do not say.
+#: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), masking the
+#: contact at the paper's threshold read in newtons (not yet the default: README, "The sensor: ideal
+#: or like a real Tac3D").  The paper: "the region where the normal force exceeds the threshold value
+#: (set to 0.01 mm)"; the sentence thresholds a force, and its number in N
+#: (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`) is the one reading the recordings support
+#: (:func:`gentlegrasp_min.tac3d.contact_readings`, :func:`gentlegrasp_min.tac3d.contact_region_by_load`):
+#:
+#: * as a displacement, 0.01 mm is 2.5 mN of normal force on this gel, inside the simulated tracking
+#:   noise (on idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile, 12 mN at
+#:   most, and a 2.5 mN mask holds a fifth of the markers), and on the recordings both displacement
+#:   readings mark 70-90 % of the pad at the recorded grasps;
+#: * 0.01 N lies above that noise (on idle frames 0.002-0.008 % of the markers pass it, one marker
+#:   mis-tracked in 1-4 of 120 frames), and on the recordings it marks a contact region: on the SDK's own
+#:   forces 66-98 of the 400 markers at the largest loads (the SDK's 0.030 N on the norm: 52-74), 37
+#:   at loads of 0.2-1 N around the paper's 0.4 N preload (0.030 N: 16), and on our 6 mm FEM applied to
+#:   the SDK's displacements 79-140 and 28 (medians over frames);
+#: * the vendor SDK's own contact threshold for the A and DL series, 0.030 N on the force norm
+#:   (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`), is the other supported reading; notebook 04
+#:   shows the load phase over 2.5 mN-0.030 N.
+#:
+#: The threshold was chosen from the recordings and the sentence; the teacher's closed-loop result on
+#: it (README) was measured after, and is reported, not tuned.
 TAC3D_GEL = TAC3D.with_(
-    name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.030,
+    name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.010,
     sources={**TAC3D.sources,
              "pad": "measured: tac3d.fit_gel, 6 mm (best of 1-8 mm on all three sensors), E 0.40 MPa on "
                     "AD2-0065L (TAC3D_PAD); pitch 1.0 mm (AD2-0065L: 1.00-1.01 mm)",
-             "contact_threshold": "measured: the vendor SDK's contact_F preset for the A series (AD2-0065L), "
-                                  "0.030 N; the paper's 0.01 mm on this gel (2.5 mN) lies inside the "
-                                  "simulated idle-frame force noise"})
+             "contact_threshold": "the paper's 0.01 read in N (its sentence thresholds a normal force; "
+                                  "fem.PAPER_THRESHOLD_NEWTON); on the recordings it marks a contact "
+                                  "region (SDK forces: 66-98 of 400 markers at the largest loads, 37 near "
+                                  "the preload), the displacement readings 70-90 % of the pad"})
 
 
 def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:

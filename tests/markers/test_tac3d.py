@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gentlegrasp_min import markers as mk
-from gentlegrasp_min import tac3d
+from gentlegrasp_min import fem, tac3d
 
 
 def _ci() -> bool:
@@ -253,33 +253,80 @@ def test_measured_gel_profile_is_the_recordings_gel(examples):
             for h in (2e-3, TAC3D_PAD.thickness)}
     assert fits[TAC3D_PAD.thickness]["corr_all"] > fits[2e-3]["corr_all"] + 0.05
     assert fits[TAC3D_PAD.thickness]["E_implied_pa"] == pytest.approx(TAC3D_PAD.E, rel=0.03)
-    assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == tac3d.SDK_CONTACT_THRESHOLD["A"]
+    assert TAC3D_GEL.pad == TAC3D_PAD and TAC3D_GEL.contact_threshold == fem.PAPER_THRESHOLD_NEWTON == 0.010
 
 
 @pytest.mark.parametrize("serial", ["HDL1-GWH0021", "AD2-0065L"])
-def test_the_sdk_threshold_gives_the_sdks_contact_region_on_our_gel(examples, serial):
+def test_the_paper_threshold_read_in_newtons_marks_a_contact_region(examples, serial):
     """Our 6 mm FEM applied to the SDK's own displacements (at the modulus its forces imply) keeps a
-    far field the SDK's forces do not have, so neither reading of the paper's "0.01 mm" marks a
-    contact region on the real gel: as a force (2.5 mN on this gel) or literally as a normal
-    displacement, each holds most of the pad at the recorded grasps, against the SDK's 50-75
-    markers; at the SDK's 0.030 N our field holds the SDK's region (TAC3D_GEL's threshold)."""
+    far field the SDK's forces do not have, so neither reading of the paper's "0.01 mm" as a
+    displacement marks a contact region on the real gel: as a force (2.5 mN on this gel) or literally,
+    each holds most of the pad at the recorded grasps.  Read in newtons (TAC3D_GEL's threshold), on the
+    normal force as the sentence says, it marks a region on the SDK's forces and on ours, larger than
+    the SDK's own 0.030 N one (the same region on both fields), and near the paper's 0.4 N preload
+    about twice the markers that 0.030 N leaves."""
     from gentlegrasp_min.sim.profiles import TAC3D_GEL
 
     rec = tac3d.load_recording(examples / tac3d.EXAMPLES[serial])
     r = tac3d.contact_readings(rec)
-    assert r["sdk_threshold_n"] == TAC3D_GEL.contact_threshold == 0.030
+    assert r["sdk_threshold_n"] == 0.030
     assert r["frames"] == int(rec.in_contact.sum()) and r["sdk"].shape == (r["frames"],)
     sdk = r["sdk_median_loaded"]
     assert 40 <= sdk <= 90
     assert r["ours_sdk_threshold_median_loaded"] == pytest.approx(sdk, rel=0.15)
     assert r["ours_paper_force_median_loaded"] > 3 * sdk and r["displacement_median_loaded"] > 3 * sdk
     assert r["displacement_median_loaded"] > 0.75 * r["markers"]
+    newton = r["sdk_newton_median_loaded"]
+    assert TAC3D_GEL.contact_threshold == fem.PAPER_THRESHOLD_NEWTON
+    assert sdk < newton < 0.3 * r["markers"] and newton < 0.5 * r["displacement_median_loaded"]
+    assert newton <= r["ours_newton_median_loaded"] <= 1.6 * newton
     if serial == "AD2-0065L":          # its idle runs: the tracking alone seldom moves a marker 0.01 mm
         assert 0.0 < r["idle_displacement"] < 0.05
-    else:
+        assert r["preload_frames"] >= 3
+        assert r["sdk_newton_median_preload"] >= 2 * r["sdk_median_preload"] > 0
+    else:                              # a grasp of 3.2-3.8 N throughout: no frame near the preload
         assert r["idle_displacement"] is None
+        assert r["preload_frames"] == 0 and r["sdk_newton_median_preload"] is None
     with pytest.raises(ValueError, match="sdk_threshold"):
         tac3d.contact_readings(rec, sdk_threshold=-1.0)
+
+
+def test_contact_region_by_load_counts_per_bin():
+    fz = np.zeros((4, 3, 3))
+    fz[0, 0, :2] = -0.02          # 2 markers above 0.01 N, none above 0.03 N (the sign is ignored)
+    fz[1, :, 0] = 0.05            # 3 above both
+    fz[2] = 0.015                 # 9 above 0.01 N
+    load = np.array([0.5, 0.6, 3.0, 9.0])    # the last lies in no bin
+    rows = tac3d.contact_region_by_load(fz, load)
+    assert [r["bin"] for r in rows] == list(tac3d.LOAD_BINS)
+    assert [r["frames"] for r in rows] == [2, 0, 1, 0]
+    assert rows[0]["markers"] == {0.01: 2.5, 0.03: 1.5} and rows[2]["markers"] == {0.01: 9.0, 0.03: 0.0}
+    assert rows[1]["markers"] == {0.01: None, 0.03: None}
+    with pytest.raises(ValueError, match="fz must be"):
+        tac3d.contact_region_by_load(fz[0], load)
+    with pytest.raises(ValueError, match="bins"):
+        tac3d.contact_region_by_load(fz, load, bins=((1.0, 0.5),))
+    with pytest.raises(ValueError, match="thresholds"):
+        tac3d.contact_region_by_load(fz, load, thresholds=(0.0,))
+
+
+def test_simulated_contact_region_is_the_real_sensors_at_equal_load(examples):
+    """The measured-gel sensor's contact region against the load, next to the recordings': at 1-8 N
+    of normal load the markers above 0.01 N lie within 30 % of the real sensor's (median per load
+    bin, the three recordings pooled; the teacher grasping objects 1-7).  Near the 0.4 N preload the
+    simulated contact is smaller (README): that bin is only required within a factor of 2."""
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL
+
+    fields = [tac3d.recording_contact_fields(tac3d.load_recording(examples / rel)) for rel in tac3d.EXAMPLES.values()]
+    real = tac3d.contact_region_by_load(np.concatenate([f for f, _ in fields]), np.concatenate([w for _, w in fields]))
+    sim = tac3d.contact_region_by_load(*tac3d.simulated_contact_fields(TAC3D_GEL, range(1, 8)))
+    compared = 0
+    for r, s in zip(real, sim):
+        if r["frames"] >= 5 and s["frames"] >= 5:
+            ratio = s["markers"][0.010] / r["markers"][0.010]
+            assert (0.7 < ratio < 1.3) if r["bin"][0] >= 1.0 else (0.5 < ratio < 2.0), (r, s)
+            compared += 1
+    assert compared == len(tac3d.LOAD_BINS)
 
 
 def test_sdk_contact_threshold_follows_the_sdks_model_lookup():

@@ -91,11 +91,11 @@ def test_a_profile_brings_its_pad_and_contact_threshold():
     assert not TAC3D_GEL.ideal and not IDEAL.with_(pad=TAC3D_PAD).ideal
     assert not IDEAL.with_(contact_threshold=0.01).ideal
     assert TAC3D_GEL.sources["pad"].startswith("measured")
-    assert TAC3D_GEL.sources["contact_threshold"].startswith("measured")
+    assert TAC3D_GEL.sources["contact_threshold"].startswith("the paper's 0.01 read in N")
     s = TactileSensor(profile=TAC3D_GEL)
-    assert s.pad == TAC3D_PAD and s.contact_threshold == 0.030
+    assert s.pad == TAC3D_PAD and s.contact_threshold == 0.010
     assert s.forward_pad != TAC3D_PAD and s.forward_pad.element == "hex8_bbar"
-    assert TactileSensor(profile=TAC3D_GEL, contact_threshold=0.01).contact_threshold == 0.01
+    assert TactileSensor(profile=TAC3D_GEL, contact_threshold=0.03).contact_threshold == 0.03
     # the world's load path goes through the sensor's gel, unless the caller fixed it
     assert world_kwargs_for({}, TAC3D_GEL)["gel_pad"] == TAC3D_PAD
     assert "gel_pad" not in world_kwargs_for({"gel_stiffness": 1e4}, TAC3D_GEL)
@@ -106,10 +106,11 @@ def test_a_profile_brings_its_pad_and_contact_threshold():
         SensorProfile(name="x", contact_threshold=-1.0)
 
 
-def test_the_measured_gel_needs_the_sdk_threshold():
+def test_the_measured_gel_needs_a_threshold_above_its_noise():
     """On the 6 mm gel the paper's 0.01 mm (read as a normal displacement) is a few mN, inside the
-    tracking noise: on idle frames a mask at it holds a large part of the pad, the SDK's 0.030 N
-    almost nothing (the numbers TAC3D_GEL's docstring states)."""
+    tracking noise: on idle frames a mask at it holds a large part of the pad, the profile's 0.01 N
+    (the paper's number read in N) almost nothing, a marker the tracking lost for a frame now and
+    then (the numbers TAC3D_GEL's docstring states)."""
     import dataclasses
 
     from gentlegrasp_min.fem import normal_force_threshold
@@ -128,5 +129,5 @@ def test_the_measured_gel_needs_the_sdk_threshold():
     f = np.array([s.sense(idle, obj, LEFT).raw_forces for _ in range(120)])
     fz = np.abs(f[..., 2])
     assert np.mean(fz > paper) > 0.1                       # the paper's threshold: noise in the mask
-    assert np.mean(fz > TAC3D_GEL.contact_threshold) == 0.0
+    assert np.mean(fz > TAC3D_GEL.contact_threshold) < 2e-4  # a rare mis-tracked marker (outlier) only
     assert 3e-3 < np.quantile(np.linalg.norm(f, axis=-1), 0.999) < 0.02
