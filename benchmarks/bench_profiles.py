@@ -1,13 +1,15 @@
 """The two sensor profiles side by side: CPU time per frame and per grasp (prints figures).
 
-    python benchmarks/bench_profiles.py [--repeat 3] [--objects 1 3 7]
+    python benchmarks/bench_profiles.py [--repeat 3] [--objects 1 3 7] [--measured-gel]
 
 Budget (the realistic-sensor issue): a ``tac3d`` frame costs at most twice an ``ideal`` one, one grasp
 with the sensor <= 0.3 s, the paper-scale demonstration set <= 90 s on 2 workers.  Printed, per
 profile: the sensor alone per frame (``TactileSensor.sense_contact`` on a contact computed once,
 and ``sense`` from a world state), a whole ``run_episode`` of the demonstration law, and the
 ratio tac3d / ideal.  Times are the best CPU time of ``--repeat`` runs (``time.process_time``), the
-figure that does not depend on the neighbours of a shared machine.
+figure that does not depend on the neighbours of a shared machine.  ``--measured-gel`` adds the
+``tac3d`` profile on the gel measured on the vendor's recordings (``sim.profiles.TAC3D_GEL``: 6 mm,
+0.40 MPa, contact at 0.010 N), a candidate default whose cost the same budget bounds.
 """
 
 from __future__ import annotations
@@ -25,15 +27,19 @@ def main(argv=None) -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--objects", type=int, nargs="*", default=[1, 3, 7])
     parser.add_argument("--frames", type=int, default=150)
+    parser.add_argument("--measured-gel", action="store_true", help="also the measured-gel sensor (TAC3D_GEL)")
     args = parser.parse_args(argv)
 
     from gentlegrasp_min.control import DemoController
     from gentlegrasp_min.objects import get_object
     from gentlegrasp_min.sim import run_episode
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL
     from gentlegrasp_min.sim.sensor import TactileSensor
 
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
     sensors = {name: TactileSensor(profile=name) for name in ("ideal", "tac3d")}
+    if args.measured_gel:
+        sensors[TAC3D_GEL.name] = TactileSensor(profile=TAC3D_GEL)
     per_frame, per_episode = {}, {}
     for name, sensor in sensors.items():
         frame_t, ep_t = [], []
@@ -49,10 +55,11 @@ def main(argv=None) -> None:
             frame_t.append(best(frames, args.repeat) / args.frames)
             ep_t.append(best(lambda: run_episode(obj, DemoController(), sensor=sensor, seed=1), args.repeat))
         per_frame[name], per_episode[name] = float(np.mean(frame_t)), float(np.mean(ep_t))
-        print(f"{name:>6}: sensor {per_frame[name] * 1e3:.3f} ms per frame, one demonstration grasp "
+        print(f"{name:>9}: sensor {per_frame[name] * 1e3:.3f} ms per frame, one demonstration grasp "
               f"{per_episode[name]:.3f} s (objects {args.objects})")
-    print(f"tac3d / ideal: {per_frame['tac3d'] / per_frame['ideal']:.2f} per frame, "
-          f"{per_episode['tac3d'] / per_episode['ideal']:.2f} per grasp (budget: 2 per frame)")
+    for name in [n for n in sensors if n != "ideal"]:
+        print(f"{name} / ideal: {per_frame[name] / per_frame['ideal']:.2f} per frame, "
+              f"{per_episode[name] / per_episode['ideal']:.2f} per grasp (budget: 2 per frame)")
 
 
 if __name__ == "__main__":
