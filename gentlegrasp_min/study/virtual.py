@@ -36,7 +36,9 @@ Design choices (stated, not tuned on the answer):
 
 Results are resumable: with ``out=`` every finished point is written into that JSON file at once
 (atomically: a crash leaves the previous complete file), and a second call with the same sizes skips
-the points the file already holds.  :class:`VirtualStudy` gives the table (:meth:`~VirtualStudy.to_markdown`)
+the points the file already holds.  Each point records the simulator that made it (``simulator``:
+:func:`~gentlegrasp_min.study.table1.simulator_fingerprint`); a file holding points of another
+simulator is refused rather than resumed (``restart=True``, ``--restart``, starts it over).  :class:`VirtualStudy` gives the table (:meth:`~VirtualStudy.to_markdown`)
 and the curves (:meth:`~VirtualStudy.plot`).  ``fast=True`` runs tiny sizes (:data:`FAST`) that show
 every kind of point in about two minutes on 2 cores; the full study is timed by
 ``benchmarks/bench_virtual.py``.
@@ -504,8 +506,11 @@ def run_point(training: str, n: int, seed: int, sizes: VirtualSizes = FULL, *, p
                                                 "outside": outside[o.id]} for o in objs}}
     seconds["evaluate"] = time.perf_counter() - t0
     label = TRAININGS[training] if training == "catalog" else f"{n} sampled objects"
+    from .table1 import simulator_fingerprint
+
     return jsonable({
         "profile": profile, "training": training, "label": label, "n_objects": n, "seed": seed,
+        "simulator": simulator_fingerprint(),
         "object_ids": [o.id for o in train_objs], "grasps_per_object": grasps,
         "demo_grasps": grasps * n, "skipped_grasps": len(ds.metadata.get("skipped", [])),
         "frames": len(ds), "test_mse": res.test_mse, "epochs_run": res.epochs_run,
@@ -528,16 +533,34 @@ def _resolve_sizes(fast: bool, overrides: Mapping[str, Any]) -> VirtualSizes:
     return dataclasses.replace(base, **given)
 
 
-def _open_store(out: Path | None, sizes: VirtualSizes) -> VirtualStudy:
+def _open_store(out: Path | None, sizes: VirtualSizes, restart: bool = False) -> VirtualStudy:
+    """The study to resume from ``out`` (a fresh one without it, or with ``restart``).  Refused before
+    any work: a file of other sizes, and a file whose points another simulator made (their
+    ``simulator`` fingerprint, :func:`~gentlegrasp_min.study.table1.simulator_fingerprint`, differs
+    from this code's or was not recorded): a resumed study must not mix demonstrations of two
+    sensor models."""
+    from .table1 import simulator_fingerprint
+
     fresh = VirtualStudy(sizes=jsonable(sizes.to_dict()), meta={"package_version": __version__})
     if out is None or not out.exists():
         return fresh
-    held = VirtualStudy.load(out)
+    held = VirtualStudy.load(out)   # a file of another kind is refused here, restart or not
+    if restart:
+        return fresh
     if held.sizes != fresh.sizes:
         diff = sorted(k for k in set(held.sizes) | set(fresh.sizes) if held.sizes.get(k) != fresh.sizes.get(k))
         raise ValueError(f"{out} holds a study of other sizes (differing: "
                          + ", ".join(f"{k} {held.sizes.get(k)!r} there, {fresh.sizes.get(k)!r} here" for k in diff)
-                         + "); pass the same sizes to resume it, or another out= to start a new one")
+                         + "); pass the same sizes to resume it, another out= to start a new one, or "
+                           "restart=True (--restart) to start this one over")
+    here = simulator_fingerprint()
+    other = sorted({str(p.get("simulator")) for p in held.points if p.get("simulator") != here})
+    if other:
+        stale = sum(p.get("simulator") != here for p in held.points)
+        made = ", ".join("code that did not record it" if f == "None" else f"simulator {f}" for f in other)
+        raise ValueError(f"{out} holds {stale} of its {len(held.points)} points made by {made}, not by this "
+                         f"code's simulator {here}: resumed, the study would mix two sensor models' "
+                         f"demonstrations. Pass restart=True (--restart) to start it over, or another out=")
     return held
 
 
@@ -547,7 +570,7 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
                       trials: int | None = None, friction_hold_time: float | None = None,
                       train_minutes: float | None = None, baseline: bool = True, workers: int = 2,
                       out=None, fast: bool = False, progress: bool = True,
-                      command: str | None = None) -> VirtualStudy:
+                      command: str | None = None, restart: bool = False) -> VirtualStudy:
     """Train a Dual-CNN on N sampled objects for each N and seed, evaluate it in closed loop on
     objects 8-14 and 15-16, and return the :class:`VirtualStudy` (module docstring: the design).
 
@@ -572,8 +595,11 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         about 1e-7 relative, measured), so a closed-loop trial may in rare cases take the other
         branch at a threshold: compare such runs statistically.
     out : a JSON file: finished points are written into it as each completes (atomically) and the
-        points it already holds are not recomputed; its sizes must equal these (ValueError naming
-        the differences otherwise); a file of another kind is refused, never overwritten.
+        points it already holds are not recomputed; its sizes must equal these and its points must
+        have been made by this code's simulator (``simulator`` of each point: ValueError naming the
+        differences otherwise); a file of another kind is refused, never overwritten.
+    restart : start the study in ``out`` over: the points it holds are dropped (the file is
+        replaced when the first new point is written).
     fast : tiny sizes (:data:`FAST`: 28 grasps in total, 2 epochs, 2 trials, 2 s holds; ns (7, 14),
         seeds (0, 1)); explicit arguments override them.
     progress : a progress bar over the points.
@@ -600,7 +626,9 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
     out = None if out is None else Path(out)
     if out is not None and out.is_dir():
         raise IsADirectoryError(f"out {out} is a folder; give a file name inside it")
-    study = _open_store(out, sizes)
+    if not isinstance(restart, bool):
+        raise TypeError(f"restart must be True or False, got {restart!r}")
+    study = _open_store(out, sizes, restart)
     if command is not None:
         study.command = command
     todo = []
@@ -683,6 +711,9 @@ def add_cli(subparsers) -> None:
                    help="result JSON (resumable; default data/virtual_study.json; the table goes beside it as .md)")
     p.add_argument("--force", action="store_true",
                    help="replace a .md beside --out that this command did not write")
+    p.add_argument("--restart", action="store_true",
+                   help="start the study in --out over instead of resuming it (needed when its points were "
+                        "made by another simulator)")
     p.set_defaults(func=_cli_main, clean_errors=True)
 
 
@@ -712,7 +743,7 @@ def _cli_main(args) -> int:
     study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
                               grasps_per_object=args.grasps_per_object, epochs=args.epochs,
                               trials=args.trials, baseline=args.baseline, workers=args.workers,
-                              out=args.out, fast=args.fast, command=_command_of(args))
+                              out=args.out, fast=args.fast, command=_command_of(args), restart=args.restart)
     table = study.to_markdown()
     atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
     print(table)

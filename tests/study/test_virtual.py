@@ -123,6 +123,34 @@ def test_resume_refuses_other_sizes_and_other_files(tiny, tmp_path):
     assert user.read_text() == '{"my": "notes"}'
 
 
+def test_resume_refuses_points_of_another_simulator_and_restart_starts_over(tiny, tmp_path, monkeypatch):
+    """Each point records the simulator that made it; a file with points of another simulator (or
+    points that recorded none, as files from before did) is refused before any work, and
+    restart=True starts it over."""
+    from gentlegrasp_min.study.table1 import simulator_fingerprint
+
+    study, out = tiny
+    assert all(p["simulator"] == simulator_fingerprint() for p in study.points)
+    data = json.loads(out.read_text())
+    data["points"][0]["simulator"] = "0123456789ab"
+    del data["points"][1]["simulator"]
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps(data))
+    ran = []
+    monkeypatch.setattr(V, "run_point", lambda *a, **k: ran.append(a) or {})
+    with pytest.raises(ValueError, match=rf"holds 2 of its {len(data['points'])} points made by simulator "
+                                         r"0123456789ab, code that did not record it, not by this code's "
+                                         r"simulator .*--restart"):
+        run_virtual_study(ns=(2,), seeds=(0,), out=old, **TINY)
+    assert ran == [] and json.loads(old.read_text()) == data       # refused before any work
+    monkeypatch.undo()
+    fresh = run_virtual_study(ns=(2,), seeds=(0,), out=old, restart=True, **{**TINY, "baseline": False})
+    assert fresh.keys() == [("tac3d", "sampled", 2, 0)] and VirtualStudy.load(old).keys() == fresh.keys()
+    assert fresh.points[0]["simulator"] == simulator_fingerprint()
+    with pytest.raises(TypeError, match="restart"):
+        run_virtual_study(ns=(2,), seeds=(0,), out=old, restart="yes", **TINY)
+
+
 @pytest.mark.parametrize("kwargs, error, match", [
     ({"ns": (0,)}, ValueError, r"ns\[0\]"),
     ({"ns": (7, 7)}, ValueError, "repeated"),
@@ -254,6 +282,14 @@ def test_cli_never_overwrites_a_table_it_did_not_write(tmp_path, capsys):
     assert mine.read_text() == VirtualStudy.load(out).to_markdown()
     args = _parser().parse_args(argv)                             # its own table: rewritten on resume
     assert run_command(args.func, args) == 0
+    data = json.loads(out.read_text())                            # points of another simulator:
+    data["points"][0]["simulator"] = "0123456789ab"               # one clean error, then --restart
+    out.write_text(json.dumps(data))
+    assert run_command(args.func, _parser().parse_args(argv)) == 2
+    assert "made by simulator 0123456789ab" in capsys.readouterr().err
+    args = _parser().parse_args(argv + ["--restart"])
+    assert run_command(args.func, args) == 0
+    assert VirtualStudy.load(out).points[0]["simulator"] != "0123456789ab"
 
 
 def test_cli_bad_arguments_are_one_clean_error(tmp_path, capsys):
