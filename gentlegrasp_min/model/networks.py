@@ -193,7 +193,7 @@ def _branch(cfg: ArchConfig) -> nn.Sequential:
     pool = nn.MaxPool2d if cfg.pool == "max" else nn.AvgPool2d
     c_in, pools = 3, 0
     for i, (c, k) in enumerate(zip(cfg.channels, cfg.kernel)):
-        layers += [nn.Conv2d(c_in, c, k, padding=k // 2, bias=False), nn.BatchNorm2d(c), nn.ReLU()]
+        layers += [nn.Conv2d(c_in, c, k, padding=k // 2, bias=False), nn.BatchNorm2d(c), nn.ReLU(inplace=True)]
         if pools < cfg.n_pool and (i < cfg.n_pool):
             layers.append(pool(2))
             pools += 1
