@@ -29,7 +29,6 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, _checks
-from . import plotstyle
 from .io import jsonable
 from .model import (TABLE1_LABELS, TABLE1_PAPER, VARIANTS, as_data, split_frames, build_model, data_checksum,
                     frame_metrics, plot_confusions, train)
@@ -150,7 +149,6 @@ class Table1:
 
     def plot_confusions(self, split: str = "random", axes=None):
         """Fig. 6(d): Dual-CNN (left) and CoordCNN (right) confusion matrices; returns the axes."""
-        import matplotlib.pyplot as plt
 
         from .model import ConfusionMatrix
 

@@ -142,7 +142,6 @@ def simulate_toy_loop(controller, *, mu: float = 0.5, mass: float = 0.2, preload
 
 def plot_toy_loop(result: ToyLoopResult, ax=None, *, title: str | None = None):
     """Plot load, minimum force, target, command and grasp force of a toy loop; returns the axes."""
-    import matplotlib.pyplot as plt
 
     own = ax is None
     if own:

@@ -66,7 +66,6 @@ def plot_pipeline(ax=None, available: set[str] | None = None):
 
     ``available``: stage keys whose module exists (drawn solid; others dashed as "coming").
     """
-    import matplotlib.pyplot as plt
     from matplotlib.patches import FancyBboxPatch
 
     if ax is None:

@@ -239,7 +239,6 @@ class FrictionMeasurement:
 
     def plot(self, ax=None):
         """The trials: force against trial number, holding (o) or slipping (x); returns the axes."""
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plotstyle.subplots(figsize=(5, 3))
@@ -716,7 +715,6 @@ class DemoDataset:
     def plot_summary(self, axes=None):
         """Three panels: frames per object, target vs load force by object, target / F_min over
         the load phase; returns the axes."""
-        import matplotlib.pyplot as plt
 
         if axes is None:
             _, axes = plotstyle.subplots(1, 3, figsize=(12, 3.4))

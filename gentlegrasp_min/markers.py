@@ -748,7 +748,6 @@ def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float 
     (default: the longest arrow is 1.5 marker pitches); the factor is shown in the title.
     Markers are coloured by ``u_z`` in mm (blue = pressed into the gel, red = raised).  Returns the axes.  Taught in notebook 01.
     """
-    import matplotlib.pyplot as plt
 
     u = _one_field("field", field)
     ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _one_field("reference", reference)
@@ -858,7 +857,6 @@ def plot_heatmap(values: Any, ax: Any = None, title: str | None = None, referenc
     with ``symmetric`` only ``vmax`` counts, the scale is ``-vmax .. vmax``).  ``cmap`` defaults to
     ``"viridis"`` for an unsigned field.  Returns the axes.  Taught in notebook 01.
     """
-    import matplotlib.pyplot as plt
 
     v = _checks.finite_array("values", values, ndim=2)
     rows, cols = v.shape

@@ -323,7 +323,6 @@ def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None =
 def plot_pivot_study(rows: list[dict], ax=None):
     """Pivot angle and marker twist (deg) against the grasp height (mm) of :func:`pivot_study`, failed
     grasps marked; returns the axes."""
-    import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(6, 3.2))

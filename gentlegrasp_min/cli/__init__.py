@@ -17,7 +17,6 @@ only.
 from __future__ import annotations
 
 import argparse
-import sys
 
 from .. import __version__
 from . import course, demos, evaluate, model, reproduce, sensor, study

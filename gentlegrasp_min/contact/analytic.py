@@ -269,7 +269,6 @@ def plot_contact(result: ContactResult, ax=None, *, arrows: bool = True, title: 
 
     Returns the matplotlib axes.
     """
-    import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(4.2, 4.2))

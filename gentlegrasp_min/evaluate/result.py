@@ -225,7 +225,6 @@ class EvalResult:
         diagonal and the safety boundary ``1.6 F_min`` the line ``y = 1.6`` for every object.
         ``normalise=False`` plots N with each object's own boundaries.  Failed trials are marked x.
         Returns the axes."""
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plotstyle.subplots(figsize=(5.5, 4.2))
@@ -269,7 +268,6 @@ class EvalResult:
         the stability boundary ``F_t/mu`` dashed and the lift shaded.  ``ax``: None (a new figure
         of ``n`` panels), one Axes (one trial) or a sequence of Axes (one trial each).  Returns the
         array of axes."""
-        import matplotlib.pyplot as plt
 
         n = _checks.integer("n", n, 1)
         if ax is None:
@@ -301,7 +299,6 @@ class EvalResult:
     def plot_final_forces(self, ax=None):
         """Fig. 7(d): final grasp force / F_min per object (box and points; failed trials as x), the
         slip threshold 1 and the safety boundary 1.6 as lines.  Returns the axes."""
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plotstyle.subplots(figsize=(5.5, 3.4))
@@ -356,7 +353,6 @@ def _plot_curve(ax, tr: dict, rec: dict, *, title: str | None = None) -> None:
 def plot_comparison(results: Mapping[str, EvalResult], obj_id: int, axes=None, *, trial: int = 0):
     """Fig. 8: one force-curve panel per method for trial ``trial`` of object ``obj_id``, with the
     stability boundary ``F_t/mu`` (blue dashed) and ``1.6 F_min`` (red dashed).  Returns the axes."""
-    import matplotlib.pyplot as plt
 
     names = list(results)
     if axes is None:
@@ -446,7 +442,6 @@ def plot_ranking(results, ax=None, *, highlight: Sequence[str] = ()):
     trial's final force / F_min as a dot (green: lifted, red cross: dropped), the median as a bar,
     the gentle band [1, SAFETY_FACTOR] shaded; names in ``highlight`` in bold.  ``results``: ``{name:
     EvalResult}`` (:func:`~gentlegrasp_min.evaluate.compare`).  Returns the axes."""
-    import matplotlib.pyplot as plt
 
     rows = ranking(results)
     if ax is None:

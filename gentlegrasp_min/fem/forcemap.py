@@ -452,7 +452,6 @@ def plot_section(solution: PadSolution, *, row: int | None = None, scale: float 
                  color: str = "C0"):
     """Draw the deformed mesh in the vertical x-z section through marker row ``row`` (default centre),
     displacements magnified by ``scale``; axes in mm.  Returns the axes."""
-    import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
     if ax is None:

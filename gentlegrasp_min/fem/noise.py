@@ -130,7 +130,6 @@ def plot_force_field(forces, pad: GelPad | None = None, *, ax=None, title: str |
     ``arrow_scale``: tangential force (N) drawn as an arrow one marker pitch long (default: the largest
     tangential force spans 1.5 pitches); pass the same value (and ``vmax``, N, the end of the colour
     scale, default the largest ``|f_z|``) to several panels to compare them.  Returns the axes."""
-    import matplotlib.pyplot as plt
 
     f = field("forces", forces)
     if f.ndim != 3:

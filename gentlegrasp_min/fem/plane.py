@@ -111,7 +111,6 @@ def quad4_mesh(nx: int, ny: int, width: float, height: float) -> tuple[np.ndarra
 def plot_quad_mesh(nodes: np.ndarray, elements: np.ndarray, displacements: np.ndarray | None = None,
                    *, scale: float = 1.0, ax=None, color: str = "C0", **kwargs):
     """Draw a quad mesh (optionally deformed by ``scale * displacements`` (n, 2)); returns the axes."""
-    import matplotlib.pyplot as plt
     from matplotlib.collections import PolyCollection
 
     if ax is None:

@@ -112,7 +112,6 @@ def plot_confusion(cm: ConfusionMatrix, ax=None, *, title: str | None = None, no
     ``normalize`` shows each row as fractions, on a fixed 0..1 scale); ``colorbar=False`` leaves the
     colour bar out (:func:`plot_confusions` draws one for a row of matrices); ``vmax`` fixes the top of
     the count scale.  Returns the axes."""
-    import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(4, 3.6))

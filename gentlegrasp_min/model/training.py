@@ -184,7 +184,6 @@ class TrainResult:
 
     def plot(self, ax=None, *, label: str = ""):
         """Train and validation MSE (N^2) against the epoch, log scale; returns the axes."""
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plotstyle.subplots(figsize=(7, 3.4))

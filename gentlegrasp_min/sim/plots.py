@@ -27,7 +27,6 @@ def plot_forces(ep: "Episode", ax=None, *, title: str | None = None, measured: b
     """Grasp force, command, load force, the stability boundary ``F_t/mu``, ``F_min`` and the
     safety boundary ``1.6 F_min`` against time, the lift phase shaded; returns the axes.
     ``legend``: ``"right"`` (beside the axes, off the curves), ``"below"`` or None."""
-    import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(8.5, 3.6))
@@ -67,7 +66,6 @@ def plot_frame(ep: "Episode", k: int, axes=None, *, arrow_scale: float | None = 
     slides: the slip zone grows inward from the edge as the load approaches ``mu P``).
     Needs ``record_frames=True``.  ``arrow_scale``/``vmax`` (N) fix the force panel's scales to
     compare rows.  Returns the three axes."""
-    import matplotlib.pyplot as plt
 
     from ..contact import local_friction_ratio
     from ..fem import plot_force_field
@@ -95,7 +93,6 @@ def plot_frame(ep: "Episode", k: int, axes=None, *, arrow_scale: float | None = 
 
 def draw(ep: "Episode", k: int = -1, ax=None, *, scale: float = 1e3):
     """Draw the world at row ``k`` (ground, object, pad domes), in mm; returns the axes."""
-    import matplotlib.pyplot as plt
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(3.6, 4))

@@ -288,7 +288,6 @@ class Trajectory:
 
     def plot(self, ax=None):
         """Forces and height against time (matplotlib); returns the axes (two if ``ax`` is None)."""
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, (ax, ax2) = plotstyle.subplots(2, 1, sharex=True, figsize=(7, 5))

@@ -74,7 +74,7 @@ from functools import cached_property
 import numpy as np
 
 from .. import _checks
-from ..contact import analytic_contact, mer_forces
+from ..contact import analytic_contact
 from ..blas import ONE_BLAS_THREAD
 from ..contact.analytic import ContactResult, effective_modulus
 from ..contact.kernels import (contact_fields, contact_model, default_geometry, grid_geometry, hertz_cylinder_unchecked,

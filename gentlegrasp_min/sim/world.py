@@ -662,7 +662,6 @@ class GraspWorld:
 
         Returns the matplotlib axes.  ``scale`` converts metres to the plotted unit (1e3: mm).
         """
-        import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plotstyle.subplots(figsize=(4, 4))
