@@ -615,7 +615,9 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
     * ``"ours_sdk_threshold"``: the same threshold on the force norm of ``pad``'s FEM applied to the
       SDK's displacements (scaled to the SDK's normal forces, :func:`force_model_fit`);
     * ``"ours_paper_force"``: ``|f_z|`` of that field > the paper's 0.01 mm read as a normal
-      displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold` at the implied modulus);
+      displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold` at the implied modulus,
+      so per recording: ``"paper_force_threshold_n"``), and ``"sdk_paper_force"``: the SDK's ``|f_z|``
+      above the same threshold;
     * ``"displacement"``: ``|u_z|`` > 0.01 mm, the threshold read literally as a normal displacement
       of the SDK's displacement field;
     * ``"sdk_newton"`` and ``"ours_newton"``: ``|f_z|`` > 0.01 N
@@ -652,6 +654,7 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
         "sdk": (np.linalg.norm(recording.forces[c], axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_sdk_threshold": (np.linalg.norm(ours, axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_paper_force": (np.abs(ours[..., 2]) > paper_force).sum(axis=(1, 2)),
+        "sdk_paper_force": (np.abs(recording.forces[c][..., 2]) > paper_force).sum(axis=(1, 2)),
         "displacement": (np.abs(u[..., 2]) > PAPER_THRESHOLD).sum(axis=(1, 2)),
         "sdk_newton": (np.abs(recording.forces[c][..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
         "ours_newton": (np.abs(ours[..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),

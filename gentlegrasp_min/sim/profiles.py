@@ -106,8 +106,8 @@ class SensorProfile:
         0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
         5.7 mN on ``GelPad()``; ``ideal`` and ``tac3d``).  :data:`TAC3D_GEL`: 0.010 N, the paper's 0.01
         read in newtons, since on the measured 6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the
-        measured tracking noise (a 2.5 mN mask holds a fifth of the markers of an idle frame); the
-        mask thresholds the normal part, as the paper says.
+        simulated tracking noise (a 2.5 mN mask holds a fifth of the markers of a simulated idle
+        frame); the mask thresholds the normal part, as the paper says.
     ``dome_radius`` : m, radius of curvature of the undeformed pad surface at its apex, or None (flat);
         >= 5 mm.  The reference markers then lie on ``z = -(x^2 + y^2) / (2 R)``
         (:func:`dome_height`), the contact's forces act along the dome's normal, and the contact
@@ -223,34 +223,38 @@ TAC3D = SensorProfile(
 #: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), masking the
 #: contact at the paper's threshold read in newtons (not yet the default: README, "The sensor: ideal
 #: or like a real Tac3D").  The paper: "the region where the normal force exceeds the threshold value
-#: (set to 0.01 mm)"; the sentence thresholds a force, and its number in N
-#: (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`) is the one reading the recordings support
-#: (:func:`gentlegrasp_min.tac3d.contact_readings`, :func:`gentlegrasp_min.tac3d.contact_region_by_load`):
+#: (set to 0.01 mm)".  The sentence thresholds a force; reading "mm" as a misprint for N is an
+#: assumption (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`).  What the readings give, measured
+#: (:func:`gentlegrasp_min.tac3d.contact_readings`, :func:`gentlegrasp_min.tac3d.contact_region_by_load`;
+#: markers of 400, medians over the most loaded tenth of each recording's frames):
 #:
-#: * as a displacement, 0.01 mm is 2.5 mN of normal force on this gel, inside the simulated tracking
-#:   noise (on idle frames the per-marker force reaches 6.9 mN at its 99.9th percentile, 12 mN at
-#:   most, and a 2.5 mN mask holds a fifth of the markers), and on the recordings both displacement
-#:   readings mark 70-90 % of the pad at the recorded grasps;
-#: * 0.01 N lies above that noise (on idle frames 0.002-0.008 % of the markers pass it, one marker
-#:   mis-tracked in 1-4 of 120 frames), and on the recordings it marks a contact region: on the SDK's own
-#:   forces 66-98 of the 400 markers at the largest loads (the SDK's 0.030 N on the norm: 52-74), 37
-#:   at loads of 0.2-1 N around the paper's 0.4 N preload (0.030 N: 16), and on our 6 mm FEM applied to
-#:   the SDK's displacements 79-140 and 28 (medians over frames);
+#: * 0.01 mm read as a normal displacement of this gel is a force of 1.5-2.6 mN (2.5 mN on
+#:   :data:`TAC3D_PAD`).  On our 6 mm FEM applied to the recorded displacements (the field the
+#:   simulated sensor rebuilds) it marks 274-294 markers, and on simulated idle frames a 2.5 mN mask
+#:   holds a fifth of the markers (the per-marker force norm reaches 6.9-7.9 mN at its 99.9th
+#:   percentile, 12-22 mN at most, seeds 0-4): no contact mask for this sensor.  On the SDK's own
+#:   forces, whose far field is quiet, it marks 89-156.  Read literally, ``|u_z| > 0.01 mm`` marks
+#:   315-362;
+#: * 0.01 N lies above the simulated noise (on idle frames 0.002-0.008 % of the markers pass it, a
+#:   marker mis-tracked in 1-4 of 120 frames) and marks a region: 66-98 markers on the SDK's forces,
+#:   79-140 on our FEM's; near the paper's 0.4 N preload (0.2-1 N, 5 frames of AD2-0065L only) 37;
 #: * the vendor SDK's own contact threshold for the A and DL series, 0.030 N on the force norm
-#:   (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`), is the other supported reading; notebook 04
-#:   shows the load phase over 2.5 mN-0.030 N.
+#:   (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`), marks 52-74 (near the preload 16; 15 on
+#:   ``|f_z|``), and our FEM's field the same region.
 #:
-#: The threshold was chosen from the recordings and the sentence; the teacher's closed-loop result on
-#: it (README) was measured after, and is reported, not tuned.
+#: So the recordings support two readings, 0.010 and 0.030 N; 0.010 N is taken because it is the
+#: paper's number.  An earlier version of this profile masked at 0.030 N (the teacher then held 23 of
+#: 48 grasps, README); notebook 04 runs the teacher over 2.5 mN-0.030 N.
 TAC3D_GEL = TAC3D.with_(
     name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.010,
     sources={**TAC3D.sources,
              "pad": "measured: tac3d.fit_gel, 6 mm (best of 1-8 mm on all three sensors), E 0.40 MPa on "
                     "AD2-0065L (TAC3D_PAD); pitch 1.0 mm (AD2-0065L: 1.00-1.01 mm)",
-             "contact_threshold": "the paper's 0.01 read in N (its sentence thresholds a normal force; "
-                                  "fem.PAPER_THRESHOLD_NEWTON); on the recordings it marks a contact "
-                                  "region (SDK forces: 66-98 of 400 markers at the largest loads, 37 near "
-                                  "the preload), the displacement readings 70-90 % of the pad"})
+             "contact_threshold": "assumption: the paper's '0.01 mm' read as 0.01 N (its sentence thresholds "
+                                  "a normal force; fem.PAPER_THRESHOLD_NEWTON); measured on the recordings "
+                                  "(tac3d.contact_readings): it marks a contact region (66-98 of 400 "
+                                  "markers on the SDK's forces at the largest loads), as the SDK's 0.030 N "
+                                  "does (52-74), where 0.01 mm as a force marks 274-294 on our FEM's field"})
 
 
 def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:

@@ -280,6 +280,8 @@ def test_the_paper_threshold_read_in_newtons_marks_a_contact_region(examples, se
     assert TAC3D_GEL.contact_threshold == fem.PAPER_THRESHOLD_NEWTON
     assert sdk < newton < 0.3 * r["markers"] and newton < 0.5 * r["displacement_median_loaded"]
     assert newton <= r["ours_newton_median_loaded"] <= 1.6 * newton
+    # the SDK's quiet far field: 0.01 mm as a force marks less there than on our field, more than 0.01 N
+    assert newton < r["sdk_paper_force_median_loaded"] < 0.6 * r["ours_paper_force_median_loaded"]
     if serial == "AD2-0065L":          # its idle runs: the tracking alone seldom moves a marker 0.01 mm
         assert 0.0 < r["idle_displacement"] < 0.05
         assert r["preload_frames"] >= 3

@@ -91,7 +91,7 @@ def test_a_profile_brings_its_pad_and_contact_threshold():
     assert not TAC3D_GEL.ideal and not IDEAL.with_(pad=TAC3D_PAD).ideal
     assert not IDEAL.with_(contact_threshold=0.01).ideal
     assert TAC3D_GEL.sources["pad"].startswith("measured")
-    assert TAC3D_GEL.sources["contact_threshold"].startswith("the paper's 0.01 read in N")
+    assert TAC3D_GEL.sources["contact_threshold"].startswith("assumption: the paper's '0.01 mm' read as 0.01 N")
     s = TactileSensor(profile=TAC3D_GEL)
     assert s.pad == TAC3D_PAD and s.contact_threshold == 0.010
     assert s.forward_pad != TAC3D_PAD and s.forward_pad.element == "hex8_bbar"
