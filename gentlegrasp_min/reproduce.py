@@ -116,7 +116,9 @@ class Scale:
     Table I's CoordCNN / Dual-CNN ratio).  ``ratio_grasps``: whole grasps per object drawn afresh for
     each seed of the ratio (None: all the demonstrations, the seed's first run is then Table I's own
     row); ``ratio_epochs`` the ratio's trainings' epochs (None: ``table1_epochs``) — the full run
-    measures the ratio's spread at the fast sizes, the paper-scale Table I once, to stay in budget."""
+    measures the ratio's spread at the fast sizes, the paper-scale Table I once, to stay in budget.
+    ``friction_hold_time``: s of each hold of the teacher's friction pre-measurement (the paper's 5 s;
+    :func:`gentlegrasp_min.demos.generate_demos`), in [0.5, 60]."""
 
     name: str
     grasps: int
@@ -131,6 +133,7 @@ class Scale:
     seeds: int = 3
     ratio_grasps: int | None = None
     ratio_epochs: int | None = None
+    friction_hold_time: float = 5.0
 
     def __post_init__(self):
         for f in ("grasps", "train_epochs", "table1_epochs", "trials", "baseline_trials", "ood_trials",
@@ -141,6 +144,7 @@ class Scale:
                 _checks.integer(f, getattr(self, f), 1)
         for f in ("train_minutes", "table1_minutes"):
             _checks.positive(f, getattr(self, f))
+        _checks.in_range("friction_hold_time", self.friction_hold_time, 0.5, 60.0)
 
 
 #: The paper's sizes: 7 objects x 100 grasps, 30 trials per online object (Fig. 7) and seed; the
@@ -402,7 +406,7 @@ def _run_profile(prof: str, ds, scale: Scale, seed: int, say, progress: bool) ->
     if ds is None:
         say(f"[1/6] {tag} generating demonstrations: objects 1-7 x {scale.grasps} grasps, {scale.workers} workers")
         ds = generate_demos("train", scale.grasps, seed=seed, workers=scale.workers, progress=progress,
-                            episode_kwargs={"profile": prof})
+                            friction_hold_time=scale.friction_hold_time, episode_kwargs={"profile": prof})
         timings["generate"] = time.perf_counter() - t0
     else:
         say(f"[1/6] {tag} demonstrations given: {len(ds)} frames")

@@ -17,7 +17,7 @@ from gentlegrasp_min.reproduce import (DEFAULT_SENSOR, FAST, FULL, Scale, claims
                                        sensor_profiles)
 
 TINY = Scale("tiny", grasps=1, train_epochs=2, train_minutes=0.1, table1_epochs=1, table1_minutes=0.05,
-             trials=1, baseline_trials=1, ood_trials=1, workers=1, seeds=2)
+             trials=1, baseline_trials=1, ood_trials=1, workers=1, seeds=2, friction_hold_time=0.5)
 ONLINE_FIELDS = {"trials", "success_rate", "final_force_ratio_median", "load_time_median_s"}
 PROFILES = ("ideal", "tac3d")
 
@@ -210,6 +210,9 @@ def test_presets_and_bad_input(tmp_path):
     for field in ("seeds", "ratio_grasps", "ratio_epochs"):
         with pytest.raises(ValueError, match=field):
             dataclasses.replace(TINY, **{field: 0})
+    for hold in (0.1, 61.0):
+        with pytest.raises(ValueError, match="friction_hold_time"):
+            dataclasses.replace(TINY, friction_hold_time=hold)
 
 
 def test_the_ratio_at_fast_sizes_draws_whole_grasps_per_seed():

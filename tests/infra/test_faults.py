@@ -655,7 +655,8 @@ def test_reproduce_refuses_a_users_file_before_the_run(tmp_path):
     from gentlegrasp_min.reproduce import Scale, reproduce
 
     tiny = Scale("tiny", grasps=1, train_epochs=1, train_minutes=0.1, table1_epochs=1, table1_minutes=0.05,
-                 trials=1, baseline_trials=1, ood_trials=1, workers=1)
+                 trials=1, baseline_trials=1, ood_trials=1, workers=1, seeds=1,
+                 friction_hold_time=0.5)   # the files, not the claims
     (tmp_path / "report.md").write_text("my own notes")
     lines = []
     with pytest.raises(FileExistsError, match=r"report\.md exists and was not written by gentlegrasp_min .*--force"):
