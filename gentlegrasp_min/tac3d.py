@@ -807,8 +807,12 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     """Run the package's contact measures and a Dual-CNN on every frame of a real recording.
 
     ``forces``: ``"sdk"`` (the SDK's per-marker forces, as a client of the real sensor gets them) or
-    ``"fem"`` (the package's default force map applied to the recorded displacements).  The contact
-    region is the package's mask (``|f_z|`` above :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`).
+    ``"fem"`` (the force map of the nominal pad of the sensor profile whose demonstrations trained
+    ``model`` applied to the recorded displacements, as that simulated sensor reconstructs).  The
+    contact region is that sensor's mask: ``|f_z|`` above its ``contact_threshold``
+    (:class:`~gentlegrasp_min.sim.profiles.SensorProfile`; for ``ideal`` and ``tac3d`` the paper's
+    0.01 mm on the pad, :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`), so that the network sees
+    the fields it was trained on.
     Eqs. 9-10 use the recorded (domed) surface for the normals.  The network gets what it was trained
     on: coordinates on the undeformed surface of the sensor profile its demonstrations came from
     (:func:`training_grid`: the flat grid for ``ideal``, the dome for ``tac3d``) plus the recorded
@@ -822,7 +826,9 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     idle frame).
     """
     from .contact import mer_forces
-    from .fem import DEFAULT_FORCE_THRESHOLD, build_force_map
+    from .fem import build_force_map, normal_force_threshold
+    from .model import trained_profile
+    from .sim.profiles import get_profile
 
     if forces not in ("sdk", "fem"):
         raise ValueError(f"forces must be 'sdk' or 'fem', got {forces!r}")
@@ -833,8 +839,11 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
 
         model = load_pretrained()
     T = len(recording)
-    f = recording.forces if forces == "sdk" else build_force_map().forces(recording.displacements)
-    mask = np.abs(f[..., 2]) > DEFAULT_FORCE_THRESHOLD
+    sensor = get_profile(trained_profile(model))
+    pad = sensor.nominal_pad
+    threshold = normal_force_threshold(pad) if sensor.contact_threshold is None else sensor.contact_threshold
+    f = recording.forces if forces == "sdk" else build_force_map(pad).forces(recording.displacements)
+    mask = np.abs(f[..., 2]) > threshold
     fm = f * mask[..., None]
     out = {k: np.full(T, np.nan) for k in ("f_mer_n", "f_mer_t", "contact_factor", "target")}
     contact = recording.in_contact & mask.any(axis=(1, 2))

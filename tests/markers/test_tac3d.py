@@ -411,6 +411,29 @@ def test_real_frames_through_the_pipeline(examples):
     assert np.median(fem["grasp_force"]) > 3 * np.median(out["grasp_force"])
 
 
+def test_the_pipeline_masks_and_reconstructs_as_the_models_sensor(examples, monkeypatch):
+    """The contact mask and the "fem" forces are those of the sensor whose demonstrations trained the
+    model: today's tac3d (the 2 mm pad, the paper's 0.01 mm on it), or the measured gel (6 mm, 0.010 N)
+    for a model trained on it."""
+    from gentlegrasp_min.fem import DEFAULT_FORCE_THRESHOLD, build_force_map
+    from gentlegrasp_min.model import load_pretrained
+    from gentlegrasp_min.sim import profiles
+    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD
+
+    rec = tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"])
+    net = load_pretrained()
+    sdk_fz = np.abs(rec.forces[..., 2])
+    out = tac3d.through_pipeline(rec, model=net)
+    assert profiles.get_profile("tac3d").contact_threshold is None
+    np.testing.assert_array_equal(out["markers"], (sdk_fz > DEFAULT_FORCE_THRESHOLD).sum(axis=(1, 2)))
+    monkeypatch.setattr(profiles, "get_profile", lambda name: TAC3D_GEL)
+    gel = tac3d.through_pipeline(rec, model=net)
+    np.testing.assert_array_equal(gel["markers"], (sdk_fz > TAC3D_GEL.contact_threshold).sum(axis=(1, 2)))
+    fem = tac3d.through_pipeline(rec, model=net, forces="fem")
+    fz = np.abs(build_force_map(TAC3D_PAD).forces(rec.displacements)[..., 2])
+    np.testing.assert_array_equal(fem["markers"], (fz > TAC3D_GEL.contact_threshold).sum(axis=(1, 2)))
+
+
 def test_training_grid_is_the_surface_of_the_models_sensor():
     from gentlegrasp_min.sim.profiles import TAC3D, dome_height
 
