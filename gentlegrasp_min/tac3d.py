@@ -647,16 +647,16 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
         pad = GelPad(rows=recording.rows, cols=recording.cols, pitch=pitch, thickness=TAC3D_PAD.thickness,
                      layers=TAC3D_PAD.layers)
     scale = force_model_fit(recording, pad)["scale_z"]
-    u = recording.displacements[c]
+    u, sdk = recording.displacements[c], recording.forces[c]
     ours = scale * build_force_map(pad).forces(u)
     paper_force = normal_force_threshold(dataclasses.replace(pad, E=scale * pad.E))
     counts = {
-        "sdk": (np.linalg.norm(recording.forces[c], axis=-1) > t_sdk).sum(axis=(1, 2)),
+        "sdk": (np.linalg.norm(sdk, axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_sdk_threshold": (np.linalg.norm(ours, axis=-1) > t_sdk).sum(axis=(1, 2)),
         "ours_paper_force": (np.abs(ours[..., 2]) > paper_force).sum(axis=(1, 2)),
-        "sdk_paper_force": (np.abs(recording.forces[c][..., 2]) > paper_force).sum(axis=(1, 2)),
+        "sdk_paper_force": (np.abs(sdk[..., 2]) > paper_force).sum(axis=(1, 2)),
         "displacement": (np.abs(u[..., 2]) > PAPER_THRESHOLD).sum(axis=(1, 2)),
-        "sdk_newton": (np.abs(recording.forces[c][..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
+        "sdk_newton": (np.abs(sdk[..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
         "ours_newton": (np.abs(ours[..., 2]) > PAPER_THRESHOLD_NEWTON).sum(axis=(1, 2)),
     }
     load = np.abs(recording.resultant_force[c, 2])
@@ -683,8 +683,9 @@ def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: fl
 #: (the first around the paper's 0.4 N preload, the last two those of the recordings' grasps).
 LOAD_BINS = ((0.2, 1.0), (1.0, 2.5), (2.5, 4.0), (4.0, 8.0))
 #: N: the thresholds on ``|f_z|`` compared by :func:`contact_region_by_load`: the paper's 0.01 read
-#: in N and the vendor SDK's 0.030 N (A and DL series).
-REGION_THRESHOLDS = (0.010, 0.030)
+#: in N (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`, tested equal) and the vendor SDK's
+#: 0.030 N (A and DL series).
+REGION_THRESHOLDS = (0.010, SDK_CONTACT_THRESHOLD["A"])
 
 
 def contact_region_by_load(fz: Any, load: Any, *, thresholds=REGION_THRESHOLDS, bins=LOAD_BINS) -> list[dict]:

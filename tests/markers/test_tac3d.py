@@ -300,6 +300,7 @@ def test_contact_region_by_load_counts_per_bin():
     fz[2] = 0.015                 # 9 above 0.01 N
     load = np.array([0.5, 0.6, 3.0, 9.0])    # the last lies in no bin
     rows = tac3d.contact_region_by_load(fz, load)
+    assert tac3d.REGION_THRESHOLDS == (fem.PAPER_THRESHOLD_NEWTON, tac3d.SDK_CONTACT_THRESHOLD["A"])
     assert [r["bin"] for r in rows] == list(tac3d.LOAD_BINS)
     assert [r["frames"] for r in rows] == [2, 0, 1, 0]
     assert rows[0]["markers"] == {0.01: 2.5, 0.03: 1.5} and rows[2]["markers"] == {0.01: 9.0, 0.03: 0.0}
