@@ -101,7 +101,7 @@ from .runner import (RunInterrupted, WorkerDied, as_object, check_episode_kwargs
 __all__ = ["measure_friction", "measure_friction_details", "hold_trial", "HoldTrial", "estimate_mu",
            "FrictionMeasurement", "resample_indices", "run_demo_episode", "episode_seed", "generate_demos",
            "DemoDataset", "DATASET_KIND", "FRAME_COLUMNS", "paper_scale_spec", "RunInterrupted",
-           "WorkerDied"]
+           "WorkerDied", "dataset_profile"]
 
 #: ``kind`` of a saved dataset in its JSON sidecar (:func:`gentlegrasp_min.io.load_arrays`).
 DATASET_KIND = "gentlegrasp_min.demos.DemoDataset"
@@ -757,6 +757,14 @@ class DemoDataset:
             return cls(**arrays, metadata=meta.get("metadata", {}))
         except (ValueError, TypeError) as exc:
             raise ValueError(f"{path} is not a valid DemoDataset: {exc}") from None
+
+
+def dataset_profile(ds) -> str:
+    """The sensor profile a :class:`~gentlegrasp_min.demos.DemoDataset` was generated under (its
+    ``episode_kwargs``; ``"ideal"`` for a dataset that names none: the only sensor before profiles)."""
+    kwargs = ds.metadata.get("parameters", {}).get("episode_kwargs", {}) or {}
+    prof = kwargs.get("profile")
+    return "ideal" if prof is None else str(getattr(prof, "name", prof))
 
 
 def _concatenate(results: list[dict], metadata: dict) -> DemoDataset:

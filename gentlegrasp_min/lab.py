@@ -81,8 +81,11 @@ def run_lab(args: argparse.Namespace) -> int:
 
     if args.port is not None and not 0 < args.port < 65536:
         raise ValueError(f"--port must be in 1..65535, got {args.port}")
-    print("preparing the lab: the 3-D force map (built once, then cached) ...", flush=True)
-    fem.build_force_map(fem.GelPad(), cache=True)
+    from .sim.profiles import TAC3D
+
+    print("preparing the lab: the 3-D force maps of both sensor profiles (built once, then cached) ...", flush=True)
+    for pad in (fem.GelPad(), TAC3D.nominal_pad):
+        fem.build_force_map(pad, cache=True)
     copies = notebooks.update_student_notebooks(args.out)
     notebooks.print_student_copies(copies)
     root = (Path(args.out) if args.out is not None else notebooks.notebook_dir() / "student").resolve()

@@ -95,11 +95,10 @@ def sensor_profiles(sensor) -> tuple[str, ...]:
 
 
 def dataset_profile(ds) -> str:
-    """The sensor profile a :class:`~gentlegrasp_min.demos.DemoDataset` was generated under (its
-    ``episode_kwargs``; ``"ideal"`` for a dataset that names none: the only sensor before profiles)."""
-    kwargs = ds.metadata.get("parameters", {}).get("episode_kwargs", {}) or {}
-    prof = kwargs.get("profile")
-    return "ideal" if prof is None else str(getattr(prof, "name", prof))
+    """:func:`gentlegrasp_min.demos.dataset_profile` (imported when called: the CLI loads this module)."""
+    from .demos import dataset_profile as profile_of
+
+    return profile_of(ds)
 
 
 @dataclass(frozen=True)

@@ -827,7 +827,7 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     idle frame).
     """
     from .contact import mer_forces
-    from .fem import build_force_map, normal_force_threshold
+    from .fem import build_force_map
     from .model import trained_profile
     from .sim.profiles import get_profile
 
@@ -842,7 +842,7 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     T = len(recording)
     sensor = get_profile(trained_profile(model))
     pad = sensor.nominal_pad
-    threshold = normal_force_threshold(pad) if sensor.contact_threshold is None else sensor.contact_threshold
+    threshold = sensor.mask_threshold()
     f = recording.forces if forces == "sdk" else build_force_map(pad).forces(recording.displacements)
     mask = np.abs(f[..., 2]) > threshold
     fm = f * mask[..., None]

@@ -32,7 +32,7 @@ from .normalise import CHUNK
 if TYPE_CHECKING:
     from .networks import ArchConfig
 
-__all__ = ["FrameData", "as_data", "history_inputs", "split_random", "split_by_grasp", "split_frames", "check_indices",
+__all__ = ["FrameData", "as_data", "training_threshold", "history_inputs", "split_random", "split_by_grasp", "split_frames", "check_indices",
            "data_checksum"]
 
 
@@ -245,6 +245,22 @@ def data_checksum(data) -> str:
         h.update(b"-" if a is None else array_checksum(a).encode())
     return h.hexdigest()
 
+
+
+def training_threshold(data) -> float | None:
+    """N, the contact mask's threshold of the sensor whose demonstrations ``data`` holds: the
+    :meth:`~gentlegrasp_min.sim.profiles.SensorProfile.mask_threshold` of the built-in profile its
+    metadata names (:func:`gentlegrasp_min.demos.dataset_profile`), so that a network masks a raw field
+    (a real sensor's, notebook 04) where its training sensor did.  None (the normaliser's default, the
+    course's pad's 5.7 mN) for data without metadata or of a profile that is not built in."""
+    meta = getattr(data, "metadata", None)
+    if not isinstance(meta, Mapping):
+        return None
+    from ..demos import dataset_profile
+    from ..sim.profiles import PROFILES, get_profile
+
+    name = dataset_profile(data)
+    return get_profile(name).mask_threshold() if name in PROFILES else None
 
 
 def check_indices(name: str, idx, n: int) -> np.ndarray:

@@ -46,7 +46,7 @@ import torch
 from torch import nn
 
 from .. import _checks, plotstyle
-from .data import as_data, check_indices, data_checksum, split_frames
+from .data import as_data, check_indices, data_checksum, split_frames, training_threshold
 from .networks import TactileCNN
 from .normalise import CHUNK, Normaliser
 
@@ -262,7 +262,8 @@ def train(model: TactileCNN, data, config: TrainConfig | None = None, *, train_i
     Parameters
     ----------
     model : a :class:`TactileCNN` (DualCNN, CoordCNN, ...); its weights are the starting point and
-        end as the best validation epoch's.  Its normaliser is (re)fitted on the training frames.
+        end as the best validation epoch's.  Its normaliser is (re)fitted on the training frames, with
+        the contact mask of the sensor that made ``data`` (:func:`~gentlegrasp_min.model.data.training_threshold`).
     data : a :class:`~gentlegrasp_min.demos.DemoDataset` (or any object with ``coords``, ``forces``,
         ``target`` and, for ``split="grasp"``, ``episode``), a mapping with those keys, or a tuple
         ``(coords, forces, target[, episode])``; fields (N, rows, cols, 3), target (N,) in N.
@@ -340,7 +341,8 @@ def train(model: TactileCNN, data, config: TrainConfig | None = None, *, train_i
     t_start = time.perf_counter()
     checksum = data_checksum(d)
     norm = Normaliser.fit(d.coords, d.forces if model.uses_forces else None, d.target, index=tr,
-                          scalars=d.scalars if model.uses_scalars else None)
+                          scalars=d.scalars if model.uses_scalars else None,
+                          force_threshold=training_threshold(data))
     model.set_normaliser(norm)
     # the whole normalised dataset as float32 tensors, built once, in channels-last layout
     # (N, 3, rows, cols) views of (N, rows, cols, 3) arrays: see "Speed" in the module docstring

@@ -10,10 +10,10 @@ the finger and arm, :class:`~gentlegrasp_min.sim.GraspWorld`) and by the toleran
 * :func:`load_phase_lengths` runs grasps and reports the load-phase length per object against its
   mass (notebook 04 puts it next to the paper's 2-3 s);
 * :func:`load_phase_sensitivity` measures what moves that length: the gel the vendor's forces imply
-  (:data:`SDK_GEL`, 6 mm / 0.40 MPa, in the world's load path or as the whole sensor
-  :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`) and the ends of the arm stiffness's stated range
+  (:data:`SDK_GEL`, 6 mm / 0.40 MPa, in the world's load path or as the whole ``tac3d`` sensor,
+  :data:`~gentlegrasp_min.sim.profiles.TAC3D`, whose gel it is) and the ends of the arm stiffness's stated range
   (:data:`ARM_RANGE`);
-* :func:`threshold_sensitivity` runs the measured-gel sensor over the range of its contact threshold
+* :func:`threshold_sensitivity` runs the ``tac3d`` sensor (the measured gel) over the range of its contact threshold
   (:data:`THRESHOLD_RANGE`), each with the steadiness tolerance of its own measured noise.  ``python -m
   gentlegrasp_min.sim.load_phase`` prints both for both profiles (about 30 s on one core).
 """
@@ -27,9 +27,9 @@ import numpy as np
 
 from .. import _checks
 from ..grasp import G
-from ..fem import normal_force_threshold
+from ..fem import PAPER_THRESHOLD_NEWTON, normal_force_threshold
 from ..objects import GraspObject, get_object
-from .profiles import TAC3D_GEL, TAC3D_PAD
+from .profiles import TAC3D, TAC3D_PAD
 from .world import FRAME_RATE, LEFT, GraspWorld
 
 __all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity", "threshold_sensitivity",
@@ -47,10 +47,11 @@ SDK_GEL = {"thickness": TAC3D_PAD.thickness, "E": TAC3D_PAD.E}
 ARM_RANGE = (5.0e3, 1.0e5)
 
 #: N: the contact thresholds (on ``|f_z|``) over which :func:`threshold_sensitivity` runs the
-#: measured-gel sensor: the paper's 0.01 mm read as a normal displacement of that gel (2.5 mN,
-#: :func:`gentlegrasp_min.fem.normal_force_threshold`), its 0.01 read in N (the profile's), and the
-#: vendor SDK's presets 0.020 N (DM series) and 0.030 N (A and DL series).
-THRESHOLD_RANGE = (round(normal_force_threshold(TAC3D_PAD), 5), 0.010, 0.020, 0.030)
+#: ``tac3d`` sensor (the measured gel): the paper's 0.01 mm read as a normal displacement of that gel
+#: (2.5 mN, :func:`gentlegrasp_min.fem.normal_force_threshold`), its 0.01 read in N (the profile's,
+#: :data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`), and the vendor SDK's presets 0.020 N (DM
+#: series) and 0.030 N (A and DL series, :data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`).
+THRESHOLD_RANGE = (round(normal_force_threshold(TAC3D_PAD), 5), PAPER_THRESHOLD_NEWTON, 0.020, 0.030)
 
 
 def _objects(objects) -> list[GraspObject]:
@@ -127,8 +128,9 @@ def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -
     """What moves the load-phase length: the teacher's mean load time (s) over ``objects`` and
     ``seeds`` with the nominal world, with the world's load path through the gel of :data:`SDK_GEL`
     (its FEM shear law; the sensor unchanged), with the arm stiffness at either end of
-    :data:`ARM_RANGE`, and on the whole measured-gel sensor
-    :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL` (its frames and its world).
+    :data:`ARM_RANGE`, and on the whole measured-gel sensor, the ``tac3d`` profile
+    :data:`~gentlegrasp_min.sim.profiles.TAC3D` (its frames and its world; the same as ``"nominal"``
+    when ``profile`` is ``"tac3d"``).
 
     Returns ``{case: {"load_time": mean s, "success": share of successful grasps, "rows": the rows of
     load_phase_lengths, "world_kwargs", "profile"}}`` with cases ``"nominal"``, ``"sdk_gel"``,
@@ -139,7 +141,7 @@ def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -
              "sdk_gel": (profile, {"gel_pad": TAC3D_PAD}),
              "arm_soft": (profile, {"arm_stiffness": ARM_RANGE[0]}),
              "arm_stiff": (profile, {"arm_stiffness": ARM_RANGE[1]}),
-             "measured_gel_sensor": (TAC3D_GEL, {})}
+             "measured_gel_sensor": (TAC3D, {})}
     out = {}
     for name, (prof, kw) in cases.items():
         rows = load_phase_lengths(objects, profile=prof, seeds=seeds, **kw)
@@ -151,7 +153,7 @@ def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -
 
 def threshold_sensitivity(thresholds=THRESHOLD_RANGE, objects=OBJECTS, *, seeds=(0,),
                           noise_objects=OBJECTS) -> list[dict]:
-    """The load phase of the measured-gel sensor (:data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`) over
+    """The load phase of the ``tac3d`` sensor (:data:`~gentlegrasp_min.sim.profiles.TAC3D`, the measured gel) over
     a range of its contact threshold (N, default :data:`THRESHOLD_RANGE`).
 
     Per threshold: the sensor with that ``contact_threshold``; the frame-to-frame noise of its
@@ -172,7 +174,7 @@ def threshold_sensitivity(thresholds=THRESHOLD_RANGE, objects=OBJECTS, *, seeds=
     objects, noise_objects = _objects(objects), _objects(noise_objects)
     out = []
     for t in thresholds:
-        profile = TAC3D_GEL.with_(contact_threshold=t)
+        profile = TAC3D.with_(contact_threshold=t)
         sigma = measure_mer_t_noise(profile, noise_objects)["sigma"]
         tol = steady_tolerance(sigma=sigma)
         rows = load_phase_lengths(objects, profile=profile, seeds=seeds, steady_tol=tol)

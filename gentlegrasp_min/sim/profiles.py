@@ -58,7 +58,7 @@ import numpy as np
 
 from .. import _checks
 from ..contact.fem_contact import ThinLayerLaw
-from ..fem import GelPad
+from ..fem import PAPER_THRESHOLD_NEWTON, GelPad, normal_force_threshold
 from .tracking import IDEAL_NOISE, TAC3D_NOISE, TrackingNoise
 from .world import FRAME_RATE
 
@@ -104,7 +104,7 @@ class SensorProfile:
         uses it.
     ``contact_threshold`` : N, the contact mask's threshold on ``|f_z|``, or None for the paper's
         0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
-        5.7 mN on ``GelPad()``; ``ideal`` and ``tac3d``).  :data:`TAC3D_GEL`: 0.010 N, the paper's 0.01
+        5.7 mN on ``GelPad()``; ``ideal``).  ``tac3d``: 0.010 N, the paper's 0.01
         read in newtons, since on the measured 6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the
         simulated tracking noise (a 2.5 mN mask holds a fifth of the markers of a simulated idle
         frame); the mask thresholds the normal part, as the paper says.
@@ -177,6 +177,14 @@ class SensorProfile:
         h = pad.thickness * float(np.clip(1.0 + self.thickness_spread * zh, 0.5, 1.5))
         return replace(pad, E=E, thickness=h, element=self.forward_element or pad.element)
 
+    def mask_threshold(self, pad: GelPad | None = None) -> float:
+        """N, the contact mask's threshold on ``|f_z|`` for a sensor of this profile on ``pad`` (default
+        :attr:`nominal_pad`): ``contact_threshold`` when it is set, else the paper's 0.01 mm read as a
+        normal displacement of that pad (:func:`gentlegrasp_min.fem.normal_force_threshold`)."""
+        if self.contact_threshold is not None:
+            return self.contact_threshold
+        return normal_force_threshold(self.nominal_pad if pad is None else pad)
+
     def with_(self, **changes) -> "SensorProfile":
         """A copy with some parameters changed (for studies over a parameter's range)."""
         return replace(self, **changes)
@@ -192,13 +200,14 @@ IDEAL = SensorProfile(name="ideal", sources={"noise": IDEAL_NOISE.source})
 #: with 12 layers) and 0.20 / 0.22 MPa on the two HDL1 sensors.  The profile follows AD2-0065L, the
 #: single sensor whose noise, timing and pitch (1.00-1.01 mm, the grid's 1.0 mm) it also takes; the
 #: HDL1 series is another product (pitch 1.10 mm), its two sensors 10 % apart, the profile's modulus
-#: spread.  ``tests/tac3d/test_gel_profile.py`` re-measures the modulus on the recording.
+#: spread.  ``tests/markers/test_tac3d.py`` re-measures the modulus on the recording.
 TAC3D_PAD = GelPad(thickness=6.0e-3, layers=6, E=0.40e6)
 
 TAC3D = SensorProfile(
     name="tac3d", noise=TAC3D_NOISE, forward_element="hex8_bbar", modulus_spread=0.10,
     thickness_spread=0.10, reference_capture=True, thin_layer=True, texture=True, torsion=True,
-    frame_rate=31.3, latency=0.010, drop_fraction=0.034, dome_radius=30e-3,
+    frame_rate=31.3, latency=0.010, drop_fraction=0.034, dome_radius=30e-3, pad=TAC3D_PAD,
+    contact_threshold=PAPER_THRESHOLD_NEWTON,
     sources={"noise": TAC3D_NOISE.source,
              "forward_element": "measured: hex8 locks ~15 % too stiff at nu 0.45 against B-bar (notebook 02)",
              "modulus_spread": "assumption (10 %; the two HDL1 sensors of one grasp imply moduli 10 % apart)",
@@ -216,13 +225,18 @@ TAC3D = SensorProfile(
                         "gripper's default 20 ms command delay and 20 ms lag (sim.gripper)",
              "dome_radius": "measured: tac3d.grid_geometry, paraboloid fit 31.4 mm (AD2-0065L), 28.5 mm "
                             "(HDL1-GWH0021/22), dome span 3.6-4.0 mm",
-             "pad": "assumption: the course's nominal 2 mm, 0.3 MPa pad (GelPad()); the gel measured on "
-                    "the recordings is TAC3D_PAD, in the profile TAC3D_GEL"})
+             "pad": "measured: tac3d.fit_gel, 6 mm (best of 1-8 mm on all three sensors), E 0.40 MPa on "
+                    "AD2-0065L (TAC3D_PAD); pitch 1.0 mm (AD2-0065L: 1.00-1.01 mm)",
+             "contact_threshold": "assumption: the paper's '0.01 mm' read as 0.01 N (its sentence thresholds "
+                                  "a normal force; fem.PAPER_THRESHOLD_NEWTON); measured on the recordings "
+                                  "(tac3d.contact_readings): it marks a contact region (66-98 of 400 "
+                                  "markers on the SDK's forces at the largest loads), as the SDK's 0.030 N "
+                                  "does (52-74), where 0.01 mm as a force marks 274-294 on our FEM's field"})
 
 
-#: The ``tac3d`` profile on the gel measured on the recordings (:data:`TAC3D_PAD`), masking the
-#: contact at the paper's threshold read in newtons (not yet the default: README, "The sensor: ideal
-#: or like a real Tac3D").  The paper: "the region where the normal force exceeds the threshold value
+#: The ``tac3d`` profile's gel and threshold: the gel measured on the recordings (:data:`TAC3D_PAD`),
+#: masking the contact at the paper's threshold read in newtons (``TAC3D_GEL`` is :data:`TAC3D`; the
+#: name stays for code written while the measured gel was not yet the default).  The paper: "the region where the normal force exceeds the threshold value
 #: (set to 0.01 mm)".  The sentence thresholds a force; reading "mm" as a misprint for N is an
 #: assumption (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`).  What the readings give, measured
 #: (:func:`gentlegrasp_min.tac3d.contact_readings`, :func:`gentlegrasp_min.tac3d.contact_region_by_load`;
@@ -245,16 +259,19 @@ TAC3D = SensorProfile(
 #: So the recordings support two readings, 0.010 and 0.030 N; 0.010 N is taken because it is the
 #: paper's number.  An earlier version of this profile masked at 0.030 N (the teacher then held 23 of
 #: 48 grasps, README); notebook 04 runs the teacher over 2.5 mN-0.030 N.
-TAC3D_GEL = TAC3D.with_(
-    name="tac3d-gel", pad=TAC3D_PAD, contact_threshold=0.010,
+TAC3D_GEL = TAC3D
+
+#: The ``tac3d`` profile on the course's assumed pad (``GelPad()``: 2 mm, 0.3 MPa) with the paper's
+#: 0.01 mm read as a normal displacement of it (5.7 mN): the ``tac3d`` default before the gel measured
+#: on the recordings replaced it.  Kept to show how results move with the gel (notebook 04); its
+#: F_MER,t noise is ``MER_T_NOISE["tac3d-2mm"]``.
+TAC3D_2MM = TAC3D.with_(
+    name="tac3d-2mm", pad=None, contact_threshold=None,
     sources={**TAC3D.sources,
-             "pad": "measured: tac3d.fit_gel, 6 mm (best of 1-8 mm on all three sensors), E 0.40 MPa on "
-                    "AD2-0065L (TAC3D_PAD); pitch 1.0 mm (AD2-0065L: 1.00-1.01 mm)",
-             "contact_threshold": "assumption: the paper's '0.01 mm' read as 0.01 N (its sentence thresholds "
-                                  "a normal force; fem.PAPER_THRESHOLD_NEWTON); measured on the recordings "
-                                  "(tac3d.contact_readings): it marks a contact region (66-98 of 400 "
-                                  "markers on the SDK's forces at the largest loads), as the SDK's 0.030 N "
-                                  "does (52-74), where 0.01 mm as a force marks 274-294 on our FEM's field"})
+             "pad": "assumption: the course's nominal 2 mm, 0.3 MPa pad (GelPad()); the gel measured on "
+                    "the recordings is TAC3D_PAD, the tac3d profile's",
+             "contact_threshold": "the paper's 0.01 mm read as a normal displacement of the pad "
+                                  "(fem.normal_force_threshold: 5.7 mN)"})
 
 
 def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:

@@ -49,11 +49,11 @@ PHASES = ("preload", "load", "lift", "done")
 #: ``std(diff(F_MER,t)) / sqrt(2)`` (the std of a white signal with those differences), the largest
 #: over objects 1-16 held at 1.5 F_min with their weight's share as load, 120 frames each
 #: (:func:`gentlegrasp_min.sim.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
-#: re-measures it; ``"tac3d-gel"`` is :data:`~gentlegrasp_min.sim.profiles.TAC3D_GEL`, the grapefruit
-#: 10's, where on ``tac3d`` it is the rough object 11's).  The tracking drift's slow part (F_MER,t wanders by a std of up to
-#: 0.018 N over 4 s on ``tac3d``, 0.044 N on the measured gel) is in it only as far as it moves from
-#: frame to frame.
-MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.01361, "tac3d-gel": 0.02847}
+#: re-measures it): on ``tac3d`` (the measured 6 mm gel) the grapefruit 10's; ``"tac3d-2mm"`` is
+#: :data:`~gentlegrasp_min.sim.profiles.TAC3D_2MM` (the same sensor on the course's 2 mm pad), the rough
+#: object 11's.  The tracking drift's slow part (F_MER,t wanders by a std of up to 0.044 N over 4 s on
+#: ``tac3d``, 0.018 N on the 2 mm pad) is in it only as far as it moves from frame to frame.
+MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.02847, "tac3d-2mm": 0.01361}
 
 #: The probability that a steady signal's window passes the steadiness test (the rule of
 #: :func:`steady_tolerance`).

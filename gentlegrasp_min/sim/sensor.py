@@ -10,8 +10,8 @@ principle run forward, with the pieces of the earlier stages:
 2. **FEM compliance** (:class:`gentlegrasp_min.fem.ForceMap`): marker displacements ``u = C f``;
 3. **camera noise**: ``u_meas = u + n``, ``n`` Gaussian, std ``noise_sigma`` (m) per component;
 4. **FEM reconstruction**: ``f_rec = K u_meas``, then the paper's **contact-region mask**: markers with
-   ``|f_rec,z| <= contact_threshold`` (default :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`,
-   the paper's "0.01 mm" read as a normal displacement) are set to zero;
+   ``|f_rec,z| <= contact_threshold`` (the profile's: for ``ideal`` :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`,
+   the paper's "0.01 mm" read as a normal displacement; for ``tac3d`` 0.010 N, read in newtons) are set to zero;
 5. a :class:`~gentlegrasp_min.markers.Frame` with ``positions = reference + u_meas`` and ``forces`` =
    the **masked** reconstructed field (what the Dual-CNN is trained on), plus the scalars
    ``F_MER,n``, ``F_MER,t`` (eqs. 9-10, :func:`gentlegrasp_min.contact.mer_forces` on the masked
@@ -79,7 +79,7 @@ from ..blas import ONE_BLAS_THREAD
 from ..contact.analytic import ContactResult, effective_modulus
 from ..contact.kernels import (contact_fields, contact_model, default_geometry, grid_geometry, hertz_cylinder_unchecked,
                                hertz_sphere_unchecked, mer_forces_unchecked)
-from ..fem import DEFAULT_FORCE_THRESHOLD, ForceMap, GelPad, build_force_map, normal_force_threshold
+from ..fem import ForceMap, GelPad, build_force_map
 from ..markers import Frame, marker_grid
 from ..objects import GraspObject
 from .world import LEFT, RIGHT, WorldState
@@ -359,13 +359,14 @@ class TactileSensor:
     Parameters
     ----------
     pad : :class:`~gentlegrasp_min.fem.GelPad` (default the profile's nominal pad: ``GelPad()`` for
-        ``"ideal"`` and ``"tac3d"``, the measured 6 mm gel for ``profiles.TAC3D_GEL``); its cached force map is used unless
+        ``"ideal"``, the measured 6 mm gel ``profiles.TAC3D_PAD`` for ``"tac3d"``); its cached force map is used unless
         ``force_map`` is given.
     noise_sigma : m, std of the marker noise per component (scalar or per-axis ``(sx, sy, sz)``),
         default :data:`DEFAULT_NOISE_SIGMA` (3 µm).  0 gives noise-free frames.
     n_sub : sub-samples per cell and axis of the nodal-force quadrature (default 4).
-    contact_threshold : N, the contact-mask threshold on ``|f_z|`` (default: the profile's, else the
-        paper's 0.01 mm read as a normal displacement for this pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
+    contact_threshold : N, the contact-mask threshold on ``|f_z|`` (default the profile's
+        :meth:`~gentlegrasp_min.sim.profiles.SensorProfile.mask_threshold` on this pad: ``tac3d``'s 0.010 N,
+        else the paper's 0.01 mm read as a normal displacement of the pad, :func:`gentlegrasp_min.fem.normal_force_threshold`);
         ``0`` keeps every marker with a non-zero normal force.
     seed : int or Generator for the noise (see :meth:`reset`).
     block : frames of noise drawn at once (rounded up so that a block ends on a whole
@@ -418,11 +419,8 @@ class TactileSensor:
             self.noise_sigma = tuple(float(v) for v in sig)
         self._sigma = np.tile(sig, pad.n_markers)            # per flat DOF
         self.n_sub = _checks.integer("n_sub", n_sub, 1, 64)
-        if contact_threshold is None and self.profile.contact_threshold is not None:
-            self.contact_threshold = self.profile.contact_threshold
-        elif contact_threshold is None:
-            self.contact_threshold = (DEFAULT_FORCE_THRESHOLD if pad == GelPad()
-                                      else normal_force_threshold(pad))
+        if contact_threshold is None:
+            self.contact_threshold = self.profile.mask_threshold(pad)
         else:
             self.contact_threshold = _checks.non_negative("contact_threshold", contact_threshold)
         self.block = _checks.integer("block", block, 1, 100_000)

@@ -236,8 +236,9 @@ class GraspWorld:
         FEM under the current contact patch, every frame (module docstring).
     gel_pad : fem.GelPad or None
         The gel whose FEM shear law (:func:`gentlegrasp_min.fem.shear.shear_stiffness_law`) gives
-        ``k_gel`` (default the sensor's default pad, 2 mm / 0.3 MPa); the contact patch stays the one
-        the sensor model draws on the default pad.  For studies of the gel (``sim.load_phase``).
+        ``k_gel`` (default ``GelPad()``, 2 mm / 0.3 MPa, the ideal sensor's; an episode of the ``tac3d``
+        profile passes its measured gel, :func:`~gentlegrasp_min.sim.profiles.world_kwargs_for`); the
+        contact patch stays the one the sensor model draws on the default pad.
     arm_acceleration : float
         m/s^2, the carrier reaches a new speed at this rate (load -> lift transition).
     pad_mass, pad_radius : float
