@@ -1,15 +1,15 @@
 """The two sensor profiles side by side: CPU time per frame and per grasp (prints figures).
 
-    python benchmarks/bench_profiles.py [--repeat 3] [--objects 1 3 7] [--measured-gel]
+    python benchmarks/bench_profiles.py [--repeat 3] [--objects 1 3 7] [--course-pad]
 
 Budget (the realistic-sensor issue): a ``tac3d`` frame costs at most twice an ``ideal`` one, one grasp
 with the sensor <= 0.3 s, the paper-scale demonstration set <= 90 s on 2 workers.  Printed, per
 profile: the sensor alone per frame (``TactileSensor.sense_contact`` on a contact computed once,
 and ``sense`` from a world state), a whole ``run_episode`` of the demonstration law, and the
 ratio tac3d / ideal.  Times are the best CPU time of ``--repeat`` runs (``time.process_time``), the
-figure that does not depend on the neighbours of a shared machine.  ``--measured-gel`` adds the
-``tac3d`` profile on the gel measured on the vendor's recordings (``sim.profiles.TAC3D_GEL``: 6 mm,
-0.40 MPa, contact at 0.010 N), a candidate default whose cost the same budget bounds.
+figure that does not depend on the neighbours of a shared machine.  ``tac3d`` is on the gel
+measured on the vendor's recordings (6 mm, 0.40 MPa, contact at 0.010 N); ``--course-pad`` adds the
+same sensor on the course's 2 mm pad (``sim.profiles.TAC3D_2MM``, the ``tac3d`` default before).
 """
 
 from __future__ import annotations
@@ -27,19 +27,19 @@ def main(argv=None) -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--objects", type=int, nargs="*", default=[1, 3, 7])
     parser.add_argument("--frames", type=int, default=150)
-    parser.add_argument("--measured-gel", action="store_true", help="also the measured-gel sensor (TAC3D_GEL)")
+    parser.add_argument("--course-pad", action="store_true", help="also the tac3d sensor on the 2 mm pad (TAC3D_2MM)")
     args = parser.parse_args(argv)
 
     from gentlegrasp_min.control import DemoController
     from gentlegrasp_min.objects import get_object
     from gentlegrasp_min.sim import run_episode
-    from gentlegrasp_min.sim.profiles import TAC3D_GEL
+    from gentlegrasp_min.sim.profiles import TAC3D_2MM
     from gentlegrasp_min.sim.sensor import TactileSensor
 
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
     sensors = {name: TactileSensor(profile=name) for name in ("ideal", "tac3d")}
-    if args.measured_gel:
-        sensors[TAC3D_GEL.name] = TactileSensor(profile=TAC3D_GEL)
+    if args.course_pad:
+        sensors[TAC3D_2MM.name] = TactileSensor(profile=TAC3D_2MM)
     per_frame, per_episode = {}, {}
     for name, sensor in sensors.items():
         frame_t, ep_t = [], []

@@ -280,7 +280,7 @@ def try_controller(controller_cls=ContactFactorController, obj: int = 12, *, see
 
 
 def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None = None, *,
-                seed: int = 0) -> list[dict]:
+                seed: int = 0, profile="ideal") -> list[dict]:
     """Rotational slip: grasp an object with a sideways centre of mass at several heights.
 
     An off-centre centre of mass makes the object pivot between the pads (the paper's object 9).
@@ -289,9 +289,11 @@ def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None =
     ``{"height", "success", "final_ratio", "max_angle_deg"`` (the object's largest tilt),
     ``"slip_frames"`` (macro slip), ``"twist_deg"`` (the largest in-plane rotation of the contact
     patch's markers since the first frame, from ``markers.best_fit_rigid_motion``), ``"slip_cue_um"``
-    (the largest ``markers.slip_cue``, µm)}``.  Our simulated sensor has no torsional traction, so
-    the twist stays at the noise level even when the object pivots: the pivot shows in the world and
-    in the slip frames, not in the marker field — a limit of the model worth lifting.
+    (the largest ``markers.slip_cue``, µm)}``, over the load phase and the lift (both sensed).
+    ``profile``: the sensor (:mod:`gentlegrasp_min.sim.profiles`).  The ``ideal`` sensor has no
+    torsional traction, so its twist stays at the noise level even when the object pivots; the
+    ``tac3d`` one twists the gel with the object's rotation relative to the pad
+    (:func:`~gentlegrasp_min.sim.profiles.torsion_forces`), so the pivot shows in the marker field.
     """
     from .markers import best_fit_rigid_motion, slip_cue
     from .objects import get_object
@@ -303,9 +305,9 @@ def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None =
         heights = np.linspace(0.2, 0.8, 5) * o.height
     out = []
     for h in heights:
-        ep = run_episode(o, factory(), seed=seed, record_frames=True, sense_lift=False,
-                         grasp_height=_checks.positive("height", h))
-        load = np.flatnonzero(ep.phase == "load")
+        ep = run_episode(o, factory(), seed=seed, record_frames=True, sense_lift=True,
+                         grasp_height=_checks.positive("height", h), profile=profile)
+        load = np.flatnonzero(np.isin(ep.phase, ("load", "lift")))
         ref = ep.coords[load[0]]
         w = (ep.forces[load[0]][..., 2] < 0).astype(float)
         twist, cue = 0.0, 0.0

@@ -212,7 +212,12 @@ def test_pivot_study_and_friction_sweep():
     assert [set(r) for r in rows] == [{"height", "success", "final_ratio", "max_angle_deg", "slip_frames",
                                        "twist_deg", "slip_cue_um"}] * 2
     assert all(r["max_angle_deg"] > 0.3 for r in rows)         # the off-centre cup pivots
-    assert all(r["twist_deg"] < 0.5 for r in rows)             # ... but our sensor shows no twist
+    assert all(r["twist_deg"] < 0.1 for r in rows)             # ... but the ideal sensor shows no twist
+    # the tac3d sensor's torsion makes the pivot visible in the marker field: measured 0.66-0.86 deg
+    # of patch twist for a tilt of 1.9-2.9 deg over heights of 22-88 mm
+    twisted = pg.pivot_study(obj=9, heights=[0.03, 0.08], profile="tac3d")
+    assert all(r["max_angle_deg"] > 0.3 and r["twist_deg"] > 0.3 for r in twisted)
+    assert all(t["twist_deg"] > 5 * r["twist_deg"] for t, r in zip(twisted, rows))
     ax = pg.plot_pivot_study(rows)
     assert ax.get_xlabel() == "grasp height (mm)"
     sweep = pg.friction_sweep(obj=12, values=(0.3, 1.2))

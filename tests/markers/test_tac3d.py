@@ -399,7 +399,10 @@ def test_simulated_frames_through_the_real_data_pipeline_match_the_controller():
         tac3d.through_pipeline(rec, model=net, forces="model")
 
 
-def test_real_frames_through_the_pipeline(examples):
+def test_real_frames_through_the_pipeline(examples, monkeypatch):
+    from gentlegrasp_min.sim import profiles
+    from gentlegrasp_min.sim.profiles import TAC3D_2MM
+
     rec = tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"])
     out = tac3d.through_pipeline(rec, mu=0.5)
     c = out["in_contact"]
@@ -407,32 +410,45 @@ def test_real_frames_through_the_pipeline(examples):
     # eq. 11 on the SDK's masked forces is the SDK's own resultant, within a few per cent
     np.testing.assert_allclose(np.median(out["grasp_force"][c]), np.median(out["normal_force"][c]), rtol=0.1)
     assert np.all(np.isfinite(out["target"][c])) and np.all(out["target"][c] > 0)
-    # our 2 mm, 300 kPa force map reads the real displacements several times too stiff
+    # the shipped model's sensor reconstructs with the measured gel (6 mm, 0.40 MPa, fitted on
+    # AD2-0065L): on that recording it reads the SDK's grasp force, on the softer HDL1 gel (0.20-0.22
+    # MPa implied) 1.5-1.7 times it (measured); the course's 2 mm, 300 kPa pad reads it 7 times too stiff
+    sdk = np.median(out["grasp_force"][c])
     fem = tac3d.through_pipeline(rec, forces="fem")
-    assert np.median(fem["grasp_force"]) > 3 * np.median(out["grasp_force"])
+    assert 1.3 * sdk < np.median(fem["grasp_force"][c]) < 2.0 * sdk
+    ad2 = tac3d.load_recording(examples / tac3d.EXAMPLES["AD2-0065L"])
+    a_sdk, a_fem = tac3d.through_pipeline(ad2, mu=0.5), tac3d.through_pipeline(ad2, forces="fem")
+    held = a_sdk["in_contact"]
+    assert np.median(a_fem["grasp_force"][held]) == pytest.approx(np.median(a_sdk["grasp_force"][held]), rel=0.1)
+    monkeypatch.setattr(profiles, "get_profile", lambda name: TAC3D_2MM)
+    thin = tac3d.through_pipeline(rec, forces="fem")
+    assert np.median(thin["grasp_force"][c]) > 3 * sdk
 
 
 def test_the_pipeline_masks_and_reconstructs_as_the_models_sensor(examples, monkeypatch):
     """The contact mask and the "fem" forces are those of the sensor whose demonstrations trained the
-    model: today's tac3d (the 2 mm pad, the paper's 0.01 mm on it), or the measured gel (6 mm, 0.010 N)
-    for a model trained on it."""
-    from gentlegrasp_min.fem import DEFAULT_FORCE_THRESHOLD, build_force_map
-    from gentlegrasp_min.model import load_pretrained
+    model: the tac3d default (the measured gel, 6 mm, 0.010 N) for the shipped model, or the course's
+    2 mm pad with the paper's 0.01 mm on it (5.7 mN) for a model trained on that."""
+    from gentlegrasp_min.fem import DEFAULT_FORCE_THRESHOLD, GelPad, build_force_map
+    from gentlegrasp_min.model import load_pretrained, trained_profile
     from gentlegrasp_min.sim import profiles
-    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD
+    from gentlegrasp_min.sim.profiles import TAC3D, TAC3D_2MM, TAC3D_PAD
 
     rec = tac3d.load_recording(examples / tac3d.EXAMPLES["HDL1-GWH0021"])
     net = load_pretrained()
+    assert trained_profile(net) == "tac3d" and net.normaliser.force_threshold == TAC3D.contact_threshold == 0.010
     sdk_fz = np.abs(rec.forces[..., 2])
     out = tac3d.through_pipeline(rec, model=net)
-    assert profiles.get_profile("tac3d").contact_threshold is None
-    np.testing.assert_array_equal(out["markers"], (sdk_fz > DEFAULT_FORCE_THRESHOLD).sum(axis=(1, 2)))
-    monkeypatch.setattr(profiles, "get_profile", lambda name: TAC3D_GEL)
-    gel = tac3d.through_pipeline(rec, model=net)
-    np.testing.assert_array_equal(gel["markers"], (sdk_fz > TAC3D_GEL.contact_threshold).sum(axis=(1, 2)))
+    np.testing.assert_array_equal(out["markers"], (sdk_fz > TAC3D.contact_threshold).sum(axis=(1, 2)))
     fem = tac3d.through_pipeline(rec, model=net, forces="fem")
     fz = np.abs(build_force_map(TAC3D_PAD).forces(rec.displacements)[..., 2])
-    np.testing.assert_array_equal(fem["markers"], (fz > TAC3D_GEL.contact_threshold).sum(axis=(1, 2)))
+    np.testing.assert_array_equal(fem["markers"], (fz > TAC3D.contact_threshold).sum(axis=(1, 2)))
+    monkeypatch.setattr(profiles, "get_profile", lambda name: TAC3D_2MM)
+    thin = tac3d.through_pipeline(rec, model=net)
+    np.testing.assert_array_equal(thin["markers"], (sdk_fz > DEFAULT_FORCE_THRESHOLD).sum(axis=(1, 2)))
+    thin_fem = tac3d.through_pipeline(rec, model=net, forces="fem")
+    fz = np.abs(build_force_map(GelPad()).forces(rec.displacements)[..., 2])
+    np.testing.assert_array_equal(thin_fem["markers"], (fz > DEFAULT_FORCE_THRESHOLD).sum(axis=(1, 2)))
 
 
 def test_training_grid_is_the_surface_of_the_models_sensor():

@@ -153,6 +153,29 @@ def test_arch_config_validation_and_round_trip():
 
 
 # ---------------------------------------------------------------------------------- normaliser
+def test_a_network_masks_where_its_training_sensor_did(data):
+    """train() fits the normaliser with the contact mask of the sensor profile that made the data
+    (its metadata): 0.010 N for tac3d, the course pad's 5.7 mN for ideal or data naming no sensor."""
+    from gentlegrasp_min.model.data import training_threshold
+    from gentlegrasp_min.sim.profiles import TAC3D
+
+    def made_by(profile):
+        kwargs = {} if profile is None else {"profile": profile}
+        return types.SimpleNamespace(metadata={"parameters": {"episode_kwargs": kwargs}})
+
+    assert training_threshold(made_by("tac3d")) == TAC3D.contact_threshold == 0.010
+    assert training_threshold(made_by("ideal")) == DEFAULT_FORCE_THRESHOLD
+    assert training_threshold(made_by(None)) == DEFAULT_FORCE_THRESHOLD      # made before the profiles
+    assert training_threshold(made_by("tac3d-2mm")) is None                 # not a built-in name: the default
+    assert training_threshold(data) is None and training_threshold((1, 2, 3)) is None
+    # through train(): a dataset of the tac3d sensor gives a normaliser masking at 0.010 N
+    tac3d_data = types.SimpleNamespace(coords=data.coords, forces=data.forces, target=data.target,
+                                       episode=data.episode, metadata=made_by("tac3d").metadata)
+    net = DualCNN(TINY)
+    train(net, tac3d_data, epochs=1, batch_size=32, progress=False, patience=None)
+    assert net.normaliser.force_threshold == 0.010
+
+
 def test_normaliser_fit_round_trip_and_mask(data):
     idx = np.arange(0, 300)
     norm = Normaliser.fit(data.coords, data.forces, data.target, index=idx)

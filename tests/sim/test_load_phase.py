@@ -166,14 +166,14 @@ def test_default_tolerance_follows_the_stated_rule():
         steady_tolerance("nope")
 
 
-@pytest.mark.parametrize("name", ["ideal", "tac3d", "tac3d-gel"])
+@pytest.mark.parametrize("name", ["ideal", "tac3d", "tac3d-2mm"])
 def test_measured_mer_t_noise_is_the_recorded_one(name):
     """MER_T_NOISE is the largest per-object noise at 120 frames: a short 30-frame survey of objects
     1-16 picks the three noisiest, which are then measured as recorded (the others lie far below).
-    ``"tac3d-gel"`` is the profile TAC3D_GEL, at its 0.010 N contact threshold."""
-    from gentlegrasp_min.sim.profiles import TAC3D_GEL
+    ``"tac3d-2mm"`` is the profile TAC3D_2MM, the tac3d sensor on the course's 2 mm pad."""
+    from gentlegrasp_min.sim.profiles import TAC3D_2MM
 
-    profile = TAC3D_GEL if name == TAC3D_GEL.name else name
+    profile = TAC3D_2MM if name == TAC3D_2MM.name else name
     survey = measure_mer_t_noise(profile, frames=30)["per_object"]
     top = sorted(survey, key=survey.get)[-3:]
     got = measure_mer_t_noise(profile, top)
@@ -181,18 +181,18 @@ def test_measured_mer_t_noise_is_the_recorded_one(name):
 
 
 def test_threshold_sensitivity_gives_each_threshold_its_own_tolerance():
-    """threshold_sensitivity runs TAC3D_GEL at each contact threshold with the steadiness tolerance
+    """threshold_sensitivity runs the tac3d sensor (the measured gel) at each contact threshold with the steadiness tolerance
     of the noise measured at that threshold, and counts every drop as a failure."""
     from gentlegrasp_min.sim.load_phase import THRESHOLD_RANGE, threshold_sensitivity
-    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD
+    from gentlegrasp_min.sim.profiles import TAC3D, TAC3D_PAD
     from gentlegrasp_min.fem import normal_force_threshold
 
     assert THRESHOLD_RANGE[0] == pytest.approx(normal_force_threshold(TAC3D_PAD), rel=1e-3)
-    assert TAC3D_GEL.contact_threshold in THRESHOLD_RANGE and THRESHOLD_RANGE[-1] == 0.030
+    assert TAC3D.contact_threshold in THRESHOLD_RANGE and THRESHOLD_RANGE[-1] == 0.030
     rows = threshold_sensitivity((0.010, 0.030), (8, 10), noise_objects=(8, 10))
     assert [r["threshold"] for r in rows] == [0.010, 0.030]
     for r in rows:
-        noise = measure_mer_t_noise(TAC3D_GEL.with_(contact_threshold=r["threshold"]), (8, 10))["sigma"]
+        noise = measure_mer_t_noise(TAC3D.with_(contact_threshold=r["threshold"]), (8, 10))["sigma"]
         assert r["sigma"] == noise and r["steady_tol"] == steady_tolerance(sigma=noise)
         assert r["grasps"] == len(r["rows"]) == 2 and r["held"] == sum(x["success"] for x in r["rows"])
         assert r["success"] == r["held"] / r["grasps"]

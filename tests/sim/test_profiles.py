@@ -68,7 +68,7 @@ def test_sweep_parameter_measures_each_value_and_rejects_bad_ones():
         sweep_parameter("dome_radius", (1e-3,))
 
 
-# ------------------------------------------------------------------ the measured gel (TAC3D_GEL)
+# ------------------------------------------------------------------ the measured gel (TAC3D's pad)
 @pytest.mark.parametrize("shape", ["sphere", "cylinder"])
 def test_the_thin_layer_laws_hold_in_a_over_h_on_the_measured_gel(shape):
     """The laws are fits in x = a_H / h: re-fitted on the 6 mm pad they give the same sizes over the
@@ -85,9 +85,19 @@ def test_the_thin_layer_laws_hold_in_a_over_h_on_the_measured_gel(shape):
 
 def test_a_profile_brings_its_pad_and_contact_threshold():
     from gentlegrasp_min.sim import TactileSensor
-    from gentlegrasp_min.sim.profiles import TAC3D_GEL, TAC3D_PAD, world_kwargs_for
+    from gentlegrasp_min.fem import DEFAULT_FORCE_THRESHOLD, PAPER_THRESHOLD_NEWTON, normal_force_threshold
+    from gentlegrasp_min.sim.profiles import TAC3D_2MM, TAC3D_GEL, TAC3D_PAD, world_kwargs_for
 
-    assert TAC3D.nominal_pad == GelPad() and TAC3D.contact_threshold is None
+    # the default tac3d sensor is the gel measured on the recordings, masking at the paper's 0.01 N
+    assert TAC3D_GEL is TAC3D and TAC3D.nominal_pad == TAC3D_PAD
+    assert TAC3D.contact_threshold == PAPER_THRESHOLD_NEWTON == TAC3D.mask_threshold() == 0.010
+    # the course's pad keeps the paper's 0.01 mm read as a displacement of that pad (5.7 mN)
+    assert TAC3D_2MM.nominal_pad == GelPad() and TAC3D_2MM.contact_threshold is None
+    assert TAC3D_2MM.mask_threshold() == IDEAL.mask_threshold() == DEFAULT_FORCE_THRESHOLD
+    assert TAC3D_2MM.mask_threshold(TAC3D_PAD) == IDEAL.mask_threshold(TAC3D_PAD) == normal_force_threshold(TAC3D_PAD)
+    assert TactileSensor(profile=TAC3D_2MM).contact_threshold == DEFAULT_FORCE_THRESHOLD
+    assert TactileSensor(profile="ideal", pad=TAC3D_PAD).contact_threshold == normal_force_threshold(TAC3D_PAD)
+    assert TAC3D_2MM.sources["pad"].startswith("assumption") and not TAC3D_2MM.ideal
     assert not TAC3D_GEL.ideal and not IDEAL.with_(pad=TAC3D_PAD).ideal
     assert not IDEAL.with_(contact_threshold=0.01).ideal
     assert TAC3D_GEL.sources["pad"].startswith("measured")
@@ -99,7 +109,7 @@ def test_a_profile_brings_its_pad_and_contact_threshold():
     # the world's load path goes through the sensor's gel, unless the caller fixed it
     assert world_kwargs_for({}, TAC3D_GEL)["gel_pad"] == TAC3D_PAD
     assert "gel_pad" not in world_kwargs_for({"gel_stiffness": 1e4}, TAC3D_GEL)
-    assert "gel_pad" not in world_kwargs_for({}, TAC3D) and "gel_pad" not in world_kwargs_for({}, IDEAL)
+    assert "gel_pad" not in world_kwargs_for({}, TAC3D_2MM) and "gel_pad" not in world_kwargs_for({}, IDEAL)
     with pytest.raises(TypeError, match="pad"):
         SensorProfile(name="x", pad="thick")
     with pytest.raises(ValueError, match="contact_threshold"):

@@ -7,10 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from gentlegrasp_min.fem import GelPad
 from gentlegrasp_min.markers import marker_grid
 from gentlegrasp_min.objects import get_object
-from gentlegrasp_min.sim.profiles import IDEAL, TAC3D, THIN_LAYER_LAWS
+from gentlegrasp_min.sim.profiles import IDEAL, TAC3D, TAC3D_2MM, THIN_LAYER_LAWS
 from gentlegrasp_min.sim.sensor import TactileSensor
 from gentlegrasp_min.sim.tracking import TrackingNoise
 
@@ -83,7 +82,7 @@ def test_model_mismatch_makes_the_reconstruction_differ_from_the_truth(ideal, ta
         r = _frame(sensor)
         err = np.abs(r.raw_forces - r.true_forces).max() / np.abs(r.true_forces).max()
         assert (err < 1e-5) == should_match, err
-    assert mismatched.forward_pad != GelPad() and mismatched.forward_pad.element == "hex8_bbar"
+    assert mismatched.forward_pad != TAC3D.nominal_pad and mismatched.forward_pad.element == "hex8_bbar"
 
 
 def test_the_tracking_noise_is_correlated_and_anisotropic():
@@ -108,14 +107,24 @@ def test_the_tracking_noise_is_correlated_and_anisotropic():
 
 
 def test_thin_layer_contact_is_smaller_than_hertz(ideal, tac3d):
-    flat = TactileSensor(profile=TAC3D.with_(dome_radius=None))   # the dome's curvature: test_dome.py
-    for obj_id in (3, 10):            # a sphere and the grapefruit
-        obj = get_object(obj_id)
-        a_h = ideal.contact(obj, 4.0, 0.5).contact_radius
-        a_t = flat.contact(obj, 4.0, 0.5).contact_radius
-        law = THIN_LAYER_LAWS[obj.shape]
-        assert a_t == pytest.approx(law.radius(a_h), rel=1e-6)
-        assert a_t < a_h
+    """On the sensor's own gel, the thin-layer law (in a/h, at that gel's thickness) shrinks the Hertz
+    contact of the same gel; on the 2 mm pad the shipped law exactly."""
+    import dataclasses
+
+    flat = TAC3D.with_(dome_radius=None)   # the dome's curvature: test_dome.py
+    for prof in (flat, TAC3D_2MM.with_(dome_radius=None)):
+        thin, hertz = TactileSensor(profile=prof), TactileSensor(profile=prof.with_(thin_layer=False))
+        for obj_id in (3, 10):            # a sphere and the grapefruit
+            obj = get_object(obj_id)
+            a_h = hertz.contact(obj, 4.0, 0.5).contact_radius
+            a_t = thin.contact(obj, 4.0, 0.5).contact_radius
+            law = dataclasses.replace(THIN_LAYER_LAWS[obj.shape], thickness=prof.nominal_pad.thickness)
+            assert a_t == pytest.approx(law.radius(a_h), rel=1e-6)
+            assert a_t < a_h
+    a_ideal = ideal.contact(get_object(3), 4.0, 0.5).contact_radius    # the ideal sensor: Hertz on GelPad()
+    a_2mm = TactileSensor(profile=TAC3D_2MM.with_(dome_radius=None, thin_layer=False)).contact(
+        get_object(3), 4.0, 0.5).contact_radius
+    assert a_ideal == pytest.approx(a_2mm, rel=1e-12)
     # the fast per-frame path gives the public path's contact
     tac3d.reset(0)
     obj = get_object(3)
