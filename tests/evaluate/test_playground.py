@@ -288,7 +288,11 @@ def test_extrapolate_check_fails_plausible_wrong_answers():
         assert not run_checks(ex, wrong).passed, wrong.__name__
 
 
-def test_main_runs(capsys):
+def test_main_runs(capsys, monkeypatch):
+    # check_controller's frame-time budget is wall clock, which a busy machine breaks: left out here
+    # (tests never assert a time; the budget itself is checked above with a 1 fs budget)
+    check = pg.check_controller
+    monkeypatch.setattr(pg, "check_controller", lambda c, *a, **k: check(c, *a, **{"budget_ms": 1e9, **k}))
     assert pg.main() == 0
     out = capsys.readouterr().out
     assert "squeezes object 11" in out            # the prior 0.5 against mu = 1.3
