@@ -64,7 +64,9 @@ def test_latency_delays_what_the_controller_sees_by_the_stated_amount(latency):
     # and not the world of no latency at all: the commands act later
     none, _ = _run(timed.with_(latency=0.0))
     assert not np.array_equal(ep.grasp_force, none.grasp_force)
-    lag = np.flatnonzero(ep.grasp_force != none.grasp_force)[0]
+    n = min(len(ep.grasp_force), len(none.grasp_force))     # the load phase may end on another frame
+    differ = np.flatnonzero(ep.grasp_force[:n] != none.grasp_force[:n])
+    lag = differ[0] if differ.size else n
     assert ep.t[lag] >= DEFAULT_DELAY          # nothing differs before the first command could act
 
 
