@@ -248,17 +248,22 @@ def data_checksum(data) -> str:
 
 
 def training_threshold(data) -> float | None:
-    """N, the contact mask's threshold of the sensor whose demonstrations ``data`` holds: the
-    :meth:`~gentlegrasp_min.sim.profiles.SensorProfile.mask_threshold` of the built-in profile its
-    metadata names (:func:`gentlegrasp_min.demos.dataset_profile`), so that a network masks a raw field
-    (a real sensor's, notebook 04) where its training sensor did.  None (the normaliser's default, the
-    course's pad's 5.7 mN) for data without metadata or of a profile that is not built in."""
+    """N, the contact mask's threshold of the sensor whose demonstrations ``data`` holds, so that a
+    network masks a raw field (a real sensor's, notebook 07) where its training sensor did: the
+    :meth:`~gentlegrasp_min.sim.profiles.SensorProfile.mask_threshold` of the profile its metadata
+    holds (a :class:`~gentlegrasp_min.sim.profiles.SensorProfile` itself, for data generated in this
+    process), else of the built-in profile it names (:func:`gentlegrasp_min.demos.dataset_profile`).
+    None (the normaliser's default, the course's pad's 5.7 mN) for data without metadata or naming a
+    profile that is not built in."""
     meta = getattr(data, "metadata", None)
     if not isinstance(meta, Mapping):
         return None
     from ..demos import dataset_profile
-    from ..sim.profiles import PROFILES, get_profile
+    from ..sim.profiles import PROFILES, SensorProfile, get_profile
 
+    prof = ((meta.get("parameters") or {}).get("episode_kwargs") or {}).get("profile")
+    if isinstance(prof, SensorProfile):
+        return prof.mask_threshold()
     name = dataset_profile(data)
     return get_profile(name).mask_threshold() if name in PROFILES else None
 

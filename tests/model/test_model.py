@@ -157,7 +157,7 @@ def test_a_network_masks_where_its_training_sensor_did(data):
     """train() fits the normaliser with the contact mask of the sensor profile that made the data
     (its metadata): 0.010 N for tac3d, the course pad's 5.7 mN for ideal or data naming no sensor."""
     from gentlegrasp_min.model.data import training_threshold
-    from gentlegrasp_min.sim.profiles import TAC3D
+    from gentlegrasp_min.sim.profiles import TAC3D, TAC3D_2MM
 
     def made_by(profile):
         kwargs = {} if profile is None else {"profile": profile}
@@ -167,6 +167,9 @@ def test_a_network_masks_where_its_training_sensor_did(data):
     assert training_threshold(made_by("ideal")) == DEFAULT_FORCE_THRESHOLD
     assert training_threshold(made_by(None)) == DEFAULT_FORCE_THRESHOLD      # made before the profiles
     assert training_threshold(made_by("tac3d-2mm")) is None                 # not a built-in name: the default
+    # a profile object (data generated in this process) gives its own threshold, whatever its name
+    assert training_threshold(made_by(TAC3D.with_(contact_threshold=0.03))) == 0.03
+    assert training_threshold(made_by(TAC3D_2MM)) == DEFAULT_FORCE_THRESHOLD
     assert training_threshold(data) is None and training_threshold((1, 2, 3)) is None
     # through train(): a dataset of the tac3d sensor gives a normaliser masking at 0.010 N
     tac3d_data = types.SimpleNamespace(coords=data.coords, forces=data.forces, target=data.target,
