@@ -263,6 +263,18 @@ class VirtualStudy:
             note += f"  Made by `{self.command}`."
         return "\n".join(lines) + "\n\n" + note + "\n"
 
+    def summary_markdown(self) -> str:
+        """The short table README quotes: per (profile, training, N) only the success and gentle rates
+        of the two evaluation groups, mean ± std over the seeds, as in :meth:`to_markdown` (whose
+        other columns, the counts and the envelope, it leaves out).  A test holds README to it."""
+        lines = ["| sensor | training | 8-14 success | 8-14 gentle | 15-16 success | 15-16 gentle |",
+                 "| --- | --- | --- | --- | --- | --- |"]
+        for r in self.rows():
+            cells = [r["profile"], r["label"].split(" (")[0]]
+            cells += [_pm(r[f"{g}_{q}_mean"], r[f"{g}_{q}_std"]) for g in EVAL_GROUPS for q in ("success", "gentle")]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
     def per_object_markdown(self, quantity: str = "success") -> str:
         """One row per (profile, training, N), one column per evaluation object: its ``quantity`` rate
         (``"success"`` or ``"gentle"``) as the mean over the seeds, in %, so a row's mean can be read
@@ -629,6 +641,7 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
     if not isinstance(restart, bool):
         raise TypeError(f"restart must be True or False, got {restart!r}")
     study = _open_store(out, sizes, restart)
+    recorded = study.command
     if command is not None:
         study.command = command
     todo = []
@@ -637,6 +650,8 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         todo += [(profile, "sampled", n, s) for n in ns for s in seeds]
     done = set(study.keys())
     todo = [k for k in todo if _point_key(*k) not in done]
+    if not todo and out is not None and study.command != recorded:
+        study.save(out)   # nothing to compute, but the file names the command that now stands for it
     from tqdm.auto import tqdm
 
     from ..runner import RunInterrupted, completed, make_executor, sigterm_interrupts, stop_executor, submit

@@ -207,6 +207,10 @@ def test_rows_mean_and_sample_std_over_seeds():
     assert np.isnan(rows[0]["8-14_success_std"])   # one seed: no spread, shown without one
     table = study.to_markdown()
     assert "70 ± 20 %" in table and "| 80 % |" in table
+    short = study.summary_markdown().splitlines()
+    assert short[0] == "| sensor | training | 8-14 success | 8-14 gentle | 15-16 success | 15-16 gentle |"
+    assert short[2:] == ["| tac3d | catalog objects 1-7 | 80 % | 40 % | 80 % | 40 % |",
+                         "| tac3d | 30 sampled objects | 70 ± 20 % | 35 ± 10 % | 70 ± 20 % | 35 ± 10 % |"]
 
 
 def test_plot_is_legible(tiny):
@@ -263,6 +267,17 @@ def test_cli_runs_a_tiny_study_and_writes_json_and_table(tmp_path, capsys):
                              f"--epochs 1 --trials 1 --no-baseline --fast --workers 1 --out {out}")
     assert out.with_suffix(".md").read_text() == study.to_markdown()
     assert "2 sampled objects" in capsys.readouterr().out
+    # a finished study moved elsewhere and resumed there: nothing computed, and the file and its table
+    # both name the command that now stands for it (before, only the table did)
+    moved = tmp_path / "moved.json"
+    moved.write_text(out.read_text())
+    args = _parser().parse_args(["virtual", "--fast", "--ns", "2", "--seeds", "0", "--no-baseline",
+                                 "--total-grasps", "2", "--epochs", "1", "--trials", "1", "--workers", "1",
+                                 "--out", str(moved)])
+    assert run_command(args.func, args) == 0
+    again = VirtualStudy.load(moved)
+    assert again.points == study.points and again.command.endswith(f"--out {moved}")
+    assert moved.with_suffix(".md").read_text() == again.to_markdown()
 
 
 def test_cli_never_overwrites_a_table_it_did_not_write(tmp_path, capsys):
