@@ -32,7 +32,11 @@ Measured on the full study itself (``python -m gentlegrasp_min study virtual --s
 --workers 2``, December 2026, 2 cores, a test run beside it for its first 15 minutes): 60 min 19 s
 of wall for both profiles (24 points), the points' own time 119 min (demonstrations 40, training
 72, closed loop 7; ``VirtualStudy.seconds``), so about 30 min per profile: the estimate above is an
-upper bound by about half.
+upper bound by about half.  Made again on December 23 with the measured gel as ``tac3d`` (2 cores,
+an AMD EPYC; two sittings, the first shared with a test run for part of it): 97 min of wall, the
+points' own time 191 min (demonstrations 67, training 112, closed loop 11): 533 s a tac3d point and
+419 s an ideal one, whose code and numbers had not changed (269 s in the earlier run): on 2
+workers about 53 min for the tac3d half and 42 for the ideal one, against the estimate's 46.
 """
 
 from __future__ import annotations

@@ -42,6 +42,10 @@ def test_virtual_study_is_complete_at_full_size_and_its_table_is_its_json():
     assert all(p["training_stopped"] == "epochs" and p["epochs_run"] == FULL.epochs for p in study.points)
     assert study.command.startswith("python -m gentlegrasp_min study virtual")
     assert (DATA / "virtual_study.md").read_text() == study.to_markdown()
+    # one simulator made every point (a resumed file cannot mix two sensor models) ...
+    assert len({p["simulator"] for p in study.points}) == 1 and study.points[0]["simulator"]
+    # ... and README quotes the table as the file has it
+    assert study.summary_markdown() in (DATA.parent / "README.md").read_text()
 
 
 @pytest.mark.parametrize("stem, kind", [("history_study", "gentlegrasp_min.study.history"),
