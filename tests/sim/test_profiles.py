@@ -141,3 +141,35 @@ def test_the_measured_gel_needs_a_threshold_above_its_noise():
     assert np.mean(fz > paper) > 0.1                       # the paper's threshold: noise in the mask
     assert np.mean(fz > TAC3D_GEL.contact_threshold) < 2e-4  # a rare mis-tracked marker (outlier) only
     assert 3e-3 < np.quantile(np.linalg.norm(f, axis=-1), 0.999) < 0.02
+
+
+def test_the_per_marker_reconstruction_error_is_the_forward_element():
+    """On the measured gel the reconstructed field misses the true nodal forces by about 30 % marker
+    by marker (notebook 04, section 6) while eq. 11's sum stays within a few per cent.  Nearly all of
+    it is the forward gel's element (``hex8_bbar``) against the nominal FEM's (``hex8``, which
+    locks at nu = 0.45): with the same element the error falls below 10 % (the modulus and thickness
+    spread), with neither mismatch to about 1 % (the noise); the noise, the reference capture and the
+    spread alone each leave it above 20 %."""
+    import dataclasses
+
+    from gentlegrasp_min.objects import get_object
+    from gentlegrasp_min.sim.profiles import SWEEP_GRASPS, reconstruction_error
+    from gentlegrasp_min.sim.sensor import TactileSensor
+
+    def error(**changes):
+        sensor = TactileSensor(profile=TAC3D.with_(**changes), sensor_seed=0)
+        out = []
+        for oid, P, Q in SWEEP_GRASPS[:2]:
+            sensor.reset(0)
+            out.append(reconstruction_error(sensor.sense_contact(sensor.contact(get_object(oid), P, Q))))
+        return float(np.median(out))
+
+    quiet = dataclasses.replace(TAC3D.noise, white_std=(0.0,) * 3, common_std=(0.0,) * 3,
+                                drift_step=(0.0,) * 3, outlier_rate=0.0)
+    assert TAC3D.forward_element != TAC3D.pad.element
+    assert error() > 0.2
+    assert error(noise=quiet, reference_capture=False) > 0.2
+    assert error(modulus_spread=0.0, thickness_spread=0.0) > 0.2
+    same = error(forward_element=TAC3D.pad.element)
+    assert same < 0.1
+    assert error(forward_element=TAC3D.pad.element, modulus_spread=0.0, thickness_spread=0.0) < min(0.03, same)
