@@ -36,7 +36,10 @@ upper bound by about half.  Made again on December 23 with the measured gel as `
 an AMD EPYC; two sittings, the first shared with a test run for part of it): 97 min of wall, the
 points' own time 191 min (demonstrations 67, training 112, closed loop 11): 533 s a tac3d point and
 419 s an ideal one, whose code and numbers had not changed (269 s in the earlier run): on 2
-workers about 53 min for the tac3d half and 42 for the ideal one, against the estimate's 46.
+workers about 53 min for the tac3d half and 42 for the ideal one.  This script, run the same day on
+the quiet machine (load average 0.1-0.4, tac3d, defaults): 0.25 s per demonstration grasp, 0.685 ms
+per frame-epoch, 0.08 s per trial, 1.45 s per friction measurement; estimated 78 min for the tac3d
+half on 2 workers, so it is again an upper bound, by about 1.5 x.
 """
 
 from __future__ import annotations
