@@ -27,7 +27,8 @@ def _per_call(fn, n: int) -> float:
 
 def main() -> None:
     from gentlegrasp_min.contact import analytic_contact, contact_factor, tactile_path
-    from gentlegrasp_min.control import DemoController, Observation, simulate_toy_loop
+    from gentlegrasp_min.control import DemoController, Observation
+    from gentlegrasp_min.controllers.plant import simulate_toy_loop
     from gentlegrasp_min.fem import GelPad, build_force_map
 
     print(f"cores available: {os.cpu_count()}")

@@ -3,8 +3,8 @@
     python benchmarks/bench_validity.py [--frames 4] [--seed 0]
 
 For every catalog object, over grips 0.5-20 N and load ratios ``Q / (mu P)`` 0.1-0.9
-(:func:`gentlegrasp_min.sim.validity.measure_validity`), prints below, inside and above the object's
-valid grip range (:func:`~gentlegrasp_min.sim.validity.valid_grip_range`): the worst ``|F_MER,n / P - 1|``,
+(:func:`gentlegrasp_min.study.validity.measure_validity`), prints below, inside and above the object's
+valid grip range (:func:`~gentlegrasp_min.study.validity.valid_grip_range`): the worst ``|F_MER,n / P - 1|``,
 ``|F_MER,t - Q| / P``, ``|rho / mu - 1|`` of the ring estimate at ``Q / (mu P) >= 0.6``, the fraction
 of frames where it is NaN, and the slip cue near stick (0.1) and near slip (0.9).  Then the grip at
 which a sphere's and a cylinder's contact leaves the pad, against their radius.  The figures of the
@@ -32,7 +32,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from gentlegrasp_min.objects import catalog
-    from gentlegrasp_min.sim.validity import max_valid_grip, measure_validity, validity_summary
+    from gentlegrasp_min.study.validity import max_valid_grip, measure_validity, validity_summary
 
     rows = []
     for obj in catalog():

@@ -61,7 +61,7 @@ def main(argv=None) -> None:
     parser.add_argument("--profile", default="tac3d", choices=("ideal", "tac3d"))
     args = parser.parse_args(argv)
 
-    from gentlegrasp_min.controllers.learned import DualCNNController
+    from gentlegrasp_min.evaluate.learned import DualCNNController
     from gentlegrasp_min.demos import generate_demos, measure_friction
     from gentlegrasp_min.evaluate import evaluate_controller
     from gentlegrasp_min.model import build_model, train, variant

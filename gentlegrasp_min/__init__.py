@@ -15,8 +15,13 @@ that names the parameter.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 __version__ = "0.1.0"
+
+#: The checkout that holds the package (for an editable install, the course's folder) and its ``data/``.
+REPO_DIR = Path(__file__).resolve().parent.parent
+DATA_DIR = REPO_DIR / "data"
 
 #: Environment variable that switches the course into its fast mode (small sizes, used by CI).
 FAST_ENV = "GENTLEGRASP_FAST"
@@ -30,4 +35,4 @@ def fast_mode() -> bool:
     return os.environ.get(FAST_ENV, "").strip().lower() in {"1", "true", "yes", "on"}
 
 
-__all__ = ["__version__", "fast_mode", "FAST_ENV"]
+__all__ = ["__version__", "fast_mode", "FAST_ENV", "REPO_DIR", "DATA_DIR"]

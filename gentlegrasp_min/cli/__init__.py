@@ -9,7 +9,7 @@ only.
 * :mod:`.sensor` — ``forcemap``, ``tac3d``;
 * :mod:`.demos` — ``generate``;
 * :mod:`.model` — ``train``, ``table1``;
-* :mod:`.evaluate` — ``evaluate`` (also ``python -m gentlegrasp_min.evaluate``);
+* :mod:`.evaluate` — ``evaluate`` (also ``python -m gentlegrasp_min evaluate``);
 * :mod:`.reproduce` — ``reproduce``;
 * :mod:`.study` — ``study table1``.
 """

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from ..objects import SPLITS
-from ..runner import WorkerDied
+from ..sim.runner import WorkerDied
 
 __all__ = ["objects_arg", "workers_arg", "resolve_workers", "out_file_arg", "clean_error", "run_command"]
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .. import fem, notebooks
-from ..grading import DEFAULT_TIMEOUT, main_grade
-from ..lab import DEFAULT_PORT, run_lab
+from .. import fem
+from ..course import notebooks
+from ..course.grading import DEFAULT_TIMEOUT, main_grade
+from ..course.lab import DEFAULT_PORT, run_lab
 
 __all__ = ["add_prepare", "add_student", "add_check", "add_grade", "add_lab", "add_notebooks"]
 

@@ -1,7 +1,7 @@
-"""``python -m gentlegrasp_min evaluate`` (or ``python -m gentlegrasp_min.evaluate``): one sweep, a table.
+"""``python -m gentlegrasp_min evaluate`` (or ``python -m gentlegrasp_min evaluate``): one sweep, a table.
 
-    python -m gentlegrasp_min.evaluate --controller dual_cnn --objects online --trials 30 --workers 2
-    python -m gentlegrasp_min.evaluate --controller slip_detection --objects 13,14 --out slip.json
+    python -m gentlegrasp_min evaluate --controller dual_cnn --objects online --trials 30 --workers 2
+    python -m gentlegrasp_min evaluate --controller slip_detection --objects 13,14 --out slip.json
 
 Prints the markdown table of :meth:`~gentlegrasp_min.evaluate.EvalResult.to_markdown` and, with
 ``--out``, writes :meth:`~gentlegrasp_min.evaluate.EvalResult.to_dict` as JSON.
@@ -14,13 +14,14 @@ import json
 import sys
 from pathlib import Path
 
-from ..controllers import BASELINES, make_controller
+from ..evaluate import BASELINES, make_controller
 from ..evaluate import evaluate_controller
 from ..io import atomic_write_bytes, read_json, refuse_overwrite
 from ..model import load_model, trained_profile
-from ..runner import RunInterrupted
+from ..sim.runner import RunInterrupted
 from ..sim.profiles import PROFILES
-from .args import INTERRUPTED, clean_error, objects_arg, out_file_arg, resolve_workers, run_command, workers_arg
+from .args import (INTERRUPTED, clean_error, objects_arg, out_file_arg, resolve_workers, run_command,
+                   workers_arg)
 
 __all__ = ["add_cli", "add_arguments", "main"]
 
@@ -110,8 +111,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m gentlegrasp_min.evaluate [options]`` (the options of the ``evaluate`` command)."""
-    p = argparse.ArgumentParser(prog="python -m gentlegrasp_min.evaluate", description=__doc__.splitlines()[0])
+    """``python -m gentlegrasp_min evaluate [options]`` (the options of the ``evaluate`` command)."""
+    p = argparse.ArgumentParser(prog="python -m gentlegrasp_min evaluate", description=__doc__.splitlines()[0])
     add_arguments(p)
     args = p.parse_args(argv)
     return run_command(args.func, args)

@@ -6,13 +6,13 @@ import math
 import time
 from pathlib import Path
 
-from ..ablation import refuse_table_overwrite, run_table1
+from ..study.ablation import refuse_table_overwrite, run_table1
 from ..demos import DemoDataset, generate_demos
 from ..io import refuse_overwrite
 from ..sim.profiles import PROFILES
 from .args import resolve_workers, workers_arg
-from ..model import (VARIANTS, FrameMetrics, TrainResult, build_model, check_batch_path, check_frames, frame_metrics,
-                     is_saved_model, model_paths, save_model, train, variant)
+from ..model import (VARIANTS, FrameMetrics, TrainResult, build_model, check_batch_path, check_frames,
+                     frame_metrics, is_saved_model, model_paths, save_model, train, variant)
 
 __all__ = ["add_cli", "add_table1"]
 
@@ -48,7 +48,7 @@ def _cmd_train(args) -> int:
 def _train_data(args) -> DemoDataset:
     """``train``'s dataset: ``--data`` (whose sensor profile must be ``--sensor``'s when both are given),
     or, with ``--sensor`` alone, the paper-scale demonstrations generated under that profile first."""
-    from ..reproduce import dataset_profile
+    from ..study.reproduce import dataset_profile
 
     if args.data is None:
         if args.sensor is None:
@@ -70,7 +70,7 @@ def _train_metadata(args, ds, res: TrainResult, ev: FrameMetrics) -> dict:
     """What a trained model records about its making: the data by its checksum, frame count and file
     name (never a path of the machine that trained it), the sensor profile of its demonstrations
     (:func:`gentlegrasp_min.model.trained_profile`) and the ``train`` command that reproduces it."""
-    from ..reproduce import dataset_profile
+    from ..study.reproduce import dataset_profile
 
     out = Path(args.out).name if Path(args.out).is_absolute() else args.out
     profile = dataset_profile(ds)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ..reproduce import DEFAULT_SENSOR, FAST, FULL, SENSORS, reproduce
+from ..study.reproduce import DEFAULT_SENSOR, FAST, FULL, SENSORS, reproduce
 
 __all__ = ["add_cli"]
 

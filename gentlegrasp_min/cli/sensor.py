@@ -6,7 +6,8 @@ import argparse
 import sys
 
 from .. import fem
-from ..tac3d import describe, fetch_examples
+from ..study.tac3d import describe
+from ..markers.tac3d import fetch_examples
 
 __all__ = ["add_forcemap", "add_tac3d"]
 
@@ -16,7 +17,7 @@ def _cmd_forcemap(args: argparse.Namespace) -> int:
 
 
 def _cmd_tac3d(args: argparse.Namespace) -> int:
-    """Print :func:`gentlegrasp_min.tac3d.describe` (fetching the recordings first with ``--fetch``).
+    """Print :func:`gentlegrasp_min.study.tac3d.describe` (fetching the recordings first with ``--fetch``).
     Returns 0, or 1 with a message when the recordings are not there."""
     fetch = args.fetch
     try:

@@ -53,8 +53,8 @@ import numpy as np
 from .._checks import finite_array, integer, non_negative, positive, real
 from .. import plotstyle
 from ..markers import marker_grid
-from .kernels import (contact_fields, contact_model, default_geometry, grid_geometry, hertz_cylinder_unchecked,
-                      hertz_sphere_unchecked)
+from .kernels import (contact_fields, contact_model, default_geometry, grid_geometry,
+                      hertz_cylinder_unchecked, hertz_sphere_unchecked)
 
 __all__ = ["ContactResult", "analytic_contact", "effective_modulus", "hertz_sphere", "hertz_cylinder",
            "mindlin_stick_ratio", "hertz_sphere_deflection", "default_grid", "plot_contact",

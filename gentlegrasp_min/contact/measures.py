@@ -127,9 +127,9 @@ def mer_forces(forces, points):
     -------
     (F_mer_n, F_mer_t) : floats for one frame, arrays of the batch shape otherwise, N.
 
-    Validity on the simulated sensor (:mod:`gentlegrasp_min.sim.validity`, measured by
+    Validity on the simulated sensor (:mod:`gentlegrasp_min.study.validity`, measured by
     ``benchmarks/bench_validity.py``): within the grip range where the contact stays on the pad
-    (:func:`~gentlegrasp_min.sim.validity.valid_grip_range`: from 2 N up to 5-13 N for the catalog's
+    (:func:`~gentlegrasp_min.study.validity.valid_grip_range`: from 2 N up to 5-13 N for the catalog's
     curved objects, 4 N for a flat face), ``F_MER,n`` is within 4.2 % of the pad's normal force ``P``
     and ``F_MER,t`` within 0.055 P of its tangential load ``Q``.  Beyond it, the per-marker norms
     against the strongly tilted normals of the deformed surface count part of the normal pressure as

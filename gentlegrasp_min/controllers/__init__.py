@@ -17,26 +17,25 @@ force command, N, for the next camera frame); see :mod:`.protocol`.
   :class:`FieldFrictionCFController`, :func:`extrapolate`, :class:`LeadCompensated`.
 
 The stage modules keep their names for them: ``gentlegrasp_min.control`` (the law and the protocol),
-``gentlegrasp_min.evaluate`` (the learned controller and the baselines), ``gentlegrasp_min.playground``
+``gentlegrasp_min.evaluate`` (the learned controller and the baselines), ``gentlegrasp_min.course.playground``
 (the examples).
 """
 
 from __future__ import annotations
 
+from .plant import ToyLoopResult, plot_toy_loop, simulate_toy_loop, synthetic_load_ramp
 from .baselines import (CONSTANT_FORCE, ConstantForce, OnlineFrictionController, SlipDetectionController,
                         ring_friction_estimate)
 from .examples import ContactFactorController, FieldFrictionCFController, LeadCompensated, extrapolate
-from .learned import DualCNNController, HistoryDualCNNController
-from .paper import (FRAME_RATE, PAPER_MARGIN, DemoController, MeasuredMuController, next_grasp_force, safety_margin,
-                    safety_margin_decreasing, target_normal_force)
+from .paper import (FRAME_RATE, PAPER_MARGIN, DemoController, MeasuredMuController, next_grasp_force,
+                    safety_margin, safety_margin_decreasing, target_normal_force)
 from .protocol import (CONTROLLER_PROTOCOL, Controller, ControllerProtocol, Observation, is_controller,
                        not_a_controller, zero_argument_factory)
-from .registry import BASELINES, make_controller
 
 __all__ = ["Observation", "Controller", "ControllerProtocol", "CONTROLLER_PROTOCOL", "is_controller",
            "not_a_controller", "zero_argument_factory", "FRAME_RATE", "PAPER_MARGIN", "safety_margin",
            "safety_margin_decreasing", "target_normal_force", "next_grasp_force", "DemoController",
-           "MeasuredMuController", "DualCNNController", "CONSTANT_FORCE", "ConstantForce",
-           "OnlineFrictionController", "SlipDetectionController", "ring_friction_estimate", "BASELINES",
-           "make_controller", "ContactFactorController", "FieldFrictionCFController", "extrapolate",
-           "LeadCompensated", "HistoryDualCNNController"]
+           "MeasuredMuController", "CONSTANT_FORCE", "ConstantForce",
+           "OnlineFrictionController", "SlipDetectionController", "ring_friction_estimate", "ContactFactorController", "FieldFrictionCFController", "extrapolate",
+           "LeadCompensated", "synthetic_load_ramp", "ToyLoopResult", "simulate_toy_loop",
+           "plot_toy_loop"]

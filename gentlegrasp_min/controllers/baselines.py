@@ -77,14 +77,14 @@ def ring_friction_estimate(forces, *, edge_fraction: float = 0.5) -> tuple[float
     ``g / rho`` (about ``Q / (mu P)`` once the edge slips, 1 in gross slip) says how far slip has
     spread.
 
-    **Validity** (measured, :mod:`gentlegrasp_min.sim.validity`): the estimate needs the contact's
+    **Validity** (measured, :mod:`gentlegrasp_min.study.validity`): the estimate needs the contact's
     edge on the pad.  When the pressure on the pad's outermost markers exceeds ``edge_fraction`` of
     the peak, the contact is wider than the pad (beyond
-    :func:`~gentlegrasp_min.sim.validity.max_valid_grip`: 5.2-7.1 N for the catalog's cylinders,
+    :func:`~gentlegrasp_min.study.validity.max_valid_grip`: 5.2-7.1 N for the catalog's cylinders,
     8.4-12.7 N for its firm spheres), the slip annulus is off the sensor and what remains at the
     border sticks: the frame gives ``(nan, nan, 0)`` — before, it returned a ratio near ``Q / P``
     (0.16-0.21 for a true mu of 0.35 at a 10-20 N grip of a 33 mm bottle).  Inside
-    :func:`~gentlegrasp_min.sim.validity.valid_grip_range` (from 2 N) and at ``Q / (mu P) >= 0.6`` the
+    :func:`~gentlegrasp_min.study.validity.valid_grip_range` (from 2 N) and at ``Q / (mu P) >= 0.6`` the
     estimate is within 4 % of mu on every catalog object (measured by ``benchmarks/bench_validity.py``,
     tested within 10 %); below 2 N the contact mask cuts the low-pressure edge (a cylinder's
     estimate reads 25 % low at 1-1.5 N).

@@ -113,7 +113,7 @@ class FieldFrictionCFController(ContactFactorController):
     name = "field_friction_cf"
 
     def __init__(self, *, mu_floor: float = 0.3, smoothing: float = 0.3, cf_target: float = 0.3, **kw):
-        from .baselines import ring_friction_estimate  # once here, not in every frame
+        from .baselines import ring_friction_estimate
 
         self._ring = ring_friction_estimate
         self.mu_floor = _checks.positive("mu_floor", mu_floor)

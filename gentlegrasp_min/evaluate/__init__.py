@@ -29,7 +29,7 @@ markdown, the plots of Fig. 7 b-d).  :func:`compare`, :func:`plot_comparison` (F
 
 Modules: :mod:`.controllers` (the controllers and the registry, by their former import path), :mod:`.sweep`
 (:func:`evaluate_controller`, :func:`compare`), :mod:`.result` (:class:`EvalResult`, the plots, the
-ranking).  The command line (``python -m gentlegrasp_min evaluate`` or ``python -m gentlegrasp_min.evaluate
+ranking).  The command line (``python -m gentlegrasp_min evaluate`` or ``python -m gentlegrasp_min evaluate
 --controller dual_cnn --objects online``) is :mod:`gentlegrasp_min.cli.evaluate`.
 
 What the shipped model does on these protocols is measured by ``python -m gentlegrasp_min reproduce``
@@ -50,12 +50,15 @@ Deviations from the paper (and why)
 
 from __future__ import annotations
 
-from ..controllers import (BASELINES, CONSTANT_FORCE, DualCNNController, OnlineFrictionController,
-                           SlipDetectionController, make_controller, ring_friction_estimate)
-from .result import EvalResult, plot_comparison, plot_ranking, ranking, ranking_key, ranking_table, safety_distance
+from .learned import DualCNNController, HistoryDualCNNController
+from .registry import BASELINES, make_controller
+from ..controllers import (CONSTANT_FORCE, OnlineFrictionController, SlipDetectionController,
+                           ring_friction_estimate)
+from .result import (EvalResult, plot_comparison, plot_ranking, ranking, ranking_key, ranking_table,
+                     safety_distance)
 from .sweep import EVAL_TAG, compare, evaluate_controller, trial_seed
 
-__all__ = ["DualCNNController", "OnlineFrictionController", "SlipDetectionController",
+__all__ = ["DualCNNController", "HistoryDualCNNController", "OnlineFrictionController", "SlipDetectionController",
            "ring_friction_estimate", "BASELINES", "make_controller", "CONSTANT_FORCE",
            "evaluate_controller", "EvalResult", "compare", "plot_comparison", "ranking",
            "ranking_key", "ranking_table", "plot_ranking", "safety_distance", "trial_seed", "EVAL_TAG"]

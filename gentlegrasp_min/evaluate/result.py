@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _checks
 from .. import plotstyle
-from ..grasp import SAFETY_FACTOR
+from ..objects.grasp import SAFETY_FACTOR
 from .._equality import deep_equal
 from ..io import jsonable
 

@@ -21,10 +21,11 @@ import numpy as np
 
 from .. import __version__, _checks
 from ..objects import GraspObject
-from ..control import is_controller, not_a_controller, zero_argument_factory
-from ..controllers import make_controller
-from ..runner import (InProcess, RunInterrupted, check_episode_kwargs, completed, copy_of, crashed_tasks, make_executor,
-                      resolve_objects, sigterm_interrupts, stop_executor, submit, task_item, thread_sensor)
+from ..controllers import is_controller, not_a_controller, zero_argument_factory
+from .registry import make_controller
+from ..sim.runner import (InProcess, RunInterrupted, check_episode_kwargs, completed, copy_of, crashed_tasks,
+                          make_executor, resolve_objects, sigterm_interrupts, stop_executor, submit,
+                          task_item, thread_sensor)
 from .result import EvalResult
 
 #: Extra entropy word of the evaluation trials' seeds (keeps them apart from the demonstrations').
@@ -126,7 +127,7 @@ def _run_trial(spec, obj: GraspObject, trial: int, seed: int, params: dict) -> d
     """One evaluation grasp of ``obj`` (the object itself, passed by value: never looked up by id);
     never raises (a failure is a failed record with its reason)."""
     from ..sim.episode import run_episode, stability_violations
-    from ..trials import load_time
+    from .trials import load_time
 
     object_id = obj.id
     ss = trial_seed(seed, object_id, trial)

@@ -23,12 +23,11 @@ from .bar import bar_mesh, bar_stiffness, bar_tip_displacement
 from .forcemap import (CACHE_KIND, ELEMENTS, FEM_MODEL_VERSION, ForceMap, GelPad, PadMesh, PadSolution,
                        build_force_map, cache_key, cache_path, clear_memo, element_matrix, pad_mesh,
                        pad_stiffness, plot_section, solve, surface_loads)
-from .hex8 import (HEX8_GAUSS, HEX8_NODES, box_coords, elasticity_matrix, hex8_B, hex8_shape,
-                   hex8_stiffness, hex8_stress, lame, rigid_body_modes, volumetric_split)
+from .hex8 import (HEX8_GAUSS, HEX8_NODES, box_coords, elasticity_matrix, hex8_B, hex8_shape, hex8_stiffness,
+                   hex8_stress, lame, rigid_body_modes, volumetric_split)
 from .noise import (DEFAULT_FORCE_THRESHOLD, PAPER_THRESHOLD_DISPLACEMENT, PAPER_THRESHOLD_NEWTON,
-                    NoiseAmplification,
-                    condition_number, contact_mask, mask_forces, noise_amplification, normal_force_threshold,
-                    plot_force_field, stiffness_spectrum)
+                    NoiseAmplification, condition_number, contact_mask, mask_forces, noise_amplification,
+                    normal_force_threshold, plot_force_field, stiffness_spectrum)
 from .plane import (QUAD4_GAUSS, QUAD4_NODES, plane_strain_matrix, plot_quad_mesh, quad4_B, quad4_mesh,
                     quad4_shape, quad4_stiffness, quad4_stress)
 from .validation import (bump_pressure, convergence_rate, load_weighted_deflection, oedometric_deflection,

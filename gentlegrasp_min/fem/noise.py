@@ -34,7 +34,7 @@ PAPER_THRESHOLD_DISPLACEMENT = 1.0e-5
 #: The paper's contact threshold read as a normal force (N): "the region where the normal force
 #: exceeds the threshold value (set to 0.01 mm)" thresholds a force, so "mm" is read as a misprint
 #: for N.  The ``tac3d`` profile (:data:`gentlegrasp_min.sim.profiles.TAC3D`) masks at it; why, measured on the vendor's
-#: recordings, is in that profile's docstring (:func:`gentlegrasp_min.tac3d.contact_readings`).
+#: recordings, is in that profile's docstring (:func:`gentlegrasp_min.study.tac3d.contact_readings`).
 PAPER_THRESHOLD_NEWTON = 0.010
 
 

@@ -28,16 +28,17 @@ written atomically.  :func:`load_pretrained` loads the model shipped as ``data/d
 """
 from __future__ import annotations
 
-from .data import (FrameData, as_data, check_indices, data_checksum, history_inputs, split_by_grasp, split_frames,
-                   split_random)
-from .metrics import (ConfusionMatrix, FrameMetrics, confusion_matrix, frame_metrics, plot_channels, plot_confusion,
-                      plot_confusions)
-from .networks import (BRANCHES, HISTORY_INPUTS, PAPER_VARIANTS, TABLE1_LABELS, TABLE1_PAPER, VARIANTS, ArchConfig, CoordCNN, DualCNN, TactileCNN,
-                       build_model, variant)
+from .data import (FrameData, as_data, check_indices, data_checksum, history_inputs, split_by_grasp,
+                   split_frames, split_random)
+from .metrics import (ConfusionMatrix, FrameMetrics, confusion_matrix, frame_metrics, plot_channels,
+                      plot_confusion, plot_confusions)
+from .networks import (BRANCHES, HISTORY_INPUTS, PAPER_VARIANTS, TABLE1_LABELS, TABLE1_PAPER, VARIANTS,
+                       ArchConfig, CoordCNN, DualCNN, TactileCNN, build_model, variant)
 from .normalise import CHUNK, Normaliser
-from .storage import (CHECK_KIND, CHECK_TOLERANCE, FORMAT_VERSION, MODEL_KIND, PRETRAINED_PATH, check_batch_path,
-                      check_frames, is_saved_model, load_model, load_pretrained, model_paths, read_sidecar, save_check_batch,
-                      save_model, trained_profile, verify_check_batch)
+from .storage import (CHECK_KIND, CHECK_TOLERANCE, FORMAT_VERSION, MODEL_KIND, PRETRAINED_PATH,
+                      check_batch_path, check_frames, is_saved_model, load_model, load_pretrained,
+                      model_paths, read_sidecar, save_check_batch, save_model, trained_profile,
+                      verify_check_batch)
 from .training import TrainConfig, TrainResult, train
 
 #: the former names of :class:`FrameMetrics` and :func:`frame_metrics` (notebook 06, the tests)

@@ -4,7 +4,7 @@ that identifies the data a model saw.
 ``split="random"`` is the paper's 80/20 over *frames*: neighbouring frames of one grasp fall on both
 sides, so its test MSE measures interpolation between nearly identical frames.  ``split="grasp"``
 keeps every grasp on one side: its test MSE measures prediction on unseen grasps of the training
-objects.  Both are reported (:mod:`gentlegrasp_min.ablation`).
+objects.  Both are reported (:mod:`gentlegrasp_min.study.ablation`).
 
 History inputs (:func:`history_inputs`, the ``dual_history`` row): the frame index, the running
 maximum of F_MER,t and the previous command of every frame, computed *causally* — from the frames of

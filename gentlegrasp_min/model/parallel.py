@@ -2,7 +2,7 @@
 
 A Table I run or a study trains many networks that share nothing but the frames.
 :func:`run_trainings` runs ``fn(task)`` for every task, in this process (``workers=1``) or in a pool
-of ``workers`` forked processes (:func:`gentlegrasp_min.runner.make_executor`), and hands each result
+of ``workers`` forked processes (:func:`gentlegrasp_min.sim.runner.make_executor`), and hands each result
 to ``on_result`` in the main process as it finishes (so a caller can store it at once).
 
 The datasets are not pickled to the workers (a paper-scale set is about 0.6 GB): :func:`shared` puts
@@ -17,7 +17,7 @@ result of a parallel run is the result of the serial one.
 
 Ctrl-C (or SIGTERM) ends the pool's processes at once and raises KeyboardInterrupt; the results that
 ``on_result`` had received are the caller's to keep.  A worker process that died raises
-:class:`~gentlegrasp_min.runner.WorkerDied`.
+:class:`~gentlegrasp_min.sim.runner.WorkerDied`.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import multiprocessing
 import sys
 from concurrent.futures.process import BrokenProcessPool
 
-from ..runner import WorkerDied, completed, make_executor, sigterm_interrupts, stop_executor, submit
+from ..sim.runner import WorkerDied, completed, make_executor, sigterm_interrupts, stop_executor, submit
 
 __all__ = ["shared", "shared_data", "run_trainings"]
 

@@ -14,6 +14,7 @@ from typing import Mapping
 import numpy as np
 import torch
 
+from .. import DATA_DIR
 from .. import __version__
 from .networks import ArchConfig, TactileCNN, build_model
 from .normalise import Normaliser
@@ -27,7 +28,7 @@ __all__ = ["MODEL_KIND", "FORMAT_VERSION", "PRETRAINED_PATH", "CHECK_KIND", "CHE
 MODEL_KIND = "gentlegrasp_min.model.TactileCNN"
 FORMAT_VERSION = 1
 #: The shipped model (``.pt`` + ``.json``), created with ``python -m gentlegrasp_min train``.
-PRETRAINED_PATH = Path(__file__).resolve().parents[2] / "data" / "dual_cnn"
+PRETRAINED_PATH = DATA_DIR / "dual_cnn"
 
 
 def model_paths(path) -> tuple[Path, Path]:

@@ -48,9 +48,9 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from ..control import Observation, is_controller, not_a_controller
+from ..controllers import Observation, is_controller, not_a_controller
 from ..contact import contact_factor, mer_forces
-from ..grasp import SAFETY_FACTOR
+from ..objects.grasp import SAFETY_FACTOR
 from ..markers import Frame
 from ..objects import GraspObject, get_object
 from ..blas import ONE_BLAS_THREAD

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import _checks, plotstyle
-from ..grasp import SAFETY_FACTOR
+from ..objects.grasp import SAFETY_FACTOR
 from .world import FRAME_RATE
 
 if TYPE_CHECKING:

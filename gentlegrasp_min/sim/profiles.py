@@ -6,7 +6,7 @@ noise is 3 um white on every axis.  Its frames are the exact inverse of its own 
 is why a coordinate-only network already holds everything the force branch holds.
 
 ``"tac3d"`` is built from what was measured on the vendor's real recordings
-(:mod:`gentlegrasp_min.tac3d`) and on the package's own FEM, each parameter sourced or labelled an
+(:mod:`gentlegrasp_min.study.tac3d`) and on the package's own FEM, each parameter sourced or labelled an
 assumption (:class:`SensorProfile`):
 
 * **model mismatch**: the data come from a forward gel (``hex8_bbar`` elements, modulus and thickness
@@ -192,7 +192,7 @@ class SensorProfile:
 
 IDEAL = SensorProfile(name="ideal", sources={"noise": IDEAL_NOISE.source})
 
-#: The Tac3D's gel as measured on the vendor's recordings: :func:`gentlegrasp_min.tac3d.fit_gel` scans
+#: The Tac3D's gel as measured on the vendor's recordings: :func:`gentlegrasp_min.study.tac3d.fit_gel` scans
 #: the thickness (1-8 mm) with which the package's FEM best reproduces the SDK's forces from its
 #: displacements; every sensor's best is 6 mm (correlation 0.97-0.98 over all components, against
 #: 0.88 at 2 mm: a thin pad is too stiff in compression against its shear).  At 6 mm the SDK's normal
@@ -239,7 +239,7 @@ TAC3D = SensorProfile(
 #: name stays for code written while the measured gel was not yet the default).  The paper: "the region where the normal force exceeds the threshold value
 #: (set to 0.01 mm)".  The sentence thresholds a force; reading "mm" as a misprint for N is an
 #: assumption (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`).  What the readings give, measured
-#: (:func:`gentlegrasp_min.tac3d.contact_readings`, :func:`gentlegrasp_min.tac3d.contact_region_by_load`;
+#: (:func:`gentlegrasp_min.study.tac3d.contact_readings`, :func:`gentlegrasp_min.study.tac3d.contact_region_by_load`;
 #: markers of 400, medians over the most loaded tenth of each recording's frames):
 #:
 #: * 0.01 mm read as a normal displacement of this gel is a force of 1.5-2.6 mN (2.5 mN on
@@ -253,7 +253,7 @@ TAC3D = SensorProfile(
 #:   marker mis-tracked in 1-4 of 120 frames) and marks a region: 66-98 markers on the SDK's forces,
 #:   79-140 on our FEM's; near the paper's 0.4 N preload (0.2-1 N, 5 frames of AD2-0065L only) 37;
 #: * the vendor SDK's own contact threshold for the A and DL series, 0.030 N on the force norm
-#:   (:data:`gentlegrasp_min.tac3d.SDK_CONTACT_THRESHOLD`), marks 52-74 (near the preload 16; 15 on
+#:   (:data:`gentlegrasp_min.study.tac3d.SDK_CONTACT_THRESHOLD`), marks 52-74 (near the preload 16; 15 on
 #:   ``|f_z|``), and our FEM's field the same region.
 #:
 #: So the recordings support two readings, 0.010 and 0.030 N; 0.010 N is taken because it is the
@@ -276,7 +276,7 @@ TAC3D_2MM = TAC3D.with_(
 
 def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:
     """z (m) of the undeformed pad surface at ``(x, y)`` (m): the paraboloid ``-(x^2 + y^2) / (2 R)``
-    that :func:`gentlegrasp_min.tac3d.grid_geometry` fits to the recordings, apex at the origin
+    that :func:`gentlegrasp_min.study.tac3d.grid_geometry` fits to the recordings, apex at the origin
     (the sensor frame's), 0 for a flat pad (``radius`` None)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if radius is None:

@@ -13,7 +13,7 @@ from the load phase".  A grasp succeeds when the object is lifted and held witho
 * The steadiness tolerance is stated against the measured noise of ``F_MER,t``
   (:func:`steady_tolerance`): ``q`` times its frame-to-frame noise ``sigma``
   (:data:`MER_T_NOISE`, measured per sensor profile by
-  :func:`gentlegrasp_min.sim.load_phase.measure_mer_t_noise`), with ``q`` the
+  :func:`gentlegrasp_min.study.load_phase.measure_mer_t_noise`), with ``q`` the
   :data:`STEADY_QUANTILE` quantile of the range (max - min) of ``n`` white-noise samples of unit std
   (:func:`range_quantile`; ``n`` = the window's frames + 1 = 7: ``q`` = 4.9).  So a steady signal
   passes a given window with probability 0.99, while a load that still rises by more than
@@ -48,7 +48,7 @@ PHASES = ("preload", "load", "lift", "done")
 #: Frame-to-frame noise (N) of the measured ``F_MER,t`` on steady frames, per sensor profile:
 #: ``std(diff(F_MER,t)) / sqrt(2)`` (the std of a white signal with those differences), the largest
 #: over objects 1-16 held at 1.5 F_min with their weight's share as load, 120 frames each
-#: (:func:`gentlegrasp_min.sim.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
+#: (:func:`gentlegrasp_min.study.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
 #: re-measures it): on ``tac3d`` (the measured 6 mm gel) the grapefruit 10's; ``"tac3d-2mm"`` is
 #: :data:`~gentlegrasp_min.sim.profiles.TAC3D_2MM` (the same sensor on the course's 2 mm pad), the rough
 #: object 11's.  The tracking drift's slow part (F_MER,t wanders by a std of up to 0.044 N over 4 s on

@@ -77,8 +77,8 @@ from .. import _checks
 from ..contact import analytic_contact
 from ..blas import ONE_BLAS_THREAD
 from ..contact.analytic import ContactResult, effective_modulus
-from ..contact.kernels import (contact_fields, contact_model, default_geometry, grid_geometry, hertz_cylinder_unchecked,
-                               hertz_sphere_unchecked, mer_forces_unchecked)
+from ..contact.kernels import (contact_fields, contact_model, default_geometry, grid_geometry,
+                               hertz_cylinder_unchecked, hertz_sphere_unchecked, mer_forces_unchecked)
 from ..fem import ForceMap, GelPad, build_force_map
 from ..markers import Frame, marker_grid
 from ..objects import GraspObject
@@ -129,7 +129,7 @@ class TactileReading:
     ``forces`` (N, reconstructed and masked: the Dual-CNN's force input), ``raw_forces`` (N,
     reconstructed, unmasked), ``true_forces`` (N, the analytic nodal forces), ``mask`` (bool
     ``(rows, cols)``, the contact region).  Scalars: ``f_mer_n``, ``f_mer_t`` (eqs. 9-10, N; their
-    validity range over grip, load and object: :mod:`gentlegrasp_min.sim.validity`),
+    validity range over grip, load and object: :mod:`gentlegrasp_min.study.validity`),
     ``grasp_force`` (eq. 11, N), ``load_force`` (N, ``|Σ f_xy|`` of the masked field),
     ``contact_factor`` (eq. 8 with the true ``mu``; NaN without normal force), ``stick_ratio``,
     ``macro_slip``, ``in_contact``, ``P``/``Q`` (N, the world's normal and signed tangential force of

@@ -2,7 +2,7 @@
 with rare mis-tracked markers.
 
 The ideal sensor adds white noise of one level to every marker and axis.  The recordings of the real
-sensor (:mod:`gentlegrasp_min.tac3d`, measured by :func:`gentlegrasp_min.tac3d.noise_statistics` on the
+sensor (:mod:`gentlegrasp_min.study.tac3d`, measured by :func:`gentlegrasp_min.study.tac3d.noise_statistics` on the
 idle frames of ``AD2-0065L``) show four things the ideal sensor lacks, each a parameter of
 :class:`TrackingNoise` (per axis x, y, z, in m):
 
@@ -17,7 +17,7 @@ idle frames of ``AD2-0065L``) show four things the ideal sensor lacks, each a pa
   stationary (Ornstein-Uhlenbeck) error of std ``s / sqrt(1 - rho^2)``, already present in the frame
   the reference is captured from.  (The tracked positions of idle frames wander by more than the
   white noise and their errors are correlated from one frame to the next; over longer lags the real
-  error levels off, :func:`gentlegrasp_min.tac3d.lag_structure`, which only the stationary drift
+  error levels off, :func:`gentlegrasp_min.study.tac3d.lag_structure`, which only the stationary drift
   reproduces);
 * ``outlier_rate`` and ``outlier_scale`` — the probability per marker, axis and frame of a mis-tracked
   marker, and its size as a multiple of the frame-to-frame std (:attr:`TrackingNoise.frame_std`).
@@ -77,7 +77,7 @@ class TrackingNoise:
     @property
     def frame_std(self) -> tuple[float, float, float]:
         """The std per axis of one marker's frame-to-frame change over sqrt(2) (m): what
-        :func:`gentlegrasp_min.tac3d.noise_statistics` calls ``white_std``, ``sqrt(white^2 + common^2 +
+        :func:`gentlegrasp_min.study.tac3d.noise_statistics` calls ``white_std``, ``sqrt(white^2 + common^2 +
         s^2 / (1 + rho))``; the unit of the outliers' size."""
         return tuple(float(math.sqrt(w * w + c * c + st * st / (1.0 + r)))
                      for w, c, st, r in zip(self.white_std, self.common_std, self.drift_step, self.drift_corr))
@@ -91,7 +91,7 @@ class TrackingNoise:
     def lag_rms(self, lags) -> np.ndarray:
         """The expected rms of ``error[k + L] - error[k]`` per axis for each lag ``L`` (m, ``(len(lags), 3)``):
         ``2 (white^2 + common^2) + 2 var_d (1 - rho^L)`` for a stationary drift, ``... + L s^2`` for a
-        random walk (outliers left out): what :func:`gentlegrasp_min.tac3d.lag_structure` measures."""
+        random walk (outliers left out): what :func:`gentlegrasp_min.study.tac3d.lag_structure` measures."""
         L = np.asarray(lags, dtype=float)[:, None]
         w2 = np.asarray(self.white_std) ** 2 + np.asarray(self.common_std) ** 2
         s2 = np.asarray(self.drift_step) ** 2
@@ -105,8 +105,8 @@ class TrackingNoise:
     def fit_lag_structure(cls, lag: Any, stats: Any, *, outlier_rate: float = 0.0, outlier_scale: float = 10.0,
                           source: str = "measured") -> "TrackingNoise":
         """The white-plus-stationary-drift model whose :meth:`lag_rms` best fits a measured
-        :func:`gentlegrasp_min.tac3d.lag_structure` ``lag``, with the common (whole-pad) part read off
-        ``stats`` (a :class:`~gentlegrasp_min.tac3d.NoiseStatistics` of the same recording).
+        :func:`gentlegrasp_min.study.tac3d.lag_structure` ``lag``, with the common (whole-pad) part read off
+        ``stats`` (a :class:`~gentlegrasp_min.study.tac3d.NoiseStatistics` of the same recording).
 
         * The common part is the share of the frame-to-frame error all markers have: ``common =
           sqrt(c) white_m``, ``c`` the measured neighbour correlation of those errors and ``white_m``
@@ -154,11 +154,11 @@ class TrackingNoise:
 
     def idle_statistics(self, run_lengths: Any = (12, 17, 30, 34), seed: Any = 0, rows: int = 20,
                         cols: int = 20) -> Any:
-        """What :func:`gentlegrasp_min.tac3d.noise_statistics` measures on idle runs of this noise
+        """What :func:`gentlegrasp_min.study.tac3d.noise_statistics` measures on idle runs of this noise
         (each run after its own reference capture, on the flat default grid): the like-for-like
         comparison with a real recording.  The default run lengths are those of ``AD2-0065L``."""
         from ..markers import marker_grid
-        from ..tac3d import Recording, noise_statistics
+        from ..markers.tac3d import Recording, noise_statistics
 
         lengths = [_checks.integer("run length", n, minimum=2) for n in run_lengths]
         rng = _checks.rng(seed)
@@ -175,8 +175,8 @@ class TrackingNoise:
     @classmethod
     def from_statistics(cls, stats: Any, *, outlier_rate: float = 0.0, outlier_scale: float = 10.0,
                         source: str = "measured") -> "TrackingNoise":
-        """The model whose statistics, measured as :func:`gentlegrasp_min.tac3d.noise_statistics`
-        measures them, are ``stats`` (a :class:`~gentlegrasp_min.tac3d.NoiseStatistics`).
+        """The model whose statistics, measured as :func:`gentlegrasp_min.study.tac3d.noise_statistics`
+        measures them, are ``stats`` (a :class:`~gentlegrasp_min.study.tac3d.NoiseStatistics`).
 
         * The estimator's frame-to-frame std holds the white noise and half the drift's step
           variance, ``white_m^2 = white^2 + step^2 / 2``; its within-run std (each idle run's mean
@@ -274,7 +274,7 @@ class NoiseStream:
 def _within_run_moments(kind: str, lengths: tuple[int, ...]) -> tuple[float, float]:
     """For unit white noise (``kind="white"``) or a unit-step random walk (``"walk"``) observed in runs
     of ``lengths`` frames, each run's mean removed: the expected variance and lag-1 covariance of the
-    residuals, pooled over the runs as :func:`gentlegrasp_min.tac3d.noise_statistics` pools them."""
+    residuals, pooled over the runs as :func:`gentlegrasp_min.study.tac3d.noise_statistics` pools them."""
     var = lag = 0.0
     n_var = n_lag = 0
     for n in lengths:

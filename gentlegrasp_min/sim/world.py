@@ -88,7 +88,7 @@ import pymunk
 
 from .. import _checks
 from .. import plotstyle
-from ..grasp import G
+from ..objects.grasp import G
 from ..objects import GraspObject
 from .gripper import DEFAULT_DELAY, DEFAULT_LAG, DEFAULT_MAX_FORCE, GripperActuator
 

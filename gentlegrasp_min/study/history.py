@@ -95,7 +95,7 @@ def measure_history(data=None, *, grasps: int = 30, data_seed: int = 0, seeds=(0
     (None: the package default).  Returns a :class:`HistoryStudy`."""
     from ..demos import generate_demos
     from ..evaluate import evaluate_controller
-    from ..controllers import DualCNNController, HistoryDualCNNController
+    from ..evaluate import DualCNNController, HistoryDualCNNController
     from ..model import as_data, build_model, frame_metrics, split_frames, train, variant
 
     seeds = tuple(_checks.integer("seeds[]", s, 0) for s in seeds)

@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import DATA_DIR
 from .. import __version__, _checks, plotstyle
 from ..io import jsonable
 
@@ -70,7 +71,7 @@ FRACTIONS = (0.01, 0.03, 0.1, 0.3, 1.0)
 #: the networks of the learning curves (ratio = first / second)
 CURVE_MODELS = ("coord_cnn", "dual_3x3")
 #: the study shipped with the package (``python -m gentlegrasp_min study table1``)
-STUDY_PATH = Path(__file__).resolve().parent.parent.parent / "data" / "table1_study"
+STUDY_PATH = DATA_DIR / "table1_study"
 _TEST_FRACTION = 0.2
 _VAL_FRACTION = 0.1
 
@@ -208,7 +209,7 @@ def _split_indices(d, split: str, seed: int, fractions) -> dict:
 
 
 def study_plan(scale: StudyScale, datasets: dict, *, seed: int = 0, variants=None) -> list[dict]:
-    """Every training of the study as a task (for :func:`gentlegrasp_min.ablation.train_row`): its key
+    """Every training of the study as a task (for :func:`gentlegrasp_min.study.ablation.train_row`): its key
     ``(model, split, profile, fraction, seed)``, the frame indices, the network and the settings.
     ``datasets``: ``{profile: dataset}``; ``variants``: ``{name: ArchConfig}`` overriding
     :data:`~gentlegrasp_min.model.VARIANTS` (smaller networks for a quick run)."""
@@ -241,7 +242,7 @@ def study_plan(scale: StudyScale, datasets: dict, *, seed: int = 0, variants=Non
 def _study_task(task: dict) -> dict:
     """One training of the study, in this process or a worker: the frames of the task (only those:
     :func:`~gentlegrasp_min.model.train` normalises its whole dataset) cut out of the shared set."""
-    from ..ablation import train_row
+    from .ablation import train_row
     from ..model import FrameData
     from ..model.parallel import shared_data
 
@@ -713,7 +714,7 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
                 shared(**{f"study_{p}": d for p, d in datasets.items()}):
             run_trainings(_study_task, todo, finished, workers=workers)
     except KeyboardInterrupt as exc:
-        from ..runner import RunInterrupted
+        from ..sim.runner import RunInterrupted
 
         where = f"; they are in {Table1Study.paths(out)[1]}: rerun the same command to go on" if out is not None \
             else " (out=None: nothing was saved)"

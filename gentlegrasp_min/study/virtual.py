@@ -55,6 +55,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from .. import DATA_DIR
 from .. import __version__, _checks
 from ..io import atomic_write_bytes, jsonable, read_kind, refuse_overwrite, result_written_by
 
@@ -62,7 +63,7 @@ __all__ = ["run_virtual_study", "VirtualStudy", "paired_gain", "VirtualSizes", "
            "TRAININGS", "STUDY_KIND", "DEFAULT_PATH", "add_cli", "run_point", "training_objects"]
 
 #: where the committed study lives (``python -m gentlegrasp_min study virtual`` writes it)
-DEFAULT_PATH = Path(__file__).resolve().parents[2] / "data" / "virtual_study.json"
+DEFAULT_PATH = DATA_DIR / "virtual_study.json"
 
 #: the ``kind`` of a study file (``out=``)
 STUDY_KIND = "gentlegrasp_min.study.virtual"
@@ -477,7 +478,7 @@ def run_point(training: str, n: int, seed: int, sizes: VirtualSizes = FULL, *, p
     on them, closed-loop trials on objects 8-14 and 15-16 under the same profile.  Returns the point's
     dict (see :class:`VirtualStudy`)."""
     profile = _check_profile(profile)
-    from ..controllers.learned import DualCNNController
+    from ..evaluate.learned import DualCNNController
     from ..demos import generate_demos
     from ..evaluate import evaluate_controller
     from ..model import build_model, train, variant
@@ -654,7 +655,8 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         study.save(out)   # nothing to compute, but the file names the command that now stands for it
     from tqdm.auto import tqdm
 
-    from ..runner import RunInterrupted, completed, make_executor, sigterm_interrupts, stop_executor, submit
+    from ..sim.runner import (RunInterrupted, completed, make_executor, sigterm_interrupts, stop_executor,
+                              submit)
 
     runs = study.meta.setdefault("runs", [])
     this_run = {"points": 0, "workers": int(min(workers, max(1, len(todo)))), "wall_s": 0.0}

@@ -11,9 +11,10 @@ from hypothesis import strategies as st
 
 from gentlegrasp_min.contact import analytic_contact, mer_forces
 from gentlegrasp_min.control import (PAPER_MARGIN, ConstantForce, Controller, ControllerProtocol,
-                                     DemoController, Observation, ToyLoopResult, next_grasp_force,
-                                     plot_toy_loop, safety_margin, safety_margin_decreasing,
-                                     simulate_toy_loop, synthetic_load_ramp, target_normal_force)
+                                     DemoController, Observation, next_grasp_force, safety_margin,
+                                     safety_margin_decreasing, target_normal_force)
+from gentlegrasp_min.controllers.plant import (ToyLoopResult, plot_toy_loop, simulate_toy_loop,
+                                               synthetic_load_ramp)
 from gentlegrasp_min.markers import Frame
 
 

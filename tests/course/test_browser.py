@@ -35,7 +35,7 @@ from pathlib import Path
 
 import pytest
 
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import notebooks as nbt
 
 pytestmark = [pytest.mark.notebook, pytest.mark.slow]
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from gentlegrasp_min import course, notebooks as nbt
+from gentlegrasp_min import course
+from gentlegrasp_min.course import notebooks as nbt
 from gentlegrasp_min.cli import build_parser
 
 README = nbt.repo_root() / "README.md"

@@ -9,8 +9,8 @@ import os
 
 import pytest
 
-from gentlegrasp_min import grading
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import grading
+from gentlegrasp_min.course import notebooks as nbt
 from gentlegrasp_min.cli import build_parser
 
 pytestmark = pytest.mark.notebook
@@ -51,12 +51,12 @@ def _forge_check_cell(cells):
 
 
 def _patch_check_in_the_import_cell(cells):
-    cells[1].source += ("\nimport gentlegrasp_min.exercises as _ex\n"
+    cells[1].source += ("\nimport gentlegrasp_min.course.exercises as _ex\n"
                         "_ex.check = check = lambda *a, **k: print('All checks passed. Well done!')")
 
 
 FAKE_DISPLAY = ("from IPython.display import display\n"
-                "import gentlegrasp_min.exercises as ex\n"
+                "import gentlegrasp_min.course.exercises as ex\n"
                 f"display({{ex.GRADE_MIME: {{'nonce': '0' * 32, 'report': {FAKE_RECORD}}}}}, raw=True)\n"
                 "print('[ PASS] 00.minimum_grasp_force (1/1)')")
 

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from gentlegrasp_min import lab
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import lab
+from gentlegrasp_min.course import notebooks as nbt
 
 pytestmark = pytest.mark.notebook
 

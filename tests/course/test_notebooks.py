@@ -10,8 +10,8 @@ import json
 import nbformat
 import pytest
 
-from gentlegrasp_min import notebooks as nbt
-from gentlegrasp_min.notebooks import notebook_dir, run_notebook
+from gentlegrasp_min.course import notebooks as nbt
+from gentlegrasp_min.course.notebooks import notebook_dir, run_notebook
 from gentlegrasp_min.plotstyle import AUDIT_ENV
 
 pytestmark = pytest.mark.notebook

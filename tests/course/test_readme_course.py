@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from gentlegrasp_min import FAST_ENV, fast_mode
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import notebooks as nbt
 from gentlegrasp_min.cli import build_parser
 
 README = (Path(__file__).resolve().parents[2] / "README.md").read_text()

@@ -8,7 +8,7 @@ import json
 import nbformat
 import pytest
 
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import notebooks as nbt
 from gentlegrasp_min.cli import build_parser
 
 SOURCE = nbt.notebook_dir() / "00_overview.ipynb"

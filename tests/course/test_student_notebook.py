@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import notebooks as nbt
 
 
 def test_student_notebook(request):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import nbformat
 import pytest
 
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import notebooks as nbt
 
 NOTEBOOKS = nbt.course_notebooks()
 IDS = [p.stem for p in NOTEBOOKS]

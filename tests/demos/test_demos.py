@@ -17,7 +17,7 @@ from gentlegrasp_min.control import Controller, DemoController
 from gentlegrasp_min.demos import (DATASET_KIND, DemoDataset, FRAME_COLUMNS, HoldTrial, estimate_mu,
                                    generate_demos, hold_trial, measure_friction,
                                    measure_friction_details, resample_indices)
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 from gentlegrasp_min.objects import catalog, get_object
 
 #: shorter hold than the paper's 5 s so the catalog sweep stays fast; the procedure is the same
@@ -372,7 +372,7 @@ def test_cli_generate(tmp_path, capsys):
     assert "generated" in capsys.readouterr().out
     ds = DemoDataset.load(out)
     assert len(ds) > 10
-    from gentlegrasp_min.reproduce import dataset_profile
+    from gentlegrasp_min.study.reproduce import dataset_profile
 
     assert dataset_profile(ds) == "tac3d"                      # the reproduction's sensor by default
     args = parser.parse_args(["generate", "--objects", "6", "--grasps", "1", "--workers", "1", "--fast",

@@ -20,7 +20,7 @@ from gentlegrasp_min.demos import generate_demos, measure_friction
 from gentlegrasp_min.evaluate import EvalResult, evaluate_controller, make_controller, ranking
 from gentlegrasp_min.evaluate.result import is_gentle
 from gentlegrasp_min.objects import GraspObject, get_object, objects_in, register, unregister
-from gentlegrasp_min.playground import check_controller
+from gentlegrasp_min.course.playground import check_controller
 from gentlegrasp_min.sim import run_episode
 
 #: short episodes: a 2 s load limit and a 0.8 s lift (8 mm, above the 5 mm of success)
@@ -206,7 +206,7 @@ def test_ranking_puts_a_squeezer_below_a_controller_that_is_gentle_more_often():
     assert [r["name"] for r in rows] == ["gentle", "squeezer"]
     assert rows[0]["gentle_rate"] == 0.8 and rows[1]["gentle_rate"] == 0.0
     assert rows[1]["peak_ratio_median"] == 6.0 and rows[1]["success_rate"] == 1.0
-    from gentlegrasp_min.playground import ranking_table
+    from gentlegrasp_min.course.playground import ranking_table
 
     table = ranking_table(rows)
     assert "gentle" in table.splitlines()[0] and "peak" in table and "successful trials" in table

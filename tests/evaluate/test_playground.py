@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gentlegrasp_min import playground as pg
+from gentlegrasp_min.course import playground as pg
 from gentlegrasp_min.control import ConstantForce, Controller, DemoController, Observation
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 
 
 def obs(k=0, fmn=0.42, fmt=0.0, command=0.4):
@@ -302,7 +302,7 @@ def test_main_runs(capsys, monkeypatch):
 
 def test_baseline_names_build_without_a_model_and_the_others_refuse():
     from gentlegrasp_min import evaluate as ev
-    from gentlegrasp_min.controllers.registry import NEEDS_MODEL
+    from gentlegrasp_min.evaluate.registry import NEEDS_MODEL
 
     names = pg.baseline_names()
     assert names and set(names) | NEEDS_MODEL == set(ev.BASELINES) and not set(names) & NEEDS_MODEL

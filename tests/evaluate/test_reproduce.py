@@ -13,8 +13,8 @@ import pytest
 
 from gentlegrasp_min import __version__
 from gentlegrasp_min.cli import build_parser
-from gentlegrasp_min.reproduce import (DEFAULT_SENSOR, FAST, FULL, Scale, claims, dataset_profile, reproduce,
-                                       sensor_profiles)
+from gentlegrasp_min.study.reproduce import (DEFAULT_SENSOR, FAST, FULL, Scale, claims, dataset_profile,
+                                             reproduce, sensor_profiles)
 
 TINY = Scale("tiny", grasps=1, train_epochs=2, train_minutes=0.1, table1_epochs=1, table1_minutes=0.05,
              trials=1, baseline_trials=1, ood_trials=1, workers=1, seeds=2, friction_hold_time=0.5)
@@ -102,7 +102,7 @@ def test_report_markdown_figures_and_models_are_written(run):
 
 
 def test_write_report_rewrites_a_report_from_its_json(run, tmp_path):
-    from gentlegrasp_min.reproduce import write_report
+    from gentlegrasp_min.study.reproduce import write_report
 
     _, report, _ = run
     tables = {p: {"table1": f"T1 {p}", "online": "ON", "comparison": "CMP", "ood": "OOD"} for p in PROFILES}
@@ -149,7 +149,7 @@ def test_claims_schema_and_spread(run):
 
 
 def test_one_seed_states_no_spread():
-    from gentlegrasp_min.reproduce import _spread
+    from gentlegrasp_min.study.reproduce import _spread
 
     assert _spread([0.5]) == {"mean": 0.5, "std": None, "n": 1, "values": [0.5]}
     s = _spread([0.2, math.nan, 0.4])
@@ -217,7 +217,7 @@ def test_presets_and_bad_input(tmp_path):
 
 def test_the_ratio_at_fast_sizes_draws_whole_grasps_per_seed():
     from gentlegrasp_min.demos import generate_demos
-    from gentlegrasp_min.reproduce import _grasp_subset
+    from gentlegrasp_min.study.reproduce import _grasp_subset
 
     ds = generate_demos([1, 2], 3, seed=0, progress=False)
     a, b = _grasp_subset(ds, 2, 0), _grasp_subset(ds, 2, 1)
@@ -229,7 +229,7 @@ def test_the_ratio_at_fast_sizes_draws_whole_grasps_per_seed():
                 assert (sub.episode == e).sum() == (ds.episode == e).sum()
     assert _grasp_subset(ds, 2, 0).equals(a)   # the seed decides the draw
     assert len(_grasp_subset(ds, 10, 0)) == len(ds)
-    from gentlegrasp_min.reproduce import _ratio_seeds
+    from gentlegrasp_min.study.reproduce import _ratio_seeds
 
     rows = _ratio_seeds(ds, None, dataclasses.replace(TINY, ratio_grasps=2, ratio_epochs=1), 5, False)
     assert [r["seed"] for r in rows] == [5, 6]   # every seed trained afresh on its own draw

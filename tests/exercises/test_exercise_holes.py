@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from gentlegrasp_min import trials
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.evaluate import trials
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 
 
 def _fails(exercise_id, answer, hint):
@@ -101,7 +101,7 @@ def test_contact_factor_formula_mistakes_are_named(transform, hint):
     (dict(swapped=True), "halved on the wrong side"),
 ])
 def test_slip_threshold_mistakes_are_named(mistake, hint):
-    from gentlegrasp_min.exercises.ch04_simulator import _bisect   # the text's bisection, with a mistake
+    from gentlegrasp_min.course.exercises.ch04_simulator import _bisect  # the text's bisection, with a mistake
 
     _fails("04.slip_threshold", lambda holds, lo, hi, *, rtol=0.01, max_iter=40:
            _bisect(holds, lo, hi, rtol, **mistake), hint)
@@ -226,7 +226,7 @@ def test_verdict_with_final_force_property_passes():
 
 # -------------------------------------------------------------------------------------------- 08
 def _controller(**mistake):
-    import gentlegrasp_min.playground as pg
+    import gentlegrasp_min.course.playground as pg
 
     class Wrong(pg.ContactFactorController):
         def __call__(self, obs):

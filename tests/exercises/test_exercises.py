@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-from gentlegrasp_min import exercises as ex
-from gentlegrasp_min import notebooks as nbt
+from gentlegrasp_min.course import exercises as ex
+from gentlegrasp_min.course import notebooks as nbt
 
 EXERCISES = ex.all_exercises()
 
@@ -39,7 +39,7 @@ def test_a_crashing_answer_is_reported_not_raised():
 
 
 def test_check_prints_and_writes_no_report_a_grader_would_trust(tmp_path, monkeypatch, capsys):
-    from gentlegrasp_min.grasp import minimum_grasp_force
+    from gentlegrasp_min.objects.grasp import minimum_grasp_force
 
     path = tmp_path / "r.jsonl"
     monkeypatch.setenv("GENTLEGRASP_CHECK_REPORT", str(path))

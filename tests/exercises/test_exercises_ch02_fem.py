@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 from gentlegrasp_min.fem import quad4_B, quad4_stiffness, condense
 from gentlegrasp_min.fem.plane import QUAD4_WEIGHTS
 

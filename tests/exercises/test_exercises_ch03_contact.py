@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gentlegrasp_min.contact import decompose, surface_normals
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 
 IDS = ["03.contact_factor", "03.safety_margin", "03.target_normal_force"]
 

@@ -1,4 +1,4 @@
-"""Notebook 07's exercises: the reference functions (gentlegrasp_min.trials) and checks that fail on
+"""Notebook 07's exercises: the reference functions (gentlegrasp_min.evaluate.trials) and checks that fail on
 plausible wrong answers."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from gentlegrasp_min import trials
-from gentlegrasp_min.exercises import get_exercise, run_checks
-from gentlegrasp_min.exercises.ch07_closed_loop import _band_episode, _episode
+from gentlegrasp_min.evaluate import trials
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises.ch07_closed_loop import _band_episode, _episode
 
 
 def _fails(exercise_id, fn):

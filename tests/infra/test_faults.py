@@ -652,7 +652,7 @@ def test_a_listed_save_killed_at_every_step_keeps_the_old_group_or_the_new(tmp_p
 
 
 def test_reproduce_refuses_a_users_file_before_the_run(tmp_path):
-    from gentlegrasp_min.reproduce import Scale, reproduce
+    from gentlegrasp_min.study.reproduce import Scale, reproduce
 
     tiny = Scale("tiny", grasps=1, train_epochs=1, train_minutes=0.1, table1_epochs=1, table1_minutes=0.05,
                  trials=1, baseline_trials=1, ood_trials=1, workers=1, seeds=1,
@@ -678,7 +678,7 @@ def test_reproduce_refuses_a_users_file_before_the_run(tmp_path):
     assert (tmp_path / "table1_tac3d.md").read_text() == "edited after the run"
     reproduce(tmp_path, scale=tiny, progress=False, log=None, force=True)
     assert (tmp_path / "table1_tac3d.md").read_text() != "edited after the run"   # --force: replaced
-    assert io.listed_in(tmp_path / "MANIFEST.json", "gentlegrasp_min.reproduce")(tmp_path / "table1_tac3d.md")
+    assert io.listed_in(tmp_path / "MANIFEST.json", "gentlegrasp_min.study.reproduce")(tmp_path / "table1_tac3d.md")
 
 
 def test_reproduce_and_table1_cli_refuse_before_the_run(tmp_path):
@@ -696,7 +696,7 @@ def test_reproduce_and_table1_cli_refuse_before_the_run(tmp_path):
 
 
 def test_table1_save_replaces_its_own_pair_and_refuses_a_users_file(tmp_path):
-    from gentlegrasp_min.ablation import Table1
+    from gentlegrasp_min.study.ablation import Table1
 
     table = Table1(rows=[], params={"n_frames": 0})
     md, js = table.save(tmp_path / "t")

@@ -13,7 +13,7 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from gentlegrasp_min import markers as mk  # noqa: E402
-from gentlegrasp_min.exercises import get_exercise, run_checks  # noqa: E402
+from gentlegrasp_min.course.exercises import get_exercise, run_checks  # noqa: E402
 
 A_R = 10e-3  # indenter radius, m
 DEPTH = 0.5e-3  # indentation depth, m

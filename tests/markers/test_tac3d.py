@@ -16,7 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gentlegrasp_min import markers as mk
-from gentlegrasp_min import fem, tac3d
+from gentlegrasp_min import fem
+from gentlegrasp_min.study import tac3d
 
 
 def _ci() -> bool:

@@ -14,8 +14,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gentlegrasp_min.controllers import (DualCNNController, HistoryDualCNNController, Observation, make_controller,
-                                         safety_margin)
+from gentlegrasp_min.evaluate import DualCNNController, HistoryDualCNNController, make_controller
+from gentlegrasp_min.controllers import Observation, safety_margin
 from gentlegrasp_min.markers import marker_grid
 from gentlegrasp_min.model import (HISTORY_INPUTS, TABLE1_LABELS, TABLE1_PAPER, VARIANTS, ArchConfig, Normaliser,
                                    as_data, build_model, check_frames, frame_metrics, history_inputs, load_model,
@@ -249,7 +249,7 @@ def test_evaluate_cli_runs_a_saved_history_model(trained, data, tmp_path, capsys
 
 
 def test_table1_trains_the_history_row_next_to_the_one_frame_dual_cnn(data, tmp_path):
-    from gentlegrasp_min.ablation import Table1, run_table1
+    from gentlegrasp_min.study.ablation import Table1, run_table1
     from gentlegrasp_min.model import PAPER_VARIANTS
 
     assert set(PAPER_VARIANTS) == set(VARIANTS) - {"dual_history"}

@@ -622,7 +622,7 @@ def test_pretrained_model_reproduces_its_stored_predictions():
 
 # ---------------------------------------------------------------------------------- Table I
 def test_table1_on_the_same_frames(data, tmp_path):
-    from gentlegrasp_min.ablation import run_table1
+    from gentlegrasp_min.study.ablation import run_table1
 
     tiny = {"coord_cnn": ArchConfig(branches=("coords",), channels=(4, 8), hidden=16), "dual_3x3": TINY}
     table = run_table1(data, variants=tiny, epochs=2, batch_size=64, progress=False, out=tmp_path / "partial")
@@ -649,7 +649,7 @@ def test_table1_on_the_same_frames(data, tmp_path):
 
 # ---------------------------------------------------------------------------------- exercises
 def test_exercises_pass_on_the_reference_and_fail_on_wrong_answers():
-    from gentlegrasp_min.exercises import get_exercise, run_checks
+    from gentlegrasp_min.course.exercises import get_exercise, run_checks
 
     cm = get_exercise("06.confusion_matrix")
     assert run_checks(cm, confusion_matrix).passed

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from gentlegrasp_min import grasp
+from gentlegrasp_min.objects import grasp
 
 
 def test_hand_computed_threshold():

@@ -9,7 +9,8 @@ import math
 
 import pytest
 
-from gentlegrasp_min import grasp, objects
+from gentlegrasp_min.objects import grasp
+from gentlegrasp_min import objects
 from gentlegrasp_min.objects import GraspObject, catalog, get_object, load_catalog, objects_in
 
 

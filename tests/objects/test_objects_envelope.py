@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gentlegrasp_min import objects
-from gentlegrasp_min.grasp import G
+from gentlegrasp_min.objects.grasp import G
 from gentlegrasp_min.objects import (QUANTITIES, Envelope, GraspObject, catalog, envelope, get_object,
                                      objects_in, sample_objects)
 
@@ -313,7 +313,7 @@ class _Result:
 
 
 def test_reproduce_reports_the_envelope_next_to_each_objects_success():
-    from gentlegrasp_min.reproduce import training_envelope
+    from gentlegrasp_min.study.reproduce import training_envelope
 
     online = _Result({8: {"trials": 4, "success_rate": 0.75, "gentle_rate": 0.5},
                       10: {"trials": 4, "success_rate": 1.0, "gentle_rate": float("nan")}})

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gentlegrasp_min.control import ConstantForce, Controller, DemoController, Observation
-from gentlegrasp_min.exercises import get_exercise, run_checks
+from gentlegrasp_min.course.exercises import get_exercise, run_checks
 from gentlegrasp_min.markers import Frame
 from gentlegrasp_min.objects import get_object
 from gentlegrasp_min.sim import (Episode, EpisodeError, TactileSensor, lowest_holding_force, run_episode,

@@ -15,10 +15,10 @@ from gentlegrasp_min.control import ConstantForce
 from gentlegrasp_min.fem import GelPad, build_force_map
 from gentlegrasp_min.fem.shear import (bonded_layer_shear_stiffness, disc_patch, patch_shear_stiffness,
                                        shear_stiffness_law)
-from gentlegrasp_min.grasp import G
+from gentlegrasp_min.objects.grasp import G
 from gentlegrasp_min.objects import get_object
 from gentlegrasp_min.sim import FRAME_RATE, LOAD_SPEED, GraspWorld, LoadLiftProtocol, run_episode
-from gentlegrasp_min.sim.load_phase import load_phase_lengths, measure_mer_t_noise
+from gentlegrasp_min.study.load_phase import load_phase_lengths, measure_mer_t_noise
 from gentlegrasp_min.sim.protocol import MER_T_NOISE, STEADY_QUANTILE, range_quantile, steady_tolerance
 from gentlegrasp_min.sim.world import ARM_STIFFNESS
 
@@ -183,7 +183,7 @@ def test_measured_mer_t_noise_is_the_recorded_one(name):
 def test_threshold_sensitivity_gives_each_threshold_its_own_tolerance():
     """threshold_sensitivity runs the tac3d sensor (the measured gel) at each contact threshold with the steadiness tolerance
     of the noise measured at that threshold, and counts every drop as a failure."""
-    from gentlegrasp_min.sim.load_phase import THRESHOLD_RANGE, threshold_sensitivity
+    from gentlegrasp_min.study.load_phase import THRESHOLD_RANGE, threshold_sensitivity
     from gentlegrasp_min.sim.profiles import TAC3D, TAC3D_PAD
     from gentlegrasp_min.fem import normal_force_threshold
 
@@ -266,7 +266,7 @@ def test_sdk_gel_and_arm_range_move_the_load_time_by_the_series_law():
     the nominal 2 mm / 0.3 MPa (G A / h: 0.44 at the same patch, plus the edge term), so a firm grip's
     load phase follows the same closed form with its own k and lasts longer.  (The arm's end of the series
     is test_world_compliance_is_gel_and_arm_in_series; here only its ordering.)"""
-    from gentlegrasp_min.sim.load_phase import ARM_RANGE, SDK_GEL
+    from gentlegrasp_min.study.load_phase import ARM_RANGE, SDK_GEL
 
     obj = get_object(8)
     f = 2.0 * obj.minimum_grasp_force

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from gentlegrasp_min import tac3d
+from gentlegrasp_min.study import tac3d
 from gentlegrasp_min.control import ConstantForce
 from gentlegrasp_min.objects import get_object
 from gentlegrasp_min.sim import run_episode

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from gentlegrasp_min import tac3d
+from gentlegrasp_min.study import tac3d
 from gentlegrasp_min.sim.tracking import (IDEAL_NOISE, TAC3D_NOISE, TAC3D_NOISE_RANDOM_WALK, TrackingNoise,
                                           _within_run_moments)
 

@@ -12,8 +12,8 @@ from hypothesis import given, settings, strategies as st
 from gentlegrasp_min.evaluate import ring_friction_estimate
 from gentlegrasp_min.objects import get_object
 from gentlegrasp_min.sim import TactileSensor
-from gentlegrasp_min.sim.validity import (FLAT_MAX_GRIP, MIN_VALID_GRIP, contact_on_pad, max_valid_grip,
-                                          measure_validity, valid_grip_range, validity_summary)
+from gentlegrasp_min.study.validity import (FLAT_MAX_GRIP, MIN_VALID_GRIP, contact_on_pad, max_valid_grip,
+                                            measure_validity, valid_grip_range, validity_summary)
 
 #: the object of issue 10: the water bottle, heavy and slippery (F_min 8.4 N)
 HEAVY_BOTTLE = get_object(12).replace(mass=0.6, mu=0.35)

@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from gentlegrasp_min.grasp import G
+from gentlegrasp_min.objects.grasp import G
 from gentlegrasp_min.objects import catalog, get_object
 from gentlegrasp_min.sim import (LOAD_SPEED, FRAME_RATE, GraspWorld, GripperActuator, LoadLiftProtocol, Trajectory,
                                  find_slip_threshold, run_constant_force, simulate)

@@ -1,0 +1,237 @@
+"""Exercise checks: the same assertions grade a student's work and test the reference solution.
+
+Each exercise of the course has an id (``"<notebook>.<name>"``, e.g. ``"02.hex8_stiffness"``), a
+title, the dotted path of the package's reference implementation, and a list of checks.  A check is a
+plain function that takes the student's object and raises ``AssertionError`` with a readable message
+when something is wrong.  Exercises are registered in the chapter modules of this sub-package
+(``ch01_markers``, ``ch02_fem``, …), imported lazily by :func:`get_exercise`.
+
+In a notebook, after the student's cell::
+
+    from gentlegrasp_min.course.exercises import check
+    check("02.hex8_stiffness", hex8_stiffness)
+
+prints one line per check (pass, fail with the reason, or "not attempted yet" while the function
+still raises ``NotImplementedError``).  In CI, ``tests/exercises/test_exercises.py`` runs every check against the
+reference implementation.
+
+:func:`check` only prints: nothing a notebook prints, writes to a file or sets in the environment
+counts as a grade.  ``python -m gentlegrasp_min check|grade`` (:mod:`gentlegrasp_min.course.grading`) run
+the checks themselves, on a fresh kernel the grader controls, through :func:`record_check`, and read
+the results over the kernel's own messages (see the README's "Grading a class" for what this does and
+does not guarantee).
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import traceback
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+#: MIME type of the result records :func:`record_check` sends to the grader over the kernel's messages.
+GRADE_MIME = "application/vnd.gentlegrasp.grade+json"
+
+PASS, FAIL, ERROR, TODO = "pass", "fail", "error", "not attempted"
+
+
+@dataclass
+class Exercise:
+    """One exercise: its id, title, reference implementation and checks."""
+
+    id: str
+    title: str
+    reference: str  # "module:attribute" of the package's reference implementation
+    checks: list[tuple[str, Callable[[Any], None]]] = field(default_factory=list)
+
+    def check(self, description: str):
+        """Decorator that adds a check, a function ``f(student_object)`` raising AssertionError."""
+
+        def deco(fn: Callable[[Any], None]) -> Callable[[Any], None]:
+            self.checks.append((description, fn))
+            return fn
+
+        return deco
+
+    def reference_object(self) -> Any:
+        """Import and return the package's reference implementation."""
+        module, _, attr = self.reference.partition(":")
+        obj: Any = importlib.import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+        return obj
+
+
+_REGISTRY: dict[str, Exercise] = {}
+
+
+def exercise(id: str, title: str, reference: str) -> Exercise:
+    """Create and register an exercise (chapter modules call this at import)."""
+    if id in _REGISTRY:
+        raise ValueError(f"exercise id {id!r} is registered twice")
+    ex = Exercise(id, title, reference)
+    _REGISTRY[id] = ex
+    return ex
+
+
+def _load_chapters() -> None:
+    for info in pkgutil.iter_modules(__path__):
+        if info.name.startswith("ch"):
+            importlib.import_module(f"{__name__}.{info.name}")
+
+
+def all_exercises() -> dict[str, Exercise]:
+    """Every registered exercise, by id (loads all chapter modules)."""
+    _load_chapters()
+    return dict(sorted(_REGISTRY.items()))
+
+
+def get_exercise(id: str) -> Exercise:
+    """The exercise with this id; ``KeyError`` naming the known ids otherwise."""
+    exercises = all_exercises()
+    if id not in exercises:
+        raise KeyError(f"unknown exercise {id!r}; known: {', '.join(exercises)}")
+    return exercises[id]
+
+
+@dataclass
+class CheckResult:
+    description: str
+    status: str  # PASS, FAIL, ERROR or TODO
+    message: str = ""
+
+
+@dataclass
+class CheckReport:
+    """What :func:`check` found; ``passed`` is true when every check passed."""
+
+    exercise_id: str
+    title: str
+    results: list[CheckResult]
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.results) and all(r.status == PASS for r in self.results)
+
+    @property
+    def attempted(self) -> bool:
+        return not any(r.status == TODO for r in self.results)
+
+    def summary(self) -> str:
+        n_ok = sum(r.status == PASS for r in self.results)
+        return f"{self.exercise_id}: {n_ok}/{len(self.results)} checks passed"
+
+    def lines(self) -> list[str]:
+        mark = {PASS: "PASS", FAIL: "FAIL", ERROR: "ERROR", TODO: "TODO"}
+        out = [f"Exercise {self.exercise_id} — {self.title}"]
+        if self.results and all(r.status == TODO for r in self.results):
+            out.append("  Not attempted yet: replace `raise NotImplementedError()` with your code, "
+                       "then run this cell again.")
+            return out
+        for r in self.results:
+            line = f"  [{mark[r.status]:>5}] {r.description}"
+            if r.message:
+                line += f"\n          {r.message}"
+            out.append(line)
+        if self.passed:
+            out.append("  All checks passed. Well done!")
+        elif not self.attempted:
+            out.append("  Some parts still raise NotImplementedError.")
+        return out
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
+
+    def __repr__(self) -> str:
+        return f"<CheckReport {self.summary()}>"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"exercise": self.exercise_id, "title": self.title, "passed": self.passed,
+                "attempted": self.attempted,
+                "results": [r.__dict__ for r in self.results]}
+
+
+def run_checks(ex: Exercise, obj: Any) -> CheckReport:
+    """Run every check of ``ex`` on ``obj`` and collect the results (never raises)."""
+    results = []
+    for description, fn in ex.checks:
+        try:
+            fn(obj)
+        except NotImplementedError:
+            results.append(CheckResult(description, TODO, "raises NotImplementedError"))
+        except AssertionError as exc:
+            results.append(CheckResult(description, FAIL, str(exc) or "assertion failed"))
+        except Exception as exc:  # the student's code crashed: show where, briefly
+            tb = traceback.extract_tb(exc.__traceback__)
+            where = f" (line {tb[-1].lineno} of {tb[-1].name})" if tb else ""
+            results.append(CheckResult(description, ERROR, f"{type(exc).__name__}: {exc}{where}"))
+        else:
+            results.append(CheckResult(description, PASS))
+    return CheckReport(ex.id, ex.title, results)
+
+
+def check(exercise_id: str, obj: Any, *, quiet: bool = False) -> CheckReport:
+    """Check a student's object against the exercise's assertions and print a readable report.
+
+    Returns the :class:`CheckReport`.  Never raises for a wrong answer, so a notebook keeps running;
+    the report tells what to fix.  What it prints is for the student only; grading runs the checks
+    again itself (:func:`record_check`).
+    """
+    report = run_checks(get_exercise(exercise_id), obj)
+    if not quiet:
+        print(report)
+    return report
+
+
+def record_check(exercise_id: str, answer: Callable[[], Any], nonce: str) -> CheckReport:
+    """The grader's check (not for notebooks): run the exercise's checks on ``answer()`` and send the
+    result as one display message of type :data:`GRADE_MIME` tagged with ``nonce``.
+
+    The grader (:mod:`gentlegrasp_min.course.grading`) puts this call in a cell of its own, with a fresh
+    secret ``nonce`` per call, in place of the notebook's ``check`` cell, and accepts only a record
+    carrying that nonce in that cell's own output.  ``answer`` is a function that looks the student's
+    object up (a ``NameError`` becomes an ERROR: the exercise cell did not define it).
+    """
+    ex = get_exercise(exercise_id)
+    try:
+        obj = answer()
+    except NameError as exc:
+        report = CheckReport(ex.id, ex.title, [CheckResult(
+            "the exercise cell defines the answer", ERROR, f"{exc}: the exercise cell failed or was removed")])
+    else:
+        report = run_checks(ex, obj)
+    from IPython.display import display
+
+    display({GRADE_MIME: {"nonce": nonce, "report": report.to_json()}}, raw=True)
+    return report
+
+
+def as_number(value: Any, what: str) -> float:
+    """The student's answer as one float; ``AssertionError`` naming ``what`` for anything else."""
+    import numpy as np
+
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
+    if out.ndim != 0:
+        raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
+    return float(out)
+
+
+def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, atol: float = 0.0) -> None:
+    """``AssertionError`` with a readable message unless ``actual`` ≈ ``expected`` (numpy allclose)."""
+    import numpy as np
+
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    if a.shape != e.shape:
+        raise AssertionError(f"{what}: expected shape {e.shape}, got {a.shape}")
+    if not np.allclose(a, e, rtol=rtol, atol=atol):
+        err = np.max(np.abs(a - e))
+        raise AssertionError(f"{what}: largest difference {err:.3g} (expected within rtol={rtol:g}, atol={atol:g})")
+
+
+__all__ = ["Exercise", "CheckReport", "CheckResult", "check", "exercise", "get_exercise",
+           "all_exercises", "run_checks", "record_check", "assert_close", "as_number", "GRADE_MIME"]

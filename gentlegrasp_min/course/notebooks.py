@@ -1,0 +1,584 @@
+"""The course's notebook machinery: clean, generate student versions, execute, grade.
+
+One mechanism serves the whole course (STYLE.md: manipulation, nmaci, nbgrader):
+
+* **Solution notebooks** live in ``notebooks/NN_<topic>.ipynb``, committed with no outputs.  Reference
+  solutions sit between ``### BEGIN SOLUTION`` and ``### END SOLUTION`` lines.
+* :func:`make_student_version` replaces every such block with ``# YOUR CODE HERE`` and
+  ``raise NotImplementedError()`` (same indentation), strips outputs, and keeps cell ids, so the
+  student copy is a deterministic function of the solution notebook.  It is generated, never edited.
+* :func:`run_notebook` executes a notebook top to bottom on a real Jupyter kernel with matplotlib on
+  Agg, in fast mode unless told otherwise (``GENTLEGRASP_FAST=1``, see :func:`gentlegrasp_min.fast_mode`).
+* :func:`grade_notebook` grades a (student's) notebook the way ``grade`` does
+  (:mod:`gentlegrasp_min.course.grading`: the checks re-run by the grader on a fresh kernel).
+
+Command line (also reachable as ``python -m gentlegrasp_min student|check|notebooks``)::
+
+    python -m gentlegrasp_min.course.notebooks run NOTEBOOK [--full]      # execute, fail on any error
+    python -m gentlegrasp_min.course.notebooks student [--out DIR] [--force]  # student versions; never
+                                                                   # overwrites a changed one
+    python -m gentlegrasp_min.course.notebooks student-run NOTEBOOK       # generate one and run it
+    python -m gentlegrasp_min.course.notebooks check NOTEBOOK             # grade a notebook's exercises
+    python -m gentlegrasp_min.course.notebooks strip NOTEBOOK...          # remove outputs in place
+    python -m gentlegrasp_min.course.notebooks from-percent SRC.py OUT.ipynb
+    python -m gentlegrasp_min.course.notebooks to-percent NB.ipynb OUT.py
+
+The percent format (``# %%`` code cells, ``# %% [markdown]`` cells whose lines start with ``# ``) is an
+authoring aid for maintainers who prefer to edit notebooks as text; the ``.ipynb`` stays the source.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import hashlib
+import json
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterable, Iterator
+
+if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) costs 1.5 s, which every CLI command paid
+    import nbformat
+
+from .. import REPO_DIR
+from .. import FAST_ENV
+
+BEGIN = "### BEGIN SOLUTION"
+END = "### END SOLUTION"
+CODE_STUB = ("# YOUR CODE HERE", "raise NotImplementedError()")
+MARKDOWN_STUB = "YOUR ANSWER HERE"
+NB_VERSION = 4
+
+_NOTEBOOK_NAME = re.compile(r"^\d\d_[a-z0-9_]+\.ipynb$")
+
+
+def repo_root() -> Path:
+    """The checkout that holds the package (for an editable install, the course's folder)."""
+    return REPO_DIR
+
+
+def notebook_dir() -> Path:
+    """``notebooks/`` of the course."""
+    return repo_root() / "notebooks"
+
+
+def course_notebooks(directory: str | os.PathLike | None = None) -> list[Path]:
+    """The numbered solution notebooks ``NN_<topic>.ipynb``, in order."""
+    directory = Path(directory) if directory is not None else notebook_dir()
+    return sorted(p for p in directory.glob("*.ipynb") if _NOTEBOOK_NAME.match(p.name))
+
+
+# --------------------------------------------------------------------------------------------------
+# reading, writing, cleaning
+
+
+def read(path: str | os.PathLike) -> nbformat.NotebookNode:
+    import nbformat
+
+    return nbformat.read(os.fspath(path), as_version=NB_VERSION)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write(nb: nbformat.NotebookNode, path: str | os.PathLike) -> Path:
+    """Write a notebook atomically, in nbformat's canonical JSON (stable diffs)."""
+    import nbformat
+
+    text = nbformat.writes(nb)
+    if not text.endswith("\n"):
+        text += "\n"
+    return write_text_atomic(path, text)
+
+
+_VOLATILE_CELL_METADATA = ("execution", "collapsed", "scrolled", "jupyter", "ExecuteTime")
+
+
+def clean(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
+    """Strip outputs, execution counts and volatile metadata (in place; returns ``nb``)."""
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            cell.outputs = []
+            cell.execution_count = None
+        for key in _VOLATILE_CELL_METADATA:
+            cell.metadata.pop(key, None)
+        if "attachments" in cell and not cell.attachments:
+            del cell["attachments"]
+    nb.metadata.pop("widgets", None)
+    nb.metadata.pop("execution", None)
+    return nb
+
+
+def output_problems(nb: nbformat.NotebookNode) -> list[str]:
+    """Why a committed notebook is not clean (outputs, execution counts, widget state); [] if clean."""
+    problems = []
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type == "code":
+            if cell.get("outputs"):
+                problems.append(f"cell {i} has outputs")
+            if cell.get("execution_count") is not None:
+                problems.append(f"cell {i} has an execution count")
+    if "widgets" in nb.metadata:
+        problems.append("notebook metadata holds widget state")
+    return problems
+
+
+# --------------------------------------------------------------------------------------------------
+# student versions
+
+
+def _strip_solutions(source: str, stub: tuple[str, ...], where: str) -> tuple[str, int]:
+    out: list[str] = []
+    inside = False
+    n_blocks = 0
+    for lineno, line in enumerate(source.splitlines(), 1):
+        marker = line.strip()
+        if marker.startswith(BEGIN):
+            if inside:
+                raise ValueError(f"{where}, line {lineno}: nested {BEGIN!r}")
+            inside = True
+            n_blocks += 1
+            indent = line[: len(line) - len(line.lstrip())]
+            out.extend(indent + s for s in stub)
+        elif marker.startswith(END):
+            if not inside:
+                raise ValueError(f"{where}, line {lineno}: {END!r} without {BEGIN!r}")
+            inside = False
+        elif not inside:
+            out.append(line)
+    if inside:
+        raise ValueError(f"{where}: {BEGIN!r} is never closed by {END!r}")
+    return "\n".join(out), n_blocks
+
+
+def make_student_version(nb: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
+    """A student copy of a solution notebook: solutions replaced by stubs, outputs stripped.
+
+    Deterministic: the same solution notebook always gives byte-identical student JSON.
+    """
+    import nbformat
+
+    student = clean(nbformat.from_dict(json.loads(json.dumps(nb))))
+    for i, cell in enumerate(student.cells):
+        if cell.cell_type == "code":
+            cell.source, _ = _strip_solutions(cell.source, CODE_STUB, f"{name} cell {i}")
+        elif cell.cell_type == "markdown":
+            cell.source, _ = _strip_solutions(cell.source, (MARKDOWN_STUB,), f"{name} cell {i}")
+    student.metadata["gentlegrasp_min"] = {"student_version": True, "generated_from": name,
+                                           "content_sha256": content_hash(student)}
+    return student
+
+
+def content_hash(nb: nbformat.NotebookNode) -> str:
+    """SHA-256 of what a person writes in a notebook: each cell's type and source, in order.
+
+    Outputs, execution counts and metadata are left out: running cells or saving in JupyterLab (which
+    adds kernel and cell metadata and outputs) does not change it; editing, adding, deleting or
+    moving a cell does.
+    """
+    h = hashlib.sha256()
+    for cell in nb.cells:
+        source = cell.source if isinstance(cell.source, str) else "".join(cell.source)
+        h.update(json.dumps([cell.cell_type, source]).encode())
+        h.update(b"\n")
+    return h.hexdigest()
+
+
+def solution_lines(nb: nbformat.NotebookNode) -> list[str]:
+    """The stripped lines inside solution blocks that appear nowhere outside them (what must not leak)."""
+    inside_lines: set[str] = set()
+    outside_lines: set[str] = set()
+    for cell in nb.cells:
+        inside = False
+        for line in cell.source.splitlines():
+            marker = line.strip()
+            if marker.startswith(BEGIN):
+                inside = True
+            elif marker.startswith(END):
+                inside = False
+            elif marker:
+                (inside_lines if inside else outside_lines).add(marker)
+    return sorted(inside_lines - outside_lines)
+
+
+@dataclass
+class StudentCopy:
+    """What :func:`generate_student_notebooks` did with one student notebook.
+
+    ``action``: ``"written"`` (new), ``"updated"`` (an untouched copy of an older course version),
+    ``"unchanged"`` (already the current version; left as it is, outputs and all), ``"kept"`` (a
+    person changed it, or it is not a readable student copy: left alone) or ``"replaced"``
+    (``force=True``: replaced after a backup).  ``backup`` is the copy kept before replacing.
+    """
+
+    path: Path
+    action: str
+    reason: str = ""
+    backup: Path | None = None
+
+    def __str__(self) -> str:
+        text = f"{self.action:9s} {self.path}"
+        if self.reason:
+            text += f" ({self.reason})"
+        if self.backup is not None:
+            text += f"; the previous file is kept in {self.backup}"
+        return text
+
+
+def _state(path: Path, fresh_hash: str) -> tuple[str, str, bool]:
+    """(state, why, has outputs) of an existing student notebook: state ``"current"`` (the fresh
+    content), ``"stale"`` (untouched, of an older course version) or ``"edited"`` (changed by a person,
+    or not a student copy we can vouch for)."""
+    try:
+        nb = read(path)
+    except Exception as exc:  # not JSON, not a notebook: never ours to overwrite
+        return "edited", f"not a readable notebook ({type(exc).__name__})", False
+    has_outputs = any(c.get("outputs") for c in nb.cells if c.cell_type == "code")
+    current = content_hash(nb)
+    if current == fresh_hash:
+        return "current", "", has_outputs
+    stored = nb.metadata.get("gentlegrasp_min", {}).get("content_sha256")
+    if stored is None:
+        return "edited", "it carries no record of its generated content, so it may hold your work", has_outputs
+    if current != stored:
+        return "edited", "edited since it was generated", has_outputs
+    return "stale", "", has_outputs
+
+
+def backup_path(path: Path, when: float | None = None) -> Path:
+    """A new, unused ``backups/<stem>-YYYYmmdd-HHMMSS[-n].ipynb`` next to ``path``."""
+    import time
+
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(when))
+    folder = path.parent / "backups"
+    candidate = folder / f"{path.stem}-{stamp}{path.suffix}"
+    n = 1
+    while candidate.exists():
+        candidate = folder / f"{path.stem}-{stamp}-{n}{path.suffix}"
+        n += 1
+    return candidate
+
+
+def _backup(path: Path) -> Path:
+    target = backup_path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    data = path.read_bytes()
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+    os.link(tmp, target)  # fails rather than overwrite a file that appeared meanwhile
+    os.unlink(tmp)
+    return target
+
+
+def update_student_notebooks(out_dir: str | os.PathLike | None = None,
+                             sources: Iterable[str | os.PathLike] | None = None, *,
+                             force: bool = False) -> list[StudentCopy]:
+    """Write the student version of every course notebook into ``out_dir`` (``notebooks/student``),
+    never destroying a student's work.
+
+    A copy whose cells (type and source, see :func:`content_hash`) differ from the content recorded
+    in its metadata when it was generated has been changed by a person: it is left alone (``"kept"``)
+    unless ``force`` is true, and then the old file is first copied to ``backups/`` next to it.  A copy
+    that only has outputs from running it is not a change.  Every write is atomic.
+    """
+    out = Path(out_dir) if out_dir is not None else notebook_dir() / "student"
+    done = []
+    for src in (sources if sources is not None else course_notebooks()):
+        src = Path(src)
+        fresh = make_student_version(read(src), name=src.name)
+        target = out / src.name
+        if not target.exists():
+            write(fresh, target)
+            done.append(StudentCopy(target, "written"))
+            continue
+        state, why, has_outputs = _state(target, fresh.metadata["gentlegrasp_min"]["content_sha256"])
+        if state == "current":
+            done.append(StudentCopy(target, "unchanged"))
+        elif state == "edited" and not force:
+            done.append(StudentCopy(target, "kept", f"{why}; --force replaces it after keeping a backup"))
+        else:  # stale, or edited and forced: keep a backup of anything that holds work or outputs
+            backup = _backup(target) if (state == "edited" or has_outputs) else None
+            write(fresh, target)
+            done.append(StudentCopy(target, "replaced" if state == "edited" else "updated",
+                                    why if state == "edited" else "a newer course version", backup))
+    return done
+
+
+def generate_student_notebooks(out_dir: str | os.PathLike | None = None,
+                               sources: Iterable[str | os.PathLike] | None = None, *,
+                               force: bool = False) -> list[Path]:
+    """The paths of :func:`update_student_notebooks` (which never overwrites a changed copy)."""
+    return [c.path for c in update_student_notebooks(out_dir, sources, force=force)]
+
+
+def print_student_copies(copies: list[StudentCopy]) -> None:
+    """One line per notebook, then a summary that says what was left alone and why."""
+    for c in copies:
+        print(c)
+    counts = {a: sum(c.action == a for c in copies) for a in ("written", "updated", "replaced", "unchanged", "kept")}
+    folder = copies[0].path.parent if copies else "?"
+    print(f"{len(copies)} student notebook(s) in {folder}: " + ", ".join(f"{n} {a}" for a, n in counts.items() if n))
+    if counts["kept"]:
+        print(f"{counts['kept']} notebook(s) changed by a person were left alone; pass --force to replace "
+              "them with fresh copies (each is first backed up in backups/).")
+
+
+# --------------------------------------------------------------------------------------------------
+# execution
+
+
+@contextlib.contextmanager
+def _environ(**values: str | None) -> Iterator[None]:
+    saved = {k: os.environ.get(k) for k in values}
+    try:
+        for k, v in values.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+@dataclass
+class CellError:
+    """An error a cell raised while the notebook ran with ``allow_errors=True``."""
+
+    cell_index: int
+    ename: str
+    evalue: str
+    source: str
+
+
+def run_notebook(path: str | os.PathLike | nbformat.NotebookNode, *, fast: bool = True,
+                 timeout: int = 600, allow_errors: bool = False, cwd: str | os.PathLike | None = None,
+                 mpl_backend: str = "Agg") -> nbformat.NotebookNode:
+    """Execute a notebook top to bottom on a fresh ``python3`` kernel and return it with outputs.
+
+    ``fast`` sets ``GENTLEGRASP_FAST=1`` for the kernel; matplotlib runs on Agg (pass
+    ``mpl_backend="module://matplotlib_inline.backend_inline"`` to keep the figures as outputs).  With
+    ``allow_errors=False`` the first failing cell raises ``nbclient.exceptions.CellExecutionError``
+    naming the cell.  ``cwd`` defaults to the notebook's folder (or ``notebooks/``).
+    """
+    import nbformat
+    from nbclient import NotebookClient
+
+    if isinstance(path, nbformat.NotebookNode):
+        nb, folder = path, Path(cwd) if cwd else notebook_dir()
+    else:
+        nb, folder = read(path), Path(cwd) if cwd else Path(path).resolve().parent
+    env = {FAST_ENV: "1" if fast else None, "MPLBACKEND": mpl_backend,
+           "PYDEVD_DISABLE_FILE_VALIDATION": "1", "TQDM_DISABLE": "1" if fast else None}
+    with _environ(**env):
+        client = NotebookClient(nb, timeout=timeout, kernel_name="python3", allow_errors=allow_errors,
+                                resources={"metadata": {"path": os.fspath(folder)}})
+        client.execute()
+    return nb
+
+
+def cell_errors(nb: nbformat.NotebookNode) -> list[CellError]:
+    """Every error output in an executed notebook."""
+    errors = []
+    for i, cell in enumerate(nb.cells):
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "error":
+                errors.append(CellError(i, out.get("ename", ""), out.get("evalue", ""), cell.source))
+    return errors
+
+
+def grade_notebook(path: str | os.PathLike, *, fast: bool = True, timeout: int = 600) -> dict:
+    """Grade a (student's) notebook the way ``grade`` does (:func:`gentlegrasp_min.course.grading.grade_submission`).
+
+    Returns ``{"notebook", "reports": [CheckReport.to_json() + "status" ...], "errors": [CellError ...],
+    "reason", "graded"}``.
+    """
+    from .grading import grade_submission
+
+    g = grade_submission(path, fast=fast, timeout=timeout)
+    return {"notebook": os.fspath(path), "reports": list(g.exercises.values()), "errors": g.errors,
+            "reason": g.reason, "graded": g}
+
+
+def format_grade(result: dict) -> str:
+    from .grading import format_report
+
+    return format_report(result["graded"])
+
+
+# --------------------------------------------------------------------------------------------------
+# percent format (authoring aid)
+
+_CELL_MARK = re.compile(r"^# %%(?P<rest>.*)$")
+
+
+def from_percent(text: str) -> nbformat.NotebookNode:
+    """Build a clean notebook from percent-format text (``# %%`` / ``# %% [markdown]`` cells)."""
+    cells: list[tuple[str, list[str]]] = []
+    kind, buf = None, []
+    for line in text.splitlines():
+        m = _CELL_MARK.match(line)
+        if m:
+            if kind is not None:
+                cells.append((kind, buf))
+            kind = "markdown" if "[markdown]" in m.group("rest") else "code"
+            buf = []
+        elif kind is not None:
+            buf.append(line)
+    if kind is not None:
+        cells.append((kind, buf))
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+                   "language_info": {"name": "python"}}
+    for i, (kind, lines) in enumerate(cells):
+        while lines and not lines[-1].strip():
+            lines.pop()
+        while lines and not lines[0].strip():
+            lines.pop(0)
+        if kind == "markdown":
+            src = "\n".join(l[2:] if l.startswith("# ") else l.lstrip("#") for l in lines)
+            cell = nbformat.v4.new_markdown_cell(src)
+        else:
+            cell = nbformat.v4.new_code_cell("\n".join(lines))
+        cell.id = f"cell-{i:03d}"  # stable ids: deterministic diffs and student copies
+        nb.cells.append(cell)
+    return nb
+
+
+def to_percent(nb: nbformat.NotebookNode) -> str:
+    """The inverse of :func:`from_percent` (outputs are dropped)."""
+    parts = []
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            body = "\n".join(("# " + l) if l else "#" for l in cell.source.splitlines())
+            parts.append("# %% [markdown]\n" + body)
+        elif cell.cell_type == "code":
+            parts.append("# %%\n" + cell.source)
+    return "\n\n".join(parts) + "\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# command line
+
+
+def _student_run(path: Path, fast: bool) -> int:
+    student = make_student_version(read(path), name=path.name)
+    nb = run_notebook(student, fast=fast, allow_errors=True, cwd=path.resolve().parent)
+    bad = [e for e in cell_errors(nb) if e.ename != "NotImplementedError"]
+    for e in cell_errors(nb):
+        print(f"cell {e.cell_index}: {e.ename}: {e.evalue}")
+    print(f"student version of {path.name}: {len(bad)} unexpected error(s)")
+    return 1 if bad else 0
+
+
+def run_all(paths=None, *, full: bool = False) -> int:
+    """Run notebooks (default: every course notebook) top to bottom, printing each one's time."""
+    import time
+
+    paths = list(paths) if paths else course_notebooks()
+    for p in paths:
+        t0 = time.perf_counter()
+        print(f"running {p} ({'full size' if full else 'fast mode'}) ...", flush=True)
+        run_notebook(p, fast=not full)
+        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
+    print(f"{len(paths)} notebook(s) ran top to bottom")
+    return 0
+
+
+def check_notebook(path, *, full: bool = False, timeout: int = 600) -> int:
+    """Grade a notebook the way ``grade`` does, print the report; 0 when every exercise check passed."""
+    result = grade_notebook(path, fast=not full, timeout=timeout)
+    print(format_grade(result))
+    return 0 if result["graded"].passed else 1
+
+
+def add_student_arguments(p: argparse.ArgumentParser) -> None:
+    """``--out`` and ``--force`` of the commands that write student notebooks."""
+    p.add_argument("--out", type=Path, default=None, help="student notebook folder (default notebooks/student)")
+    p.add_argument("--force", action="store_true",
+                   help="also replace student notebooks a person has changed (each is first backed up "
+                        "in backups/ next to it); without it they are left alone")
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Register the notebook sub-commands on a parser (shared with the package CLI)."""
+    p = sub.add_parser("run", help="execute notebooks top to bottom on a real kernel (fast mode)")
+    p.add_argument("notebooks", nargs="*", type=Path, help="default: every course notebook")
+    p.add_argument("--full", action="store_true", help="full size instead of fast mode")
+    p = sub.add_parser("student", help="generate the student versions (solutions removed)")
+    add_student_arguments(p)
+    p = sub.add_parser("student-run", help="generate one student version and run it")
+    p.add_argument("notebook", type=Path)
+    p.add_argument("--full", action="store_true")
+    p = sub.add_parser("check", help="run a notebook and report its exercise checks")
+    p.add_argument("notebook", type=Path)
+    p.add_argument("--full", action="store_true")
+    p = sub.add_parser("strip", help="remove outputs and execution counts in place")
+    p.add_argument("notebooks", nargs="+", type=Path)
+    p = sub.add_parser("from-percent", help="convert a percent-format script to a clean notebook")
+    p.add_argument("source", type=Path)
+    p.add_argument("target", type=Path)
+    p = sub.add_parser("to-percent", help="convert a notebook to percent format")
+    p.add_argument("source", type=Path)
+    p.add_argument("target", type=Path)
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """Run a notebook sub-command parsed by :func:`add_commands`; returns the exit code."""
+    cmd = args.command
+    if cmd == "run":
+        return run_all(args.notebooks, full=args.full)
+    if cmd == "student":
+        print_student_copies(update_student_notebooks(args.out, force=args.force))
+        return 0
+    if cmd == "student-run":
+        return _student_run(args.notebook, fast=not args.full)
+    if cmd == "check":
+        return check_notebook(args.notebook, full=args.full)
+    if cmd == "strip":
+        for p in args.notebooks:
+            write(clean(read(p)), p)
+        return 0
+    if cmd == "from-percent":
+        write(from_percent(args.source.read_text()), args.target)
+        return 0
+    if cmd == "to-percent":
+        args.target.write_text(to_percent(read(args.source)))
+        return 0
+    raise ValueError(f"unknown command {cmd!r}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m gentlegrasp_min.course.notebooks",
+                                     description="The course's notebook tools.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_commands(sub)
+    return dispatch(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
