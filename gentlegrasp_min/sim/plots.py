@@ -1,28 +1,22 @@
-"""The pictures of an :class:`~gentlegrasp_min.sim.episode.Episode`: its force curves, the sensor's
-view of one frame, the world at one frame and an animation of the whole grasp (notebook 04).
-
-:class:`~gentlegrasp_min.sim.episode.Episode`'s methods ``plot_forces``, ``plot_frame``, ``draw`` and
-``animate`` call these.
+"""The pictures of an episode (``ep``: a :class:`~gentlegrasp_min.sim.Episode`, read through its
+arrays): its force curves, the sensor's view of one frame, the world at one frame and an animation of
+the grasp; the Episode's methods call these (notebook 04).  Lengths plotted in mm, forces in N.
 """
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import _checks, plotstyle
 from ..objects.grasp import SAFETY_FACTOR
-from .world import FRAME_RATE
-
-if TYPE_CHECKING:
-    from .episode import Episode
+from .state import FRAME_RATE
 
 __all__ = ["plot_forces", "plot_frame", "draw", "animate"]
 
 
-def plot_forces(ep: "Episode", ax=None, *, title: str | None = None, measured: bool = True,
+def plot_forces(ep, ax=None, *, title: str | None = None, measured: bool = True,
                 legend: str | None = "right"):
     """Grasp force, command, load force, the stability boundary ``F_t/mu``, ``F_min`` and the
     safety boundary ``1.6 F_min`` against time, the lift phase shaded; returns the axes.
@@ -58,7 +52,7 @@ def plot_forces(ep: "Episode", ax=None, *, title: str | None = None, measured: b
         plotstyle.legend_outside(ax, where=legend, **({"ncol": 2} if legend == "below" else {}))
     return ax
 
-def plot_frame(ep: "Episode", k: int, axes=None, *, arrow_scale: float | None = None,
+def plot_frame(ep, k: int, axes=None, *, arrow_scale: float | None = None,
                vmax: float | None = None):
     """The sensor's view of row ``k`` in three panels: the in-plane marker displacements (arrows,
     coloured by ``u_z``), the reconstructed force field (``-f_z`` with tangential arrows), and the
@@ -91,7 +85,7 @@ def plot_frame(ep: "Episode", k: int, axes=None, *, arrow_scale: float | None = 
     return axes
 
 
-def draw(ep: "Episode", k: int = -1, ax=None, *, scale: float = 1e3):
+def draw(ep, k: int = -1, ax=None, *, scale: float = 1e3):
     """Draw the world at row ``k`` (ground, object, pad domes), in mm; returns the axes."""
 
     if ax is None:
@@ -100,7 +94,7 @@ def draw(ep: "Episode", k: int = -1, ax=None, *, scale: float = 1e3):
     _draw_world(ax, ep, k, scale)
     return ax
 
-def animate(ep: "Episode", *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
+def animate(ep, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
             figsize=(9.6, 4.4), with_forces: bool = True, dpi: float | None = None):
     """A matplotlib ``FuncAnimation`` of the world (object, pads, arm rise) next to the force curves.
 
@@ -148,7 +142,7 @@ def animate(ep: "Episode", *, step: int | None = None, interval: float | None = 
     return anim
 
 
-def _pad_arcs(ep: Episode, k: int, scale: float):
+def _pad_arcs(ep, k: int, scale: float):
     rp = ep.params["pad_radius"]
     a = np.linspace(-0.6, 0.6, 30)
     out = []
@@ -159,7 +153,7 @@ def _pad_arcs(ep: Episode, k: int, scale: float):
     return out
 
 
-def _draw_world(ax, ep: Episode, k: int, scale: float) -> dict:
+def _draw_world(ax, ep, k: int, scale: float) -> dict:
     w = max(ep.params["width"], ep.params["height"])
     outline = ep.object_outline(k) * scale
     ax.axhspan(-0.1 * w * scale, 0.0, color="0.8", zorder=0)
@@ -179,7 +173,7 @@ def _draw_world(ax, ep: Episode, k: int, scale: float) -> dict:
     return artists
 
 
-def _update_world(artists: dict, ep: Episode, k: int, scale: float) -> None:
+def _update_world(artists: dict, ep, k: int, scale: float) -> None:
     artists["obj"].set_xy(ep.object_outline(k) * scale)
     arcs = _pad_arcs(ep, k, scale)
     artists["left"].set_data(arcs[0][:, 0], arcs[0][:, 1])

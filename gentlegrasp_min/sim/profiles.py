@@ -1,51 +1,6 @@
-"""Sensor profiles: which tactile sensor the simulator is, the ideal one or one like a real Tac3D.
-
-``"ideal"`` is the first course version's sensor: the gel that makes the data is the FEM that
-reconstructs it (``K C = I``), the reference marker positions are known exactly, and the tracking
-noise is 3 um white on every axis.  Its frames are the exact inverse of its own reconstruction, which
-is why a coordinate-only network already holds everything the force branch holds.
-
-``"tac3d"`` is built from what was measured on the vendor's real recordings
-(:mod:`gentlegrasp_min.study.tac3d`) and on the package's own FEM, each parameter sourced or labelled an
-assumption (:class:`SensorProfile`):
-
-* **model mismatch**: the data come from a forward gel (``hex8_bbar`` elements, modulus and thickness
-  drawn per sensor around nominal), the reconstruction keeps the nominal force map, as a calibrated
-  FEM would;
-* **reference capture**: each episode captures its own reference positions from one noisy frame,
-  and displacements are taken against that measured reference; the drift of the tracking noise
-  starts there;
-* **tracking noise**: :data:`gentlegrasp_min.sim.tracking.TAC3D_NOISE`, measured on the real idle
-  frames (anisotropic, a whole-pad common part, a stationary correlated drift, rare outliers);
-* **contact on a thin gel**: the Hertz contact size corrected by the thin-layer law fitted to the FEM
-  contact (:class:`gentlegrasp_min.contact.fem_contact.ThinLayerLaw`), since half-space Hertz
-  over-estimates the contact on the 2 mm pad by 13-44 %;
-* **surface texture**: a rough object presses the gel unevenly (:func:`texture_strength`), so its
-  nodal forces carry a per-grasp texture over the contact;
-* **torsion**: a relative rotation of the object about the pad normal twists the gel
-  (:func:`torsion_forces`), so a pivoting grasp shows in the marker field;
-* **timing**: the camera's frame rate, the fraction of frames lost on the way and the latency from
-  exposure to the controller (:class:`FrameClock`, :func:`world_delays`);
-* **domed gel**: the pad's surface is the dome measured on the recordings (:func:`dome_height`).
-
-How timing acts.  The world and the control loop step at :data:`gentlegrasp_min.sim.world.FRAME_RATE`
-(30 Hz: one episode row per step, eq. 13's ``t`` counted in these steps).  The loop is triggered by
-the frames, as the paper's is:
-
-* ``latency`` ``L``: the frame exposed at row ``k``'s time ``t_k`` reaches the controller at
-  ``t_k + L``; its command is issued then and acts ``command_delay`` later, at ``t_k + L + d``.  The
-  world, which runs on the exposure clock, therefore sees the command with the delay ``L + d``
-  (:func:`world_delays`): exactly the closed loop of a sensor with latency ``L``, for any ``L`` (also
-  longer than a frame: frames are pipelined), without a state buffer or interpolation.  The
-  controller's ``Observation.time`` is its own clock ``t_k + L``, ``obs.frame.time`` the exposure's.
-  Only the arm's phase switch (the protocol's) stays on the exposure clock, up to ``L`` early.
-* ``frame_rate`` ``f``: the camera exposes at ``j / f``.  The world resolves 30 Hz steps, so an
-  exposure is sensed at the world step it falls in (its phase within a step, < 33 ms, is not
-  resolved).  A tick whose step holds no exposure that arrived (``f < 30 Hz``, or every exposure of
-  the step dropped) hands the controller the previous frame again, as a driver that keeps its last
-  frame does; a camera faster than the loop (Tac3D's 31.3 Hz) gives a fresh frame every tick except
-  when dropped, and its extra frames are never seen.
-* ``drop_fraction``: each exposure is lost independently with this probability.
+"""Sensor profiles as data: :class:`SensorProfile`, the named profiles (``"ideal"``, ``"tac3d"``, and
+``TAC3D_2MM``), :func:`get_profile` and the world keywords a profile implies (latency, gel).  SI units.
+How each parameter acts and where its value comes from: ``docs/design/simulator.md``, ``TAC3D.sources``.
 """
 
 from __future__ import annotations
@@ -57,21 +12,15 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from ..contact.fem_contact import ThinLayerLaw
 from ..fem import PAPER_THRESHOLD_NEWTON, GelPad, normal_force_threshold
+from .gripper import DEFAULT_DELAY
+from .state import FRAME_RATE
 from .tracking import IDEAL_NOISE, TAC3D_NOISE, TrackingNoise
-from .world import FRAME_RATE
+# the sensor physics of sim.physics, re-exported under their former home
+from .physics import (TEXTURE_MAX, TEXTURE_WAVELENGTH, THIN_LAYER_LAWS, FrameClock,  # noqa: F401
+                      apply_texture, dome_height, texture_strength, torsion_forces)
 
 PROFILES = ("ideal", "tac3d")
-
-#: The thin-layer laws of the default 2 mm pad (nu 0.45, hex8), fitted by
-#: ``contact.fem_contact.thin_layer_law(shape)`` over radii 20-60 mm and loads 0.2-12 N (rms error of
-#: the fit in log radius: 0.04 sphere, 0.12 cylinder, whose half-width the 1 mm markers resolve
-#: coarsely); tests/sim/test_profiles.py re-fits them.
-THIN_LAYER_LAWS = {
-    "sphere": ThinLayerLaw(shape="sphere", thickness=2.0e-3, x0=1.990, gamma=0.418, rms_error=0.041),
-    "cylinder": ThinLayerLaw(shape="cylinder", thickness=2.0e-3, x0=1.406, gamma=0.512, rms_error=0.124),
-}
 
 
 @dataclass(frozen=True)
@@ -93,7 +42,7 @@ class SensorProfile:
         Hertz.
     ``texture`` : whether an object's ``roughness`` textures its contact forces (:func:`texture_strength`).
     ``torsion`` : whether the object's rotation relative to the pad twists the gel (:func:`torsion_forces`).
-    ``frame_rate`` : Hz, the camera's frame rate, in [1, 1000] (module docstring, "How timing acts").
+    ``frame_rate`` : Hz, the camera's frame rate, in [1, 1000] (``docs/design/simulator.md``, "Timing").
     ``latency`` : s, from a frame's exposure to the controller, in [0, 0.1]; added to the gripper's
         ``command_delay`` by :func:`world_delays`.
     ``drop_fraction`` : probability that a frame is lost on its way to the controller, in [0, 0.5].
@@ -274,22 +223,10 @@ TAC3D_2MM = TAC3D.with_(
                                   "(fem.normal_force_threshold: 5.7 mN)"})
 
 
-def dome_height(x: Any, y: Any, radius: float | None) -> np.ndarray:
-    """z (m) of the undeformed pad surface at ``(x, y)`` (m): the paraboloid ``-(x^2 + y^2) / (2 R)``
-    that :func:`gentlegrasp_min.study.tac3d.grid_geometry` fits to the recordings, apex at the origin
-    (the sensor frame's), 0 for a flat pad (``radius`` None)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if radius is None:
-        return np.zeros(np.broadcast(x, y).shape)
-    return -(x * x + y * y) / (2.0 * radius)
-
-
 def world_delays(world_kwargs: dict, profile: Any) -> dict:
     """``world_kwargs`` for :class:`~gentlegrasp_min.sim.GraspWorld` with the sensor's latency added to
-    the gripper's ``command_delay`` (module docstring, "How timing acts"); unchanged without latency.
+    the gripper's ``command_delay`` (``docs/design/simulator.md``, "Timing"); unchanged without latency.
     ValueError when the sum exceeds the gripper's 0.1 s, naming both parts."""
-    from .gripper import DEFAULT_DELAY
-
     latency = get_profile(profile).latency
     if latency == 0.0:
         return world_kwargs
@@ -316,41 +253,6 @@ def world_kwargs_for(world_kwargs: dict, profile: Any, pad: GelPad | None = None
     return world_gel(world_delays(world_kwargs, profile), pad)
 
 
-class FrameClock:
-    """Which ticks of the 30 Hz loop receive a fresh frame from a camera at ``frame_rate`` (Hz) that
-    loses each frame with probability ``drop_fraction`` (module docstring, "How timing acts").
-
-    Tick ``k`` (``k = 0, 1, ...``, time ``k / loop_rate``) holds the exposures ``j`` with
-    ``j / frame_rate`` in ``((k - 1) / loop_rate, k / loop_rate]`` (tick 0: exposure 0); it is fresh
-    when at least one of them arrived.  The drops are drawn from ``seed``, one uniform number per
-    exposure, only when ``drop_fraction > 0``."""
-
-    def __init__(self, frame_rate: float = FRAME_RATE, drop_fraction: float = 0.0, seed: Any = 0,
-                 loop_rate: float = FRAME_RATE):
-        self.frame_rate = _checks.in_range("frame_rate", frame_rate, 1.0, 1000.0)
-        self.drop_fraction = _checks.in_range("drop_fraction", drop_fraction, 0.0, 0.5)
-        self.loop_rate = _checks.positive("loop_rate", loop_rate)
-        self._gen = _checks.rng(seed)
-        self.tick = 0
-
-    def exposures(self, k: int) -> int:
-        """Number of exposures that fall in tick ``k``."""
-        if k == 0:
-            return 1
-        ratio = self.frame_rate / self.loop_rate
-        return math.floor(k * ratio + 1e-9) - math.floor((k - 1) * ratio + 1e-9)
-
-    def next(self) -> bool:
-        """Whether the next tick receives a fresh frame (advances the tick counter)."""
-        n = self.exposures(self.tick)
-        self.tick += 1
-        if n == 0:
-            return False
-        if self.drop_fraction == 0.0:
-            return True
-        return bool(np.any(self._gen.random(n) >= self.drop_fraction))
-
-
 def get_profile(profile: Any) -> SensorProfile:
     """A :class:`SensorProfile` from a name of :data:`PROFILES` or a profile itself."""
     if isinstance(profile, SensorProfile):
@@ -360,149 +262,3 @@ def get_profile(profile: Any) -> SensorProfile:
     if profile == "tac3d":
         return TAC3D
     raise ValueError(f"profile must be one of {PROFILES} or a SensorProfile, got {profile!r}")
-
-
-def fixed_grid_residual(reading: Any, sensor: Any) -> np.ndarray:
-    """``forces - mask(K (coords - grid))`` of one reading, ``(rows, cols, 3)`` N: what a reader who
-    assumes one fixed, exactly known reference grid for every frame (the ideal sensor's) gets wrong.
-    The grid is the sensor's undeformed surface (``sensor.reference``: flat, or the profile's dome).
-    Zero to rounding for the ideal profile; for a sensor that captures its own reference it is
-    ``K`` times the reference's error, masked."""
-    grid = sensor.reference
-    back = (sensor.force_map.stiffness @ (np.asarray(reading.positions) - grid).reshape(-1)).reshape(grid.shape)
-    return np.asarray(reading.forces) - back * np.asarray(reading.mask)[..., None]
-
-
-def reconstruction_error(reading: Any) -> float:
-    """Relative error of the reconstructed (unmasked) force field against the true nodal forces,
-    ``|f_rec - f_true| / |f_true|`` (Frobenius norms): noise for the ideal sensor, noise plus the
-    forward gel's mismatch for a realistic one.  NaN for an idle frame."""
-    true = np.asarray(reading.true_forces)
-    norm = float(np.linalg.norm(true))
-    return float(np.linalg.norm(np.asarray(reading.raw_forces) - true) / norm) if norm > 0 else float("nan")
-
-
-#: m, the surface-texture wavelength the markers see: the marker pitch, the shortest one a 1 mm grid
-#: resolves (*assumption*; shorter asperities average out over a marker's cell).
-TEXTURE_WAVELENGTH = 1.0e-3
-#: largest relative std of the texture (the gel then loses contact under part of the surface).
-TEXTURE_MAX = 1.0
-
-
-def texture_strength(roughness: float, E_star: float, mean_pressure: float) -> float:
-    """Relative std of the contact pressure over a rough surface, ``min(1, E* s / (2 p_mean))``.
-
-    Persson's theory of contact mechanics gives, for a soft body in full contact with a rough one,
-    an rms pressure fluctuation of about ``E* s / 2`` with ``s`` the rms surface slope; a sinusoid of
-    amplitude ``sqrt(2) Ra`` at wavelength ``lambda`` has ``s = 2 pi Ra / lambda``.  With
-    ``lambda =`` :data:`TEXTURE_WAVELENGTH` this is ``E* pi sqrt(2) Ra / lambda`` over twice the
-    mean pressure, capped at :data:`TEXTURE_MAX`.  At a mean pressure of 47 kPa (3 N over 8 x 8 mm)
-    on the default gel: 0.5 um (a painted can) gives 2 %, 3 um (a carton) 11 %, and 30 um or more
-    (the grapefruit's peel, object 11's coarse rubber) the cap (B. N. J. Persson, J. Chem. Phys.
-    115, 3840 (2001)).  The wavelength is an assumption the result depends on: a longer one gives a
-    proportionally weaker texture."""
-    if roughness <= 0.0 or mean_pressure <= 0.0:
-        return 0.0
-    slope = 2.0 * np.pi * np.sqrt(2.0) * roughness / TEXTURE_WAVELENGTH
-    return float(min(TEXTURE_MAX, E_star * slope / (2.0 * mean_pressure)))
-
-
-def apply_texture(f: np.ndarray, texture: np.ndarray, strength: float) -> None:
-    """Scale each marker's nodal force by ``max(0, 1 + strength * texture)`` in place, then restore the
-    field's total normal and tangential force (the world's P and Q do not change)."""
-    if strength <= 0.0:
-        return
-    total = f.reshape(-1, 3).sum(axis=0)
-    f *= np.maximum(0.0, 1.0 + strength * texture)[..., None]
-    new = f.reshape(-1, 3).sum(axis=0)
-    for k in range(3):
-        if abs(new[k]) > 1e-15 and abs(total[k]) > 1e-15:
-            f[..., k] *= total[k] / new[k]
-
-
-def torsion_forces(f: np.ndarray, grid: np.ndarray, center: Any, twist: float, mu: float,
-                   G: float, thickness: float, cell: float) -> float:
-    """Add the traction of a twist ``twist`` (rad, about the pad normal, counter-clockwise seen from
-    the object) to the nodal forces ``f`` in place; returns the torque added (N m).
-
-    A thin bonded layer sheared by a surface displacement ``u = twist x r`` carries ``tau = G u / h``;
-    each contact marker gets ``tau`` times its cell area, added to its tangential force and the sum
-    capped at ``mu |f_z|`` (the marker slips).  Markers without normal force get none.  Returns the
-    moment (N m, about the pad normal) of the whole tangential field about ``center`` afterwards."""
-    if twist == 0.0:
-        return 0.0
-    rx = grid[..., 0] - center[0]
-    ry = grid[..., 1] - center[1]
-    k = G * twist / thickness * cell
-    fz = np.abs(f[..., 2])
-    on = fz > 0
-    tx = np.where(on, -k * ry, 0.0)
-    ty = np.where(on, k * rx, 0.0)
-    fx, fy = f[..., 0] + tx, f[..., 1] + ty
-    norm = np.hypot(fx, fy)
-    cap = mu * fz
-    scale = np.where(norm > cap, cap / np.maximum(norm, 1e-300), 1.0)
-    f[..., 0], f[..., 1] = fx * scale, fy * scale
-    return float(np.sum(rx * (f[..., 1]) - ry * (f[..., 0])))
-
-
-#: The assumed or measured parameters :func:`sweep_parameter` can move, with a range to show each over
-#: (the profile's value inside it).  They act on a single frame; the timing acts on the closed loop
-#: (run episodes to see it).
-SWEEP_RANGES = {"modulus_spread": (0.0, 0.05, 0.10, 0.20, 0.30),
-                "thickness_spread": (0.0, 0.05, 0.10, 0.20, 0.30),
-                "dome_radius": (20e-3, 25e-3, 30e-3, 40e-3, 60e-3)}
-
-#: The fixed grasps of :func:`sweep_parameter`: (object id, P in N, Q in N) — a sphere, the grapefruit
-#: and a bottle, light and firm.
-SWEEP_GRASPS = ((3, 1.0, 0.3), (3, 4.0, 1.5), (10, 2.0, 0.8), (12, 3.0, 1.0))
-
-
-def sweep_parameter(name: str, values: Any = None, *, profile: Any = "tac3d", sensor_seeds: Any = (0, 1, 2),
-                    grasps: Any = SWEEP_GRASPS, seed: int = 0) -> dict:
-    """How the frame measures move when one parameter of ``profile`` takes each of ``values``.
-
-    ``name``: a key of :data:`SWEEP_RANGES` (``values`` defaults to its range).  For each value, one
-    sensor per ``sensor_seeds`` (its own forward gel) reads every grasp of ``grasps`` (static
-    contacts, noise seeded by ``seed``).  Returns ``values`` and, per value, the medians over sensors
-    and grasps (``(len(values),)`` arrays) of: ``reconstruction_error`` (:func:`reconstruction_error`),
-    ``residual`` (rms N over the contact of :func:`fixed_grid_residual`), ``fmer_n_error``
-    (``F_MER,n / P - 1``, eq. 9 against the true load) and ``grasp_force_error`` (eq. 11's
-    ``-sum f_z / P - 1``), with each quantity's 25th and 75th percentiles under ``<key>_q25`` /
-    ``<key>_q75``."""
-    from ..objects import get_object
-    from .sensor import TactileSensor
-
-    if name not in SWEEP_RANGES:
-        raise ValueError(f"name must be one of {sorted(SWEEP_RANGES)} (the timing acts on the closed loop: "
-                         f"run episodes to sweep it), got {name!r}")
-    values = SWEEP_RANGES[name] if values is None else tuple(values)
-    if not values:
-        raise ValueError("values must hold at least one value")
-    base = get_profile(profile)
-    profiles = [base.with_(**{name: v}) for v in values]       # validates every value before work starts
-    seeds = [_checks.integer("sensor_seeds", s, minimum=0) for s in sensor_seeds]
-    if not seeds:
-        raise ValueError("sensor_seeds must hold at least one seed")
-    grasps = [(get_object(int(i)), _checks.positive("P", P), _checks.real("Q", Q)) for i, P, Q in grasps]
-    keys = ("reconstruction_error", "residual", "fmer_n_error", "grasp_force_error")
-    rows = {k: [] for k in keys}
-    for prof in profiles:
-        got = {k: [] for k in keys}
-        for s in seeds:
-            sensor = TactileSensor(profile=prof, sensor_seed=s)
-            for obj, P, Q in grasps:
-                sensor.reset(seed)
-                rd = sensor.sense_contact(sensor.contact(obj, P, Q))
-                res = fixed_grid_residual(rd, sensor)[rd.mask]
-                got["reconstruction_error"].append(reconstruction_error(rd))
-                got["residual"].append(float(np.sqrt(np.mean(res ** 2))) if res.size else 0.0)
-                got["fmer_n_error"].append(rd.f_mer_n / P - 1.0)
-                got["grasp_force_error"].append(rd.grasp_force / P - 1.0)
-        for k in keys:
-            rows[k].append(np.percentile(got[k], [25, 50, 75]))
-    out: dict = {"name": name, "values": np.asarray(values, dtype=float), "profile": base.name}
-    for k in keys:
-        q = np.asarray(rows[k])
-        out[k], out[k + "_q25"], out[k + "_q75"] = q[:, 1], q[:, 0], q[:, 2]
-    return out

@@ -41,7 +41,9 @@ import numpy as np
 from .. import _checks
 from .. import plotstyle
 from ..objects import GraspObject
-from .world import FRAME_RATE, GraspWorld, WorldState
+from .geometry import mer_on_contact
+from .state import FRAME_RATE, WorldState
+from .world import GraspWorld
 
 PHASES = ("preload", "load", "lift", "done")
 
@@ -116,8 +118,7 @@ def measured_load(reading) -> float:
         return math.nan
     value = reading.f_mer_t
     if math.isnan(value):
-        from .sensor import _mer_on_contact
-        value = _mer_on_contact(reading.forces, reading.positions, reading.mask)[1]
+        value = mer_on_contact(reading.forces, reading.positions, reading.mask)[1]
     return float(value)
 
 

@@ -35,7 +35,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 
 from .. import _checks
 from ..objects import GraspObject, get_object, objects_in
-from . import GraspWorld
+from .world import GraspWorld
 from .episode import make_sensor, run_episode, sensor_key
 
 __all__ = ["InProcess", "RunInterrupted", "WorkerDied", "make_executor", "stop_executor", "sigterm_interrupts",

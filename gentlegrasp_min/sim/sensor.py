@@ -1,72 +1,12 @@
-"""The tactile sensor model: a world contact state → one Tac3D-like :class:`~gentlegrasp_min.markers.Frame`.
-
-Taught in notebook 04 (``notebooks/04_tactile_simulator.ipynb``).  The chain is the paper's measuring
-principle run forward, with the pieces of the earlier stages:
-
-1. **contact** (:func:`gentlegrasp_min.contact.analytic_contact`): the pad's normal force ``P`` and
-   tangential force ``Q`` from the pymunk world, the object's shape, curvature radius, ``E``, ``nu`` and
-   the true friction ``mu`` give Hertz pressure and Cattaneo-Mindlin traction as nodal forces ``f`` on
-   the marker grid (eqs. of notebook 03);
-2. **FEM compliance** (:class:`gentlegrasp_min.fem.ForceMap`): marker displacements ``u = C f``;
-3. **camera noise**: ``u_meas = u + n``, ``n`` Gaussian, std ``noise_sigma`` (m) per component;
-4. **FEM reconstruction**: ``f_rec = K u_meas``, then the paper's **contact-region mask**: markers with
-   ``|f_rec,z| <= contact_threshold`` (the profile's: for ``ideal`` :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`,
-   the paper's "0.01 mm" read as a normal displacement; for ``tac3d`` 0.010 N, read in newtons) are set to zero;
-5. a :class:`~gentlegrasp_min.markers.Frame` with ``positions = reference + u_meas`` and ``forces`` =
-   the **masked** reconstructed field (what the Dual-CNN is trained on), plus the scalars
-   ``F_MER,n``, ``F_MER,t`` (eqs. 9-10, :func:`gentlegrasp_min.contact.mer_forces` on the masked
-   field and the measured surface, evaluated on the contact's bounding box: the same sums, cheaper), the grasp force (eq. 11), the measured load force (magnitude of
-   the in-plane resultant) and the contact factor (eq. 8, with the true ``mu``: for plots only).
-   The unmasked field is kept as ``raw_forces``.
-
-This is the same chain as :func:`gentlegrasp_min.contact.tactile_path`, computed faster (tested equal
-to it on the same noise, to rounding): by linearity ``K (C f + n) = f + K n`` (``K C = I``) the
-reconstructed force is the analytic traction plus ``K n``, the noise of a block of frames drawn from
-one seeded generator and multiplied by ``K`` in float32 products of a fixed shape
-(:data:`NOISE_PRODUCT_ROWS` rows, so frame ``k`` always gets row ``k`` of the stream, computed in the
-same product whatever the block sizes) on one BLAS thread (:mod:`gentlegrasp_min.blas`); ``u = C f``
-is summed from the compliance rows of the contact markers only; the per-frame contact calls the fast
-path of the contact stage, :mod:`gentlegrasp_min.contact.kernels`, without re-validating what was
-validated once, and ``analytic_contact(..., n_sub=4)`` with the nodal forces rescaled to sum to
-``-P`` and ``Q`` exactly.  Determinism: the same seed and the same sequence of calls give
-bit-identical frames on the same machine and BLAS kernel; on another CPU or kernel the float32
-products round differently, within :func:`product_rounding_bound` (README, "Determinism").  The
-measurements behind these choices are in ``benchmarks/README.md``.
-
-Sensor frame of the read pad (the LEFT one, as the paper reads one Tac3D only): z = the pad normal
-(world +x, toward the object), **y = world up**, x = the depth axis of the 2D world.  The world's
-``contact_offset`` (m, along the pad, up) is the contact centre's y; ``grasp_offset`` (m) is its x
-(where along the depth the object was grasped — the 2D world cannot see it, the sensor can).
-
-Sign of the tangential load: the world's ``Q > 0`` means the pad pushes the object *up*; the force
-*on the gel* is the reaction, so the object drags the gel's surface **down**: the traction and the
-nodal forces point along **-y** of the sensor (``direction = (0, -1)``; ``Q < 0`` gives ``+y``).
-Macro slip: pymunk caps ``|Q|`` at ``mu P``; when the world reports that the pad slips in this frame
-(``WorldState.slipping``), the contact is put in gross slip (``Q = mu P``, stick ratio 0).
-
-Contact geometry per shape (the pad is a flat ``cols x rows`` cells area, 20 mm x 20 mm by default):
-
-* ``"sphere"``: Hertz sphere of the object's curvature radius;
-* ``"cylinder"`` (standing upright, grasped on its side): line contact, axis along sensor y, contact
-  length ``min(length, patch)``;
-* ``"block"``: the course's flat-face law over the face ``(depth, height)`` clipped to
-  ``patch x patch``.
-
-``patch`` (default 8 mm) is our assumption for the *crown* of the gel: Tac3D's elastomer is slightly
-domed (as the world's pads are), so a flat face or a long cylinder touches a central patch, not the
-whole 20 mm pad.  Without it a 2 N flat contact spread over 400 markers is ~5 mN per marker, under
-the paper's contact threshold, and the mask would erase the contact.
-
-The contact centre is clipped so that the contact zone stays on the pad (a grasp in which the object
-does not cover the sensor is not a valid grasp): then the nodal forces sum to ``-P`` and ``Q`` exactly
-as the world's forces (up to quadrature, tested).  Without contact (``P`` below
-``min_contact_force``) the frame is **idle**: noise only.
+"""The simulated Tac3D (SI units): a world contact state -> a :class:`TactileReading`, a Frame's fields
+plus eqs. 8-11.  The chain: analytic contact (Hertz + Cattaneo-Mindlin) -> FEM compliance ``u = C f``
+-> tracking noise -> reconstruction ``f = K u`` -> the paper's contact mask on ``|f_z|``.  The sensor
+frame, signs, contact laws per shape and the fast path: ``docs/design/simulator.md``.  Notebook 04.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 from dataclasses import dataclass, field as dc_field
 from functools import cached_property
@@ -76,13 +16,18 @@ import numpy as np
 from .. import _checks
 from ..contact import analytic_contact
 from ..blas import ONE_BLAS_THREAD
-from ..contact.analytic import ContactResult, effective_modulus
-from ..contact.kernels import (contact_fields, contact_model, default_geometry, grid_geometry,
-                               hertz_cylinder_unchecked, hertz_sphere_unchecked, mer_forces_unchecked)
+from ..contact.analytic import ContactResult
+from ..contact.kernels import contact_fields, contact_model, default_geometry, grid_geometry
 from ..fem import ForceMap, GelPad, build_force_map
 from ..markers import Frame, marker_grid
 from ..objects import GraspObject
-from .world import LEFT, RIGHT, WorldState
+from .geometry import DEFAULT_PATCH, _cylinder_length, _E_star, contact_geometry_unchecked, mer_on_contact
+from .geometry import contact_geometry  # noqa: F401  (re-exported)
+from .physics import (THIN_LAYER_LAWS, FrameClock, apply_texture, dome_frames, dome_height, relative_radius,
+                      texture_strength, torsion_forces)
+from .physics import dome_contact_length  # noqa: F401  (re-exported)
+from .profiles import get_profile
+from .state import LEFT, RIGHT, WorldState
 
 __all__ = ["TactileSensor", "TactileReading", "DEFAULT_NOISE_SIGMA", "DEFAULT_PATCH", "MIN_CONTACT_FORCE",
            "NOISE_PRODUCT_ROWS", "contact_geometry", "contact_geometry_unchecked", "product_rounding_bound"]
@@ -121,6 +66,12 @@ def product_rounding_bound(a, b, dtype=np.float32) -> np.ndarray:
     return gamma * (a @ b)
 
 
+def _from_frame(name: str) -> property:
+    """The attribute ``name`` of a reading's :attr:`~TactileReading.frame`, as a property."""
+    return property(lambda self: getattr(self.frame, name),
+                    doc=f"``self.frame.{name}`` (:class:`~gentlegrasp_min.markers.Frame`).")
+
+
 @dataclass(frozen=True)
 class TactileReading:
     """One simulated tactile frame and its scalars (SI units; fields ``(rows, cols, 3)``).
@@ -134,9 +85,9 @@ class TactileReading:
     ``contact_factor`` (eq. 8 with the true ``mu``; NaN without normal force), ``stick_ratio``,
     ``macro_slip``, ``in_contact``, ``P``/``Q`` (N, the world's normal and signed tangential force of
     this pad), ``center`` ((2,) m, contact centre on the pad), ``index``, ``time``.
-    :attr:`frame` builds the :class:`~gentlegrasp_min.markers.Frame` (cached); the reading itself has
-    a Frame's attributes (``positions``, ``displacements``, ``forces``, ``index``, ``time``,
-    ``resultant_force``, ``resultant_moment``, ``to_tac3d_dict``), so it can stand in for one.
+    :attr:`frame` builds the :class:`~gentlegrasp_min.markers.Frame` (cached); the reading has a
+    Frame's attributes (``rows``, ``cols``, ``resultant_force``, ``resultant_moment``,
+    ``to_tac3d_dict``, taken from :class:`~gentlegrasp_min.markers.Frame`), so it can stand in for one.
     """
 
     index: int
@@ -166,177 +117,12 @@ class TactileReading:
         return Frame.from_fields(self.displacements, self.forces, reference=self.reference,
                                  time=max(0.0, self.time), index=self.index)
 
-    # A reading reads like a Frame (building the Frame costs ~0.2 ms, so it is done on demand):
-    @property
-    def rows(self) -> int:
-        return self.positions.shape[0]
-
-    @property
-    def cols(self) -> int:
-        return self.positions.shape[1]
-
-    @property
-    def resultant_force(self) -> np.ndarray:
-        """(3,) N, the sum of the masked forces (as ``Frame.resultant_force``)."""
-        return self.frame.resultant_force
-
-    @property
-    def resultant_moment(self) -> np.ndarray:
-        """(3,) N m about the sensor origin (as ``Frame.resultant_moment``)."""
-        return self.frame.resultant_moment
-
-    def to_tac3d_dict(self, units: str = "SI") -> dict:
-        """``self.frame.to_tac3d_dict(units)``: the Tac3D SDK layout."""
-        return self.frame.to_tac3d_dict(units)
-
-
-@functools.lru_cache(maxsize=64)
-def _E_star(E_object: float, nu_object: float) -> float:
-    """Hertz effective modulus of the default gel against an object (cached per object)."""
-    return effective_modulus(E_object=E_object, nu_object=nu_object)
-
-
-#: Largest extent (m) of a flat or line contact on the crowned gel (module docstring).
-DEFAULT_PATCH = 8.0e-3
-
-
-def relative_radius(R_obj: float, dome_radius: float | None) -> float:
-    """Hertz's relative radius of an object of curvature radius ``R_obj`` (m) on a pad domed with
-    ``dome_radius`` (m; None: flat): ``1 / (1 / R_obj + 1 / dome_radius)``."""
-    return R_obj if dome_radius is None else 1.0 / (1.0 / R_obj + 1.0 / dome_radius)
-
-
-def dome_contact_length(P: float, R_across: float, dome_radius: float, E_star: float) -> float:
-    """Length (m) along its axis of a cylinder's contact on a domed pad: ``2 a_y`` of the Hertz ellipse
-    of principal radii ``R_across`` (the relative radius across the axis) and ``dome_radius`` (along
-    it, where the cylinder is straight), by the classical approximation of the elliptical contact
-    (K. L. Johnson, *Contact Mechanics*, 1985, Sec. 4.2): mean semi-axis ``c = (3 P R_e / 4 E*)^(1/3)``
-    with ``R_e = sqrt(R_across dome_radius)`` and aspect ``a_y / a_x = (dome_radius / R_across)^(2/3)``,
-    so ``a_y = c (dome_radius / R_across)^(1/3)``."""
-    Re = math.sqrt(R_across * dome_radius)
-    c = (3.0 * P * Re / (4.0 * E_star)) ** (1.0 / 3.0)
-    return 2.0 * c * (dome_radius / R_across) ** (1.0 / 3.0)
-
-
-def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_offset: float = 0.0,
-                     pad: GelPad | None = None, patch: float = DEFAULT_PATCH,
-                     E_star: float | None = None, dome_radius: float | None = None) -> dict:
-    """Keyword arguments of :func:`~gentlegrasp_min.contact.analytic_contact` for ``obj`` on the pad.
-
-    ``P`` (N, > 0) sets the Hertz contact size; ``offset`` (m) is the contact position along sensor y
-    (the world's ``contact_offset``), ``grasp_offset`` (m) along sensor x.  Returns ``shape``,
-    ``center`` (clipped so the contact zone stays on the pad), the shape's size parameters and the
-    object's ``E_object``/``nu_object`` (or ``E_star``, when given: the Hertz modulus that sets the
-    contact size, as a thin-layer law gives it).  ``dome_radius`` (m): the pad's dome, whose
-    curvature adds to the object's (:func:`relative_radius`; a cylinder's contact length along its
-    axis is then at most :func:`dome_contact_length`).  See the module docstring for the laws per
-    shape.
-    """
-    if not isinstance(obj, GraspObject):
-        raise TypeError(f"obj must be a GraspObject, got {type(obj).__name__}")
-    P = _checks.positive("P", P)
-    offset = _checks.real("offset", offset)
-    grasp_offset = _checks.real("grasp_offset", grasp_offset)
-    pad = GelPad() if pad is None else pad
-    patch = _checks.positive("patch", patch)
-    half_w, half_h = pad.cols * pad.pitch / 2.0, pad.rows * pad.pitch / 2.0
-    if dome_radius is not None:
-        dome_radius = _checks.positive("dome_radius", dome_radius)
-    shape, center, R, L, hx, hy, w = contact_geometry_unchecked(obj, P, offset, grasp_offset, half_w, half_h, patch,
-                                                                E_star, dome_radius)
-    kw = dict(E_object=obj.E, nu_object=obj.nu, shape=shape)
-    if E_star is not None:
-        kw["E_star"] = E_star
-    if shape == "sphere":
-        kw.update(radius=R)
-    elif shape == "cylinder":
-        kw.update(radius=R, length=L)
-    else:
-        kw.update(size=(2.0 * hx, 2.0 * hy), edge=w)
-    kw["center"] = center
-    return kw
-
-
-def contact_geometry_unchecked(obj: GraspObject, P: float, offset: float, grasp_offset: float, half_w: float,
-                               half_h: float, patch: float, E_star: float | None = None,
-                               dome_radius: float | None = None):
-    """:func:`contact_geometry` on validated inputs, unchecked (the per-frame path and the validity study):
-    ``(shape, (cx, cy), radius, length, hx, hy, edge)`` (unused entries None).  ``E_star``: the Hertz
-    modulus that sets the contact size (default the gel's against the object); ``dome_radius``: the
-    pad's dome (m, None: flat); ``radius`` is then the relative one."""
-    E_star = _E_star(obj.E, obj.nu) if E_star is None else E_star
-    R = L = w = None
-    if obj.shape == "sphere":
-        R = relative_radius(obj.curvature_radius, dome_radius)
-        a, _ = hertz_sphere_unchecked(P, R, E_star)
-        hx = hy = a
-    elif obj.shape == "cylinder":
-        R = relative_radius(obj.curvature_radius, dome_radius)
-        L = _cylinder_length(obj, P, patch, half_h, dome_radius)
-        b, _ = hertz_cylinder_unchecked(P, L, R, E_star)
-        hx, hy = b, L / 2.0
-    else:
-        sx, sy = min(obj.depth, patch, 2.0 * half_w), min(obj.height, patch, 2.0 * half_h)
-        hx, hy = sx / 2.0, sy / 2.0
-        w = min(1.5e-3, hx, hy)
-    mx, my = max(0.0, half_w - hx), max(0.0, half_h - hy)
-    cx = min(max(grasp_offset, -mx), mx)
-    cy = min(max(offset, -my), my)
-    return obj.shape, (cx, cy), R, L, hx, hy, w
-
-
-def _cylinder_length(obj: GraspObject, P: float, patch: float, half_h: float, dome_radius: float | None) -> float:
-    """A cylinder's contact length (m): its own length, the crown ``patch`` and the pad, and on a
-    domed pad at most :func:`dome_contact_length` (with the half-space modulus: the dome's own
-    geometry, whatever law then sets the contact's width)."""
-    L = min(obj.size[1], patch, 2.0 * half_h)
-    if dome_radius is not None:
-        R = relative_radius(obj.curvature_radius, dome_radius)
-        L = min(L, dome_contact_length(P, R, dome_radius, _E_star(obj.E, obj.nu)))
-    return L
-
-
-def dome_frames(reference: np.ndarray, dome_radius: float) -> np.ndarray:
-    """``(rows, cols, 3, 3)`` rotations taking the flat pad's axes to the domed surface's at each marker
-    of ``reference`` (m): the columns are the surface's two tangents and its outward normal
-    ``(x / R, y / R, 1) / |.|`` of ``z = -(x^2 + y^2) / (2 R)``, the rotation about ``e_z x n``
-    (Rodrigues).  A nodal force ``f`` of the flat contact (pressure along -z) becomes ``frame @ f``:
-    the same magnitude, its pressure along the dome's normal."""
-    x, y = reference[..., 0] / dome_radius, reference[..., 1] / dome_radius
-    n = np.stack([x, y, np.ones_like(x)], axis=-1)
-    n /= np.linalg.norm(n, axis=-1, keepdims=True)
-    c = n[..., 2]                                   # cos of the tilt
-    kx, ky = -n[..., 1], n[..., 0]                  # e_z x n (unnormalised, |.| = sin)
-    s2 = kx * kx + ky * ky
-    f = np.where(s2 > 0, (1.0 - c) / np.where(s2 > 0, s2, 1.0), 0.5)
-    R = np.empty(reference.shape[:2] + (3, 3))
-    R[..., 0, 0] = c + f * kx * kx
-    R[..., 0, 1] = f * kx * ky
-    R[..., 0, 2] = ky
-    R[..., 1, 0] = f * kx * ky
-    R[..., 1, 1] = c + f * ky * ky
-    R[..., 1, 2] = -kx
-    R[..., 2, 0] = -ky
-    R[..., 2, 1] = kx
-    R[..., 2, 2] = c
-    return R
-
-
-def _mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
-    """``contact.mer_forces`` (eqs. 9-10) on the contact region's bounding box plus one marker.
-
-    The forces are zero outside the mask, and the normals of eq. 1 at a masked marker only use its
-    neighbours (central differences; one-sided on the pad's border, which the box keeps), so the sums
-    equal the full field's (to rounding) at about 80 % of the cost.
-    """
-    r = np.flatnonzero(mask.any(axis=1))
-    if len(r) == 0:
-        return 0.0, 0.0
-    c = np.flatnonzero(mask.any(axis=0))
-    rows, cols = mask.shape
-    i0, i1 = max(int(r[0]) - 1, 0), min(int(r[-1]) + 2, rows)
-    j0, j1 = max(int(c[0]) - 1, 0), min(int(c[-1]) + 2, cols)
-    return mer_forces_unchecked(forces[i0:i1, j0:j1], positions[i0:i1, j0:j1])
+    # Frame's own properties on the reading's fields (the frame is built only when needed)
+    rows = Frame.rows
+    cols = Frame.cols
+    resultant_force = _from_frame("resultant_force")
+    resultant_moment = _from_frame("resultant_moment")
+    to_tac3d_dict = _from_frame("to_tac3d_dict")
 
 
 def _rescale(f: np.ndarray, P: float, q: float, mu: float, dir_y: float) -> bool:
@@ -388,8 +174,6 @@ class TactileSensor:
                  noise_sigma=None, n_sub: int = 4, contact_threshold: float | None = None,
                  seed=0, block: int = 32, min_contact_force: float = MIN_CONTACT_FORCE,
                  patch: float = DEFAULT_PATCH, profile="ideal", sensor_seed: int = 0):
-        from .profiles import get_profile
-
         self.profile = get_profile(profile)
         self._real = not self.profile.ideal
         if noise_sigma is None:
@@ -434,8 +218,6 @@ class TactileSensor:
         self.reference = flat
         self._tilt = None
         if self.dome_radius is not None:
-            from .profiles import dome_height
-
             self.reference = flat.copy()
             self.reference[..., 2] = dome_height(flat[..., 0], flat[..., 1], self.dome_radius)
             self.reference.flags.writeable = False
@@ -457,8 +239,6 @@ class TactileSensor:
     def _setup_real(self, pad: GelPad) -> None:
         """The parts of a non-ideal profile fixed for the sensor's life: the forward gel and its map
         ``M = K_nominal C_forward`` (the reconstruction of a loaded forward gel), the thin-layer laws."""
-        from .profiles import THIN_LAYER_LAWS
-
         prof = self.profile
         self.forward_pad = fwd = prof.forward_pad(pad, seed=self.sensor_seed)
         C_fwd = build_force_map(fwd).compliance if fwd != pad else self.force_map.compliance
@@ -500,8 +280,6 @@ class TactileSensor:
             tex_gen, clock_gen = self._gen.spawn(2)
             self._texture = tex_gen.standard_normal((self.pad.rows, self.pad.cols))
             if not self.profile.ideal_timing:
-                from .profiles import FrameClock
-
                 self._clock = FrameClock(self.profile.frame_rate, self.profile.drop_fraction, clock_gen)
         self._delivered = None
         self._angle0 = None           # the object's angle when this episode's contact began
@@ -585,8 +363,6 @@ class TactileSensor:
         """The profile's surface effects on the nodal forces ``f`` (in place): the rough object's
         texture, then the twist's torsional traction (:mod:`gentlegrasp_min.sim.profiles`).  The mean
         pressure is ``P`` over the cells of the markers that carry normal force."""
-        from .profiles import apply_texture, texture_strength, torsion_forces
-
         prof = self.profile
         if prof.texture and obj.roughness > 0:
             area = np.count_nonzero(f[..., 2]) * self._geom[1] * self._geom[2]
@@ -721,7 +497,7 @@ class TactileSensor:
         mask = np.abs(f_rec[..., 2]) > self.contact_threshold
         f_s = f_rec * mask[..., None]
         if scalars:
-            fmn, fmt = _mer_on_contact(f_s, pos, mask)
+            fmn, fmt = mer_on_contact(f_s, pos, mask)
             cf = 1.0 - fmt / (mu * fmn) if fmn > 0 and mu > 0 else math.nan
             gf = -float(f_s[..., 2].sum())
             lf = float(math.hypot(f_s[..., 0].sum(), f_s[..., 1].sum()))
