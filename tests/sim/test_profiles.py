@@ -56,7 +56,7 @@ def test_the_shipped_thin_layer_laws_are_fits_of_the_fem(shape):
 
 
 def test_sweep_parameter_measures_each_value_and_rejects_bad_ones():
-    from gentlegrasp_min.sim.profiles import sweep_parameter
+    from gentlegrasp_min.study.sensor_sweep import sweep_parameter
 
     r = sweep_parameter("dome_radius", (25e-3, 60e-3), sensor_seeds=(0,), grasps=((3, 2.0, 0.5),))
     assert r["values"].tolist() == [25e-3, 60e-3] and r["reconstruction_error"].shape == (2,)
@@ -153,7 +153,7 @@ def test_the_per_marker_reconstruction_error_is_the_forward_element():
     import dataclasses
 
     from gentlegrasp_min.objects import get_object
-    from gentlegrasp_min.sim.profiles import SWEEP_GRASPS, reconstruction_error
+    from gentlegrasp_min.study.sensor_sweep import SWEEP_GRASPS, reconstruction_error
     from gentlegrasp_min.sim.sensor import TactileSensor
 
     def error(**changes):

@@ -154,7 +154,7 @@ def test_same_seed_same_frames_whatever_the_blocks(tac3d):
 
 
 def test_the_profile_measures_of_a_reading(ideal, tac3d):
-    from gentlegrasp_min.sim.profiles import fixed_grid_residual, reconstruction_error
+    from gentlegrasp_min.study.sensor_sweep import fixed_grid_residual, reconstruction_error
 
     a, b = _frame(ideal), _frame(tac3d)
     assert np.abs(fixed_grid_residual(a, ideal)).max() < 1e-6
