@@ -67,27 +67,22 @@ def ring_friction_estimate(forces, *, edge_fraction: float = 0.5) -> tuple[float
     axis (and not the strip's ends, which stick), for the block the smooth rim.  Then
     ``rho = |Σ_edge f_xy| / Σ_edge |f_z|``.  Summing the *vectors* before taking the norm averages
     the reconstruction noise out: the per-marker ratio ``|f_t| / |f_n|`` (eq. 4) is biased upward by
-    it, +10-30 % on the simulator's frames, being a norm of a noisy vector; the edge is chosen by
-    pressure, not by the ratio, which would select noise.  If fewer than 3 markers qualify, the
+    it, being a norm of a noisy vector; the edge is chosen by pressure, not by the ratio, which would
+    select noise.  If fewer than 3 markers qualify, the
     boundary of the contact region (markers with a neighbour outside it) is used.
 
     ``rho`` underestimates mu while the stick zone reaches into the edge and equals it once the slip
-    zone covers the edge (analytic contacts: exact for ``Q / (mu P) >= 0.6``, 0.7-0.9 x mu at 0.3).
+    zone covers the edge.
     The global ratio ``g = |Σ f_xy| / Σ |f_z|`` over all contact markers equals ``Q / P``, so
     ``g / rho`` (about ``Q / (mu P)`` once the edge slips, 1 in gross slip) says how far slip has
     spread.
 
-    **Validity** (measured, :mod:`gentlegrasp_min.study.validity`): the estimate needs the contact's
-    edge on the pad.  When the pressure on the pad's outermost markers exceeds ``edge_fraction`` of
-    the peak, the contact is wider than the pad (beyond
-    :func:`~gentlegrasp_min.study.validity.max_valid_grip`: 5.2-7.1 N for the catalog's cylinders,
-    8.4-12.7 N for its firm spheres), the slip annulus is off the sensor and what remains at the
-    border sticks: the frame gives ``(nan, nan, 0)`` — before, it returned a ratio near ``Q / P``
-    (0.16-0.21 for a true mu of 0.35 at a 10-20 N grip of a 33 mm bottle).  Inside
-    :func:`~gentlegrasp_min.study.validity.valid_grip_range` (from 2 N) and at ``Q / (mu P) >= 0.6`` the
-    estimate is within 4 % of mu on every catalog object (measured by ``benchmarks/bench_validity.py``,
-    tested within 10 %); below 2 N the contact mask cuts the low-pressure edge (a cylinder's
-    estimate reads 25 % low at 1-1.5 N).
+    **Validity** (:mod:`gentlegrasp_min.study.validity`): the estimate needs the contact's edge on the
+    pad.  When the pressure on the pad's outermost markers exceeds ``edge_fraction`` of the peak, the
+    contact is wider than the pad (:func:`~gentlegrasp_min.study.validity.max_valid_grip`), the slip
+    annulus is off the sensor and what remains at the border sticks: the frame gives
+    ``(nan, nan, 0)``.  The grip range where it holds is
+    :func:`~gentlegrasp_min.study.validity.valid_grip_range`.
 
     ``forces`` : ``(rows, cols, 3)`` masked nodal forces (N).  Returns ``(rho, g, n_edge)``;
     ``(nan, nan, 0)`` without contact or with the contact's edge off the pad.  Taught in notebook 07.
@@ -140,20 +135,16 @@ class OnlineFrictionController(Controller):
       the preload is held: that is what the method does when the incipient slip is too small to fit.
 
     Parameters: ``preload`` (N, the paper's 0.5), ``beta`` (the safety factor, 1.3: inside the gentle
-    band [1, 1.6]), ``ready_ratio`` (0.8), ``confirm`` (3 frames: with 2, single noisy frames early in
-    the ramp gave estimates 50-70 % low now and then), ``min_load`` (N, 0.05), ``max_force`` (N).
+    band [1, 1.6]), ``ready_ratio`` (0.8), ``confirm`` (3 frames, so that one noisy frame early in the
+    ramp does not decide), ``min_load`` (N, 0.05), ``max_force`` (N).
 
     Attributes after an episode: ``mu_hat`` (nan if never ready), ``ready_frame``, ``history`` (the
     ``(rho, g)`` of every frame until ready).
 
-    Measured bias and noise of ``mu_hat`` (objects 8-14 x 10 trials, seed 0, the simulator's 3 µm
-    marker noise; relative error, median [min, max]): 8 -4 % [-9, +5], 9 -3 % [-32, +10] (the cup
-    pivots between the pads), 10 -4 % [-14, +2], 11 -2 % [-4, +2], 12 -3 % [-26, +5], 13 -8 % [-18,
-    -3], 14 -2 % [-8, +6].  Mostly low (the stick zone has not left the edge entirely at
-    ``g / rho = 0.8``): the safe side.  Known weaknesses, reported and not tuned away: the force
-    rises only once the slip has spread, so part of the load phase is spent at the stability boundary
-    (Fig. 8c's "forces approaching the lower boundary"); the command follows the *left* pad's load,
-    which a pivoting object (9) shares unevenly — it drops 9 of 10 times.
+    ``mu_hat`` tends to be low (the stick zone has not left the edge entirely at ``g / rho = 0.8``):
+    the safe side.  By design the force rises only once the slip has spread, so part of the load
+    phase is spent at the stability boundary (Fig. 8c's "forces approaching the lower boundary"), and
+    the command follows the *left* pad's load, which a pivoting object shares unevenly.
     """
 
     name = "online_friction"
@@ -217,23 +208,17 @@ class SlipDetectionController(Controller):
     Slip cue (ours, after the marker-field detectors the paper cites [19], [20]):
     :func:`gentlegrasp_min.markers.slip_cue` — the RMS of the marker motion on the contact patch that
     no rigid motion explains — between a *reference* frame and the current one.  Under stick the patch
-    moves with the object as one body and the cue is the camera noise of two frames, 7.5-9 µm with the
-    simulator's 3 µm; when the slip zone spreads, the edge lags behind the stuck centre and the cue
-    grows (measured at constant force: the grapefruit 11 µm at ``Q/(mu P)`` = 0.56, 20 µm at 0.72,
-    32 µm at 0.89; the light cereal box, whose 0.4 N preload carries little traction, only 12 µm in
-    gross slip).  Hence the default ``threshold`` of 10 µm, just above the noise: the light objects
-    would slip off unseen with 15 µm.  The reference is the first frame (just after the preload) and
-    is taken again ``settle`` frames after every step (a new grasp force changes the indentation,
-    which the cue would read as slip), so the cue measures slip since the last step.
+    moves with the object as one body and the cue is the camera noise of two frames; when the slip
+    zone spreads, the edge lags behind the stuck centre and the cue grows.  The default ``threshold``
+    sits just above the noise of two frames of the ideal sensor.  The reference is the first frame
+    (just after the preload) and is taken again ``settle`` frames after every step (a new grasp force
+    changes the indentation, which the cue would read as slip), so the cue measures slip since the
+    last step.
 
     Law: preload until the cue exceeds ``threshold`` (m), then ``command += step`` (N, default 0.3) and
     wait ``settle`` frames (3, the gripper's lag) before the new reference; at most ``max_force``.
     No knowledge of the object is used, so the step is the same for a 60 g and a 420 g object (the
     paper's point: too small a step lets it slip, too large overshoots the safety boundary).
-    Measured (objects 8-12 x 10 trials): 80 % success — the pivoting cup (9) drops every time, its
-    cue reads the rotation as little slip —, final F/F_min 1.3-1.4 except 2.2 on the rubber block (11),
-    whose high friction makes one step a large fraction of its F_min; the force climbs in the paper's
-    Fig. 8(d) staircase.
     """
 
     name = "slip_detection"

@@ -1,49 +1,7 @@
-"""The paper's grasp-force law (section II-B, eqs. 12-15) and its controller.
-
-Taught in ``notebooks/03_contact_factor.ipynb``.
-
-The law
--------
-At camera frame ``k`` the sensor gives ``F_MER,n^k`` and ``F_MER,t^k`` (eqs. 9-10); the target for the
-next frame is (eq. 12) ``F_Target,n^{k+1} = beta(t)/mu · max(F_MER,t^k, F_m^{k-1})`` with ``F_m`` the
-running maximum of ``F_MER,t`` and ``beta(t)`` the safety margin of eq. 13 (``t`` in camera frames at
-30 Hz from the start of the load phase); the command follows the secant law of eq. 15.
-
-* :func:`safety_margin` — eq. 13 **as printed**: a sigmoid that *rises* from about ``beta_min`` to
-  ``beta_max`` and equals ``beta_max`` for ``t >= t_m``.  The paper's text says the opposite (a margin
-  that starts large and shrinks to avoid overshoot); ``variant="decreasing"`` (or
-  :func:`safety_margin_decreasing`) gives that reading: ``beta_max - (beta_max - beta_min)·sigmoid`` for
-  ``t < t_m`` and ``beta_min`` after.  Notebook 03 compares both.
-* :func:`target_normal_force` — eq. 12.
-* :func:`next_grasp_force` — eq. 15 exactly as printed, without guards.
-
-DemoController's guards
------------------------
-Eq. 15 as printed cannot start (no ``F_MER,n^{k-1}`` and ``F_g^k = F_g^{k-1}`` at rest, so the command
-stays at the preload forever), and its secant gain ``(F_g^k - F_g^{k-1}) / (F_MER,n^k - F_MER,n^{k-1})``
-is zero when the command was held, tiny, negative or exploding when noise dominates the denominator.
-:class:`DemoController` therefore adds these guards, each named (the ``guards`` keyword selects them)
-and each with its keyword parameters:
-
-1. ``"start"`` — without history (first frame after ``reset``) take a proportional step with gain 1,
-   i.e. assume ``F_MER,n ≈ F_g`` (a flat pad); without it the printed law holds the preload;
-2. ``"noise_floor"`` — if ``|F_MER,n^k - F_MER,n^{k-1}| < noise_floor`` (N) the secant is meaningless:
-   gain 1;
-3. ``"negative"`` — a negative secant (the force fell while the command rose) is noise or slip: gain 1;
-4. ``"clip"`` — the secant gain is clipped to ``[gain_min, gain_max]`` (a held command, gain 0, would
-   otherwise freeze the law for good; a huge gain makes it explode);
-5. ``"rate"`` — the command changes by at most ``max_rate`` N per frame;
-6. ``"bounds"`` — the command stays in ``[f_min_cmd, f_max]`` N; by default ``f_min_cmd`` is the
-   episode's preload: at the start of the load phase the load is ~0, so eq. 12's target is ~0 and the
-   law would otherwise release the preload and drop the object before the load builds up;
-7. ``"finite"`` — a non-finite value holds the last command.
-
-With every guard on (``guards=True``, the default) the output is never NaN, negative or outside the
-bounds.  ``guards=False`` runs eq. 15 exactly as printed and ``guards={"start", ...}`` any subset, so
-notebook 03 can show each failure mode on the toy plant of :func:`simulate_toy_loop`.
-
-:class:`MeasuredMuController` wraps a controller for the demonstrations: it is reset with the
-*measured* friction, not the object's true one, as on the real robot.
+"""The paper's grasp-force law (section II-B; N, camera frames at 30 Hz): the safety margin (eq. 13,
+as printed and in the text's decreasing reading), the target (eq. 12), the secant update (eq. 15,
+exactly as printed) and :class:`DemoController`, the law with named guards;
+:class:`MeasuredMuController` resets a controller with the *measured* friction.  Notebook 03.
 """
 
 from __future__ import annotations
@@ -176,8 +134,15 @@ class DemoController(Controller):
     beta_max, beta_min, k, t_bias, t_m : safety-margin parameters of eq. 13 (paper defaults, eq. 14).
     margin : ``"printed"`` (eq. 13 as printed) or ``"decreasing"`` (the paper's text).
     preload : grasp force (N) at the start of the load phase; ``reset(preload=...)`` overrides it.
-    guards : True (default, all guards of the module docstring), False (eq. 15 raw) or a collection
-        of guard names from :attr:`GUARDS`.
+    guards : True (default, all), False (eq. 15 exactly as printed) or a collection of the names of
+        :attr:`GUARDS`.  Eq. 15 cannot start (no history, the command stays at the preload) and its
+        secant gain is zero for a held command and wild when noise dominates; the guards:
+        ``"start"`` a first step with gain 1 (``F_MER,n ~ F_g``); ``"noise_floor"`` gain 1 when
+        ``|dF_MER,n| < noise_floor``; ``"negative"`` gain 1 for a negative secant; ``"clip"`` the gain
+        in ``[gain_min, gain_max]``; ``"rate"`` at most ``max_rate`` N per frame; ``"bounds"`` the
+        command in ``[f_min_cmd, f_max]`` (at the start eq. 12's target is ~0 and would release the
+        preload); ``"finite"`` a non-finite value holds the last command.  With all of them the
+        command is never NaN, negative or out of bounds.
     gain_min, gain_max : clip of the secant gain dF_g/dF_MER,n (default 0.25 and 4).
     noise_floor : N; below this change of F_MER,n the secant is not trusted (default 0.01 N).
     max_rate : N per frame; bound on the change of the command (default 0.3 N/frame = 9 N/s).

@@ -1,245 +1,33 @@
-"""One closed-loop grasp with tactile frames: :func:`run_episode` → :class:`Episode`.
+"""One closed-loop grasp with tactile frames: :func:`run_episode` -> :class:`~gentlegrasp_min.sim.record.Episode`.
 
-Taught in notebook 04 (``notebooks/04_tactile_simulator.ipynb``); used by the demonstrations
-(``gentlegrasp_min.demos``) and the closed-loop evaluation.
-
-The loop (30 Hz camera frames, SI units)::
-
-    world = GraspWorld(obj, preload)           # pads press with the preload, contacts seated
-    protocol = LoadLiftProtocol(...)           # load at 1 mm/s until 4 s or a steady load, then lift
-    row k = 0, 1, ...:                         # k = 0 is the first load frame (t = 0)
-        reading_k = sensor.sense(state_k)      # contact → compliance → noisy markers → FEM → mask
-        load phase: command_k = controller(Observation from reading_k)
-        lift phase: command_k = the last load-phase command (held, as in the paper)
-        state_{k+1} = world.step_frame(command_k)   # the gripper lag/delay acts inside the world
-        phase = protocol.update(F_MER,t of reading_k)   # the measured signal, not the world's
-
-So ``command[k]`` is the command issued *after* seeing row ``k``: the target for the next frame.  The
-phase logic is the protocol object's (:class:`~gentlegrasp_min.sim.LoadLiftProtocol`, fed with the
-measured ``F_MER,t`` of the newest frame, as the robot would: the decision lags the world by one
-frame, 33 ms, within the paper's 50 ms; NaN without contact); the last row is the
-state at the end of the lift (labelled ``"lift"``).  With the defaults an episode has at most
-120 + 30 + 1 = 151 rows.
-
-Only the LEFT pad's sensor is read, as in the paper.  The controller sees the measured quantities of
-that frame (``forces`` masked, ``positions``, ``frame`` — the sensor's
-:class:`~gentlegrasp_min.sim.sensor.TactileReading`, which has a Frame's attributes and builds the real
-:class:`~gentlegrasp_min.markers.Frame` as ``.frame`` on demand —, ``f_mer_n``/``f_mer_t``, eq. 11's grasp force,
-the measured load force ``|Σ f_xy|`` and the last command); ``contact_factor`` is left None so that the
-true ``mu`` is never handed over implicitly (``reset(mu=...)`` does pass the truth — controllers that
-must not know it, e.g. demos with a *measured* mu, ignore it or are built with their own).
-
-Success: at the end the object is at least ``success_height`` (5 mm) above the ground, touched by both
-pads and never dropped.  ``stop_reason`` says why the loop ended: ``"completed"`` (a success), or why
-the grasp failed: ``"dropped at frame k"`` (lifted, then fell: ``stop_on_drop``; ``"dropped"`` without
-it), ``"slipped: ..."`` (the pads slid and the object ended below ``success_height``), ``"not lifted:
-..."``, ``"lost contact with a pad"``, or the controller's failure (``"controller returned nan at frame 12"``,
-``"controller returned a negative force -0.5 N at frame 3"``, ``"controller raised ZeroDivisionError: ...
-at frame 0"``); ``strict=True`` raises a ValueError with that message instead.
+Per 30 Hz frame ``k``: the sensor reads the LEFT pad, the controller (load phase) returns the command
+``command[k]`` for the next frame, the world steps, and the protocol updates on the measured
+``F_MER,t`` (eqs. 9-10).  The loop and its stop reasons: ``docs/design/simulator.md``.  Notebook 04.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field as dc_field
-from typing import Any
 
 import numpy as np
 
 from .. import _checks
-from ..controllers import Observation, is_controller, not_a_controller
-from ..contact import contact_factor, mer_forces
-from ..objects.grasp import SAFETY_FACTOR
-from ..markers import Frame
-from ..objects import GraspObject, get_object
 from ..blas import ONE_BLAS_THREAD
-from . import plots
+from ..contact import contact_factor, mer_forces
+from ..controllers import Observation, is_controller, not_a_controller
+from ..objects import GraspObject, get_object
 from .profiles import get_profile, world_kwargs_for
 from .protocol import LoadLiftProtocol, lowest_holding_force, measured_load
+from .record import Episode, EpisodeError, stability_violations
 from .sensor import DEFAULT_NOISE_SIGMA, TactileSensor
-from .world import FRAME_RATE, LEFT, GraspWorld
+from .state import FRAME_RATE, LEFT
+from .world import GraspWorld
 
 __all__ = ["Episode", "run_episode", "check_episode_args", "EpisodeError", "lowest_holding_force",
            "stability_violations"]
 
 
-class EpisodeError(ValueError):
-    """Raised by ``run_episode(..., strict=True)`` when the controller fails (a ValueError)."""
-
-
-@dataclass
-class Episode:
-    """Per-frame record of one closed-loop grasp (``n`` rows, one per camera frame from the first
-    load frame through the lift; SI units).
-
-    Scalars: ``object_id``, ``mu`` (the truth), ``mass`` (kg), ``f_min`` (``m g / (2 mu)``, N),
-    ``preload`` (N), ``seed``, ``grasp_offset`` (m), ``success``, ``stop_reason``, ``load_end_frame``
-    (the first lift row = the number of load rows, or None), ``load_end_reason``
-    (``"steady"``/``"timeout"``/None).
-
-    Arrays ``(n,)``: ``t`` (s), ``frame_index`` (frames since the start of the load phase),
-    ``phase`` (``"load"``/``"lift"``), ``command`` (N, issued after seeing the row), ``grasp_force``
-    (N, the world's actual force), ``measured_grasp_force`` (eq. 11 from the frame), ``load_force``
-    (N, the world's mean tangential force per pad), ``measured_load_force`` (N, ``|Σ f_xy|`` of the
-    frame), ``normal_force``/``tangential_force`` (N, the world's P and Q of the read pad), ``f_mer_n``,
-    ``f_mer_t`` (eqs. 9-10), ``contact_factor`` (eq. 8 with the true mu, for plots), ``height`` (m,
-    the object's lowest point), ``slip`` (bool, the world's macro slip), ``stick_ratio`` (analytic),
-    ``arm_height`` (m); world poses for :meth:`animate`: ``object_pose (n, 3)`` (x, y, angle of the
-    object's geometric centre), ``pad_positions (n, 2, 2)``.
-
-    Fields (only with ``record_frames=True``, else None): ``coords (n, rows, cols, 3)`` deformed
-    marker positions (m), ``forces (n, rows, cols, 3)`` reconstructed and masked forces (N), and
-    ``raw_forces`` (unmasked; only with ``record_raw=True``).  :attr:`frames` builds the
-    :class:`~gentlegrasp_min.markers.Frame` list from them (cached).
-    """
-
-    object_id: int
-    mu: float
-    mass: float
-    f_min: float
-    preload: float
-    seed: Any
-    t: np.ndarray
-    frame_index: np.ndarray
-    phase: np.ndarray
-    command: np.ndarray
-    grasp_force: np.ndarray
-    measured_grasp_force: np.ndarray
-    load_force: np.ndarray
-    measured_load_force: np.ndarray
-    normal_force: np.ndarray
-    tangential_force: np.ndarray
-    f_mer_n: np.ndarray
-    f_mer_t: np.ndarray
-    contact_factor: np.ndarray
-    height: np.ndarray
-    slip: np.ndarray
-    stick_ratio: np.ndarray
-    arm_height: np.ndarray
-    object_pose: np.ndarray
-    pad_positions: np.ndarray
-    coords: np.ndarray | None
-    forces: np.ndarray | None
-    success: bool
-    stop_reason: str
-    load_end_frame: int | None
-    load_end_reason: str | None
-    grasp_offset: float = 0.0
-    raw_forces: np.ndarray | None = None
-    reference: np.ndarray | None = dc_field(default=None, repr=False)
-    params: dict = dc_field(default_factory=dict)
-    _frames: list | None = dc_field(default=None, repr=False, compare=False)
-
-    # ------------------------------------------------------------------ sizes
-    @property
-    def frames_count(self) -> int:
-        """Number of rows ``n``."""
-        return len(self.t)
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-    @property
-    def frames(self) -> list[Frame]:
-        """The :class:`~gentlegrasp_min.markers.Frame` of every row (built once from ``coords`` and
-        ``forces``); ValueError if the episode was run with ``record_frames=False``."""
-        if self.coords is None or self.forces is None:
-            raise ValueError("frames: this episode was run with record_frames=False (no marker fields)")
-        if self._frames is None:
-            ref = self.reference
-            self._frames = [Frame.from_fields(c - ref, f, reference=ref, time=float(t), index=int(k))
-                            for c, f, t, k in zip(self.coords, self.forces, self.t, self.frame_index)]
-        return self._frames
-
-    @property
-    def load_mask(self) -> np.ndarray:
-        """``(n,)`` bool, the load-phase rows."""
-        return self.phase == "load"
-
-    @property
-    def final_command(self) -> float:
-        """The last load-phase command (N), the one held through the lift; may exceed ``max_force``."""
-        return float(self.command[-1])
-
-    @property
-    def final_grasp_force(self) -> float:
-        """The grasp force the gripper actually held at the end (N): after its lag, saturated at its
-        ``max_force`` (the last row's ``grasp_force``)."""
-        return float(self.grasp_force[-1])
-
-    @property
-    def final_force(self) -> float:
-        """Same as :attr:`final_grasp_force`: the force applied, not the command."""
-        return self.final_grasp_force
-
-    @property
-    def final_ratio(self) -> float:
-        """``final_grasp_force / f_min``: 1 is the slip threshold, 1.6 the safety boundary."""
-        return self.final_grasp_force / self.f_min
-
-    @property
-    def saturated(self) -> bool:
-        """The final command exceeded the gripper's ``max_force`` (the applied force was capped)."""
-        return bool(self.final_command > self.params.get("max_force", math.inf))
-
-    @property
-    def stability_boundary(self) -> np.ndarray:
-        """``(n,)`` N, the lowest force that holds the current load: ``|load_force| / mu``."""
-        return np.abs(self.load_force) / self.mu
-
-    @property
-    def safety_boundary(self) -> float:
-        """``1.6 F_min`` (N), the paper's safety boundary."""
-        return SAFETY_FACTOR * self.f_min
-
-    def summary(self) -> dict:
-        """A few numbers for tables: success, stop reason, rows, final force and its ratio to F_min."""
-        return dict(object_id=self.object_id, success=self.success, stop_reason=self.stop_reason,
-                    frames=len(self), load_end_frame=self.load_end_frame,
-                    load_end_reason=self.load_end_reason, final_command=self.final_command,
-                    final_grasp_force=self.final_grasp_force, saturated=self.saturated,
-                    final_force=self.final_force, f_min=self.f_min, final_ratio=self.final_ratio,
-                    slip_frames=int(self.slip.sum()))
-
-    # ------------------------------------------------------------------ plots (gentlegrasp_min.sim.plots)
-    def plot_forces(self, ax=None, *, title: str | None = None, measured: bool = True,
-                    legend: str | None = "right"):
-        """Grasp force, command, load force, the boundaries and the lift phase against time
-        (:func:`gentlegrasp_min.sim.plots.plot_forces`); returns the axes."""
-        return plots.plot_forces(self, ax, title=title, measured=measured, legend=legend)
-
-    def plot_frame(self, k: int, axes=None, *, arrow_scale: float | None = None,
-                   vmax: float | None = None):
-        """The sensor's view of row ``k`` in three panels (:func:`gentlegrasp_min.sim.plots.plot_frame`;
-        needs ``record_frames=True``); returns the three axes."""
-        return plots.plot_frame(self, k, axes, arrow_scale=arrow_scale, vmax=vmax)
-
-    def object_outline(self, k: int) -> np.ndarray:
-        """(m, 2) world outline (m) of the object at row ``k`` (from ``object_pose``)."""
-        shape, size = self.params["shape"], self.params["size"]
-        x, y, a = self.object_pose[k]
-        if shape == "sphere":
-            s = np.linspace(0.0, 2.0 * np.pi, 49)
-            return np.c_[x + size[0] * np.cos(s), y + size[0] * np.sin(s)]
-        w, h = (size[0], size[1]) if shape == "block" else (2.0 * size[0], size[1])
-        loc = np.array([[-w, -h], [w, -h], [w, h], [-w, h], [-w, -h]]) / 2.0
-        c, s_ = math.cos(a), math.sin(a)
-        return np.c_[x + c * loc[:, 0] - s_ * loc[:, 1], y + s_ * loc[:, 0] + c * loc[:, 1]]
-
-    def draw(self, k: int = -1, ax=None, *, scale: float = 1e3):
-        """Draw the world at row ``k`` in mm (:func:`gentlegrasp_min.sim.plots.draw`); returns the axes."""
-        return plots.draw(self, k, ax, scale=scale)
-
-    def animate(self, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
-                figsize=(9.6, 4.4), with_forces: bool = True, dpi: float | None = None):
-        """A matplotlib ``FuncAnimation`` of the grasp next to its force curves
-        (:func:`gentlegrasp_min.sim.plots.animate`); show it with ``HTML(anim.to_jshtml())``."""
-        return plots.animate(self, step=step, interval=interval, scale=scale, figsize=figsize,
-                             with_forces=with_forces, dpi=dpi)
-
-
-# ---------------------------------------------------------------------------------------------------
 _DEFAULT_SENSORS: dict = {}
 
 
@@ -364,7 +152,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                 stop_on_drop: bool = True, record_raw: bool = False, success_height: float = 5e-3,
                 observe_mer: bool = True, sense_lift: bool = True,
                 steady_tol: float | None = None, **world_kwargs) -> Episode:
-    """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames (module docstring).
+    """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames; returns an :class:`Episode`.
 
     Parameters
     ----------
@@ -373,45 +161,35 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
         ``mu`` (the true friction), ``preload``, ``mass``, ``object_id`` and ``frame_rate``.
     preload : N (> 0), the force the pads hold at the start of the load phase (paper: 0.4 N).
     seed : int or Generator: all randomness (world, marker noise); the same seed gives a bit-identical
-        episode on the same machine (the same CPU and OpenBLAS kernel); another CPU or kernel rounds
-        the sensor's float32 products differently (README, "Determinism").
+        episode on the same machine and BLAS kernel.
     grasp_offset : m, where along the pad's x (the depth axis) the object is grasped.
-    noise_sigma : m, marker noise (default :data:`~gentlegrasp_min.sim.sensor.DEFAULT_NOISE_SIGMA`,
-        3 µm); not together with ``sensor``.
-    profile : the sensor profile, ``"ideal"`` (default) or ``"tac3d"``
-        (:mod:`gentlegrasp_min.sim.profiles`); not together with ``sensor`` (whose own profile is
-        used).  The episode's ``params["sensor_profile"]`` says which one ran.  A profile's timing
-        (``latency``, ``frame_rate``, ``drop_fraction``; :mod:`gentlegrasp_min.sim.profiles`, "How
-        timing acts"): rows stay on the world's 30 Hz exposure clock, the controller sees row ``k``
-        at ``t[k] + latency`` (``Observation.time``), the world applies its command after
-        ``command_delay + latency``, and a tick whose frame was lost repeats the previous one (the
-        recorded fields are the frames delivered).
-    record_frames : keep ``coords`` and ``forces`` per row (else None).  ``record_raw``: keep the
-        unmasked forces too.
+    noise_sigma : m, marker noise (default :data:`~gentlegrasp_min.sim.sensor.DEFAULT_NOISE_SIGMA`);
+        not together with ``sensor``.
+    profile : the sensor profile, ``"ideal"`` (default), ``"tac3d"`` or a
+        :class:`~gentlegrasp_min.sim.profiles.SensorProfile`; not together with ``sensor``.  Its
+        timing (latency, frame rate, drops) acts as in ``docs/design/simulator.md``, "Timing"; the
+        recorded fields are the frames delivered.  ``params["sensor_profile"]`` says which one ran.
+    record_frames : keep ``coords`` and ``forces`` per row (else None); ``record_raw``: the unmasked
+        forces too.
     sensor : a :class:`~gentlegrasp_min.sim.sensor.TactileSensor` (its noise is reseeded from ``seed``).
         Without it a default sensor shared within the process is used: it is stateful, so threads
         running episodes concurrently must each pass their own.
-    max_load_time, lift_time, steady_tol : the protocol's 4 s load limit, 1 s lift and the steadiness
-        tolerance (N) over 0.2 s of the measured ``F_MER,t`` (None: stated against the sensor
-        profile's measured noise, :func:`~gentlegrasp_min.sim.protocol.steady_tolerance`).
-    strict : raise a ValueError (:class:`EpisodeError`) when the controller fails, instead of stopping
-        the episode with ``success=False`` and the reason in ``stop_reason``.
+    max_load_time, lift_time, steady_tol : s, s and N: the protocol's load limit, lift and steadiness
+        tolerance over 0.2 s of the measured ``F_MER,t`` (None:
+        :func:`~gentlegrasp_min.sim.protocol.steady_tolerance` of the profile).
+    strict : raise :class:`EpisodeError` when the controller fails, instead of ending the episode with
+        ``success=False`` and the reason in ``stop_reason``.
     stop_on_drop : end the episode at the frame the object is dropped.
     success_height : m, the object's lowest point must end above it.
-    observe_mer : compute ``F_MER,n``/``F_MER,t`` for every observation (default).  ``False`` leaves
-        them None — a controller that calls ``obs.mer()`` (as :class:`~gentlegrasp_min.control.
-        DemoController` does) computes them from the fields itself, so the episode is identical and
-        ~0.35 ms per frame cheaper; the recorded values are then computed batched at the end.
-    sense_lift : run the sensor on the lift-phase rows (default).  ``False`` skips it: those rows'
-        ``coords``/``forces``/``raw_forces`` are NaN and their ``f_mer_n``, ``f_mer_t``,
-        ``contact_factor``, measured forces and ``stick_ratio`` NaN (the world's columns are
-        unchanged, and so are the load-phase rows, bit for bit: the lift rows come last and the
-        sensor's noise products have a fixed shape, whatever the noise banks).  For callers
-        that keep load-phase frames only, such as the demonstrations (about 0.45 ms per lift row).
+    observe_mer : compute ``F_MER,n``/``F_MER,t`` for every observation (default); ``False`` leaves them
+        None for the controller (which may call ``obs.mer()``: the episode is identical) and computes
+        the recorded values batched at the end.
+    sense_lift : run the sensor on the lift rows (default); ``False`` leaves their tactile columns NaN
+        (the world's columns and the load rows are unchanged, bit for bit).
     world_kwargs : passed to :class:`~gentlegrasp_min.sim.GraspWorld` (``gripper_lag``,
         ``command_delay``, ``arm_stiffness``, ``grasp_height``, ...).
 
-    Returns an :class:`Episode`.  Bad arguments always raise (TypeError/ValueError).
+    Bad arguments raise TypeError/ValueError.
     """
     if isinstance(obj, GraspObject):
         pass
@@ -435,7 +213,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     controller.reset(mu=obj.mu, preload=preload, mass=obj.mass, object_id=obj.id, frame_rate=FRAME_RATE)
     rec = _Rows(n_max, sensor.pad.rows, sensor.pad.cols, record_raw)
 
-    # the loop of the module docstring
+    # the loop of docs/design/simulator.md, "The episode"
     phase = protocol.reset()
     state = world.state
     state_load = state.load_force          # WorldState.load_force is an np.mean: once per state
@@ -554,7 +332,7 @@ class _Rows:
 
     def observation(self, k: int, state, rd, observe_mer: bool, last: float, latency: float = 0.0) -> Observation:
         """What the controller sees of load row ``k`` (its measured scalars recorded too), at its own
-        clock ``t_k + latency`` (sim.profiles, "How timing acts")."""
+        clock ``t_k + latency`` (``docs/design/simulator.md``, "Timing")."""
         scal = self.scal
         if observe_mer:
             scal["f_mer_n"][k], scal["f_mer_t"][k] = rd.f_mer_n, rd.f_mer_t
@@ -615,27 +393,3 @@ def _fall_reason(state, slip: np.ndarray, success_height: float) -> str:
     if h < success_height:
         return f"not lifted: the object ended {h * 1e3:.1f} mm above the ground"
     return "lost contact with a pad"
-
-
-# ---------------------------------------------------------------------------------------------------
-# two small tools of notebook 04 (exercises 04.slip_threshold and 04.stability_violations)
-
-
-def stability_violations(episode, tol: float = 0.01) -> float:
-    """Fraction of the load-phase frames at (or below) the stability boundary: the frames that slip.
-
-    The boundary is ``|F_t| / mu`` with ``F_t`` the per-pad load force of that frame (Fig. 7 of the
-    paper).  The world's load force cannot exceed ``mu`` times the grip (Coulomb caps it), so a slipping
-    grasp sits *on* the boundary rather than below it: a frame counts when
-    ``grasp_force <= (1 + tol) |F_t| / mu``.  ``episode`` is an :class:`Episode` or anything with the
-    arrays ``phase``, ``grasp_force``, ``load_force`` and the scalar ``mu``.  Returns a float in [0, 1]
-    (0 when there is no load-phase frame).  Exercise ``04.stability_violations``.
-    """
-    tol = _checks.non_negative("tol", tol)
-    phase = np.asarray(episode.phase)
-    load = phase == "load"
-    if not load.any():
-        return 0.0
-    fg = np.asarray(episode.grasp_force, dtype=float)[load]
-    ft = np.abs(np.asarray(episode.load_force, dtype=float)[load])
-    return float(np.mean(fg <= (1.0 + tol) * ft / float(episode.mu)))

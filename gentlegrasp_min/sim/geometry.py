@@ -22,7 +22,7 @@ def _E_star(E_object: float, nu_object: float) -> float:
     return effective_modulus(E_object=E_object, nu_object=nu_object)
 
 
-#: Largest extent (m) of a flat or line contact on the crowned gel (module docstring).
+#: Largest extent (m) of a flat or line contact on the crowned gel (``docs/design/simulator.md``).
 DEFAULT_PATCH = 8.0e-3
 
 
@@ -37,7 +37,7 @@ def contact_geometry(obj: GraspObject, P: float, *, offset: float = 0.0, grasp_o
     object's ``E_object``/``nu_object`` (or ``E_star``, when given: the Hertz modulus that sets the
     contact size, as a thin-layer law gives it).  ``dome_radius`` (m): the pad's dome, whose
     curvature adds to the object's (:func:`relative_radius`; a cylinder's contact length along its
-    axis is then at most :func:`dome_contact_length`).  See the module docstring for the laws per
+    axis is then at most :func:`dome_contact_length`).  See ``docs/design/simulator.md`` for the laws per
     shape.
     """
     if not isinstance(obj, GraspObject):
@@ -109,7 +109,7 @@ def mer_on_contact(forces: np.ndarray, positions: np.ndarray, mask: np.ndarray) 
 
     The forces are zero outside the mask, and the normals of eq. 1 at a masked marker only use its
     neighbours (central differences; one-sided on the pad's border, which the box keeps), so the sums
-    equal the full field's (to rounding) at about 80 % of the cost.
+    equal the full field's (to rounding).
     """
     r = np.flatnonzero(mask.any(axis=1))
     if len(r) == 0:

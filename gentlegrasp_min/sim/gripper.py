@@ -1,19 +1,7 @@
-"""The force-controlled gripper actuator: command delay, first-order lag, saturation.
-
-The paper's gripper "adjusts and maintains the grasp force until the sensor gets new data", and "the
-control lag caused by algorithm processing time and communication delay does not exceed 50 ms"
-(Section III-B).  We model the actual grasp force ``F(t)`` that the fingers press with as the command
-``u`` delayed by ``delay`` seconds and passed through a first-order lag of time constant ``lag``:
-
-    tau dF/dt = u(t - delay) - F(t),
-
-integrated exactly over each step (``F <- u + (F - u) exp(-dt / tau)``; ``lag = 0`` follows the
-command at once).  Commands are held between updates (zero-order hold), must be finite and >= 0 (a
-gripper cannot pull), and saturate at ``max_force``.  Optional ``noise`` adds a Gaussian ripple of that
-standard deviation (N) to each command as it is issued, drawn from ``seed``.
-
-Used by :class:`gentlegrasp_min.sim.GraspWorld` (one update per physics sub-step); taught in
-notebook 04.
+"""The force-controlled gripper (s, N): the actual force ``F`` follows the command ``u`` delayed by
+``delay`` through a first-order lag, ``tau dF/dt = u(t - delay) - F``, integrated exactly per step;
+commands are held (zero-order hold), finite, >= 0 and saturate at ``max_force``.  The paper bounds the
+control lag by 50 ms (Section III-B).  One update per physics sub-step of the world.
 """
 
 from __future__ import annotations
@@ -25,9 +13,7 @@ from .. import _checks
 
 #: Default first-order time constant of the grasp force (s): a fast gripper with a force loop.
 DEFAULT_LAG = 0.02
-#: Default command delay (s).  The paper bounds processing plus communication lag by 50 ms; delay plus
-#: time constant = 40 ms by default.  (At 30 + 30 ms the printed eq. 15 secant law starts to oscillate
-#: on the lightest objects; tests randomise both up to 50 ms.)
+#: Default command delay (s); with the lag, 40 ms, within the paper's 50 ms bound.
 DEFAULT_DELAY = 0.02
 #: Default saturation of the gripper (N).
 DEFAULT_MAX_FORCE = 20.0

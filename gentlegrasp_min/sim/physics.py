@@ -17,9 +17,8 @@ __all__ = ["THIN_LAYER_LAWS", "TEXTURE_WAVELENGTH", "TEXTURE_MAX", "texture_stre
            "FrameClock"]
 
 #: The thin-layer laws of the default 2 mm pad (nu 0.45, hex8), fitted by
-#: ``contact.fem_contact.thin_layer_law(shape)`` over radii 20-60 mm and loads 0.2-12 N (rms error of
-#: the fit in log radius: 0.04 sphere, 0.12 cylinder, whose half-width the 1 mm markers resolve
-#: coarsely); tests/sim/test_profiles.py re-fits them.
+#: ``contact.fem_contact.thin_layer_law(shape)`` (``rms_error``: the fit's, in log radius);
+#: tests/sim/test_profiles.py re-fits them.
 THIN_LAYER_LAWS = {
     "sphere": ThinLayerLaw(shape="sphere", thickness=2.0e-3, x0=1.990, gamma=0.418, rms_error=0.041),
     "cylinder": ThinLayerLaw(shape="cylinder", thickness=2.0e-3, x0=1.406, gamma=0.512, rms_error=0.124),
@@ -40,11 +39,9 @@ def texture_strength(roughness: float, E_star: float, mean_pressure: float) -> f
     an rms pressure fluctuation of about ``E* s / 2`` with ``s`` the rms surface slope; a sinusoid of
     amplitude ``sqrt(2) Ra`` at wavelength ``lambda`` has ``s = 2 pi Ra / lambda``.  With
     ``lambda =`` :data:`TEXTURE_WAVELENGTH` this is ``E* pi sqrt(2) Ra / lambda`` over twice the
-    mean pressure, capped at :data:`TEXTURE_MAX`.  At a mean pressure of 47 kPa (3 N over 8 x 8 mm)
-    on the default gel: 0.5 um (a painted can) gives 2 %, 3 um (a carton) 11 %, and 30 um or more
-    (the grapefruit's peel, object 11's coarse rubber) the cap (B. N. J. Persson, J. Chem. Phys.
-    115, 3840 (2001)).  The wavelength is an assumption the result depends on: a longer one gives a
-    proportionally weaker texture."""
+    mean pressure, capped at :data:`TEXTURE_MAX` (B. N. J. Persson, J. Chem. Phys. 115, 3840 (2001)).
+    ``roughness`` Ra (m), ``E_star`` and ``mean_pressure`` (Pa).  The wavelength is an assumption:
+    a longer one gives a proportionally weaker texture."""
     if roughness <= 0.0 or mean_pressure <= 0.0:
         return 0.0
     slope = 2.0 * np.pi * np.sqrt(2.0) * roughness / TEXTURE_WAVELENGTH
@@ -147,7 +144,7 @@ def dome_contact_length(P: float, R_across: float, dome_radius: float, E_star: f
 
 class FrameClock:
     """Which ticks of the 30 Hz loop receive a fresh frame from a camera at ``frame_rate`` (Hz) that
-    loses each frame with probability ``drop_fraction`` (module docstring, "How timing acts").
+    loses each frame with probability ``drop_fraction`` (``docs/design/simulator.md``, "Timing").
 
     Tick ``k`` (``k = 0, 1, ...``, time ``k / loop_rate``) holds the exposures ``j`` with
     ``j / frame_rate`` in ``((k - 1) / loop_rate, k / loop_rate]`` (tick 0: exposure 0); it is fresh

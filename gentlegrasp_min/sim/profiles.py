@@ -29,13 +29,9 @@ class SensorProfile:
 
     ``noise`` : :class:`~gentlegrasp_min.sim.tracking.TrackingNoise` of the marker tracking.
     ``forward_element`` : the element of the forward gel (``None``: the forward gel *is* the
-        reconstruction's, ``K C = I``).  ``"hex8_bbar"`` for ``tac3d``: a better element than the
-        reconstruction's full-integration hex8, which locks about 15 % too stiff at nu = 0.45
-        (measured in notebook 02).
+        reconstruction's, ``K C = I``; ``"hex8"``, ``"hex8_bbar"``).
     ``modulus_spread``, ``thickness_spread`` : relative std of the forward gel's modulus and thickness
-        drawn per sensor around the nominal pad's.  *Assumption*: 10 % each, the order of the
-        batch-to-batch spread of cast silicone and of its moulded thickness (no published figure for
-        Tac3D; the notebook shows results over a range).
+        drawn per sensor around the nominal pad's, in [0, 0.5].
     ``reference_capture`` : whether each episode measures its own reference from one noisy frame
         (``False``: the true reference is known).
     ``thin_layer`` : whether the contact size follows :data:`THIN_LAYER_LAWS` instead of half-space
@@ -46,21 +42,14 @@ class SensorProfile:
     ``latency`` : s, from a frame's exposure to the controller, in [0, 0.1]; added to the gripper's
         ``command_delay`` by :func:`world_delays`.
     ``drop_fraction`` : probability that a frame is lost on its way to the controller, in [0, 0.5].
-    ``pad`` : the nominal gel pad (:class:`~gentlegrasp_min.fem.GelPad`) of this sensor, or None for
-        ``GelPad()`` (2 mm, 0.3 MPa: the course's assumed pad).  It is the gel the reconstruction's
-        calibrated FEM models, the one whose shear stiffness the world's load path feels, and around
-        which :meth:`forward_pad` draws the gel that makes the data; a ``TactileSensor`` given no pad
-        uses it.
+    ``pad`` : the nominal gel pad (:class:`~gentlegrasp_min.fem.GelPad`), or None for ``GelPad()``:
+        the gel the reconstruction models, whose shear stiffness the world's load path feels, and
+        around which :meth:`forward_pad` draws the gel that makes the data.
     ``contact_threshold`` : N, the contact mask's threshold on ``|f_z|``, or None for the paper's
-        0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`:
-        5.7 mN on ``GelPad()``; ``ideal``).  ``tac3d``: 0.010 N, the paper's 0.01
-        read in newtons, since on the measured 6 mm gel the paper's 0.01 mm gives 2.5 mN, inside the
-        simulated tracking noise (a 2.5 mN mask holds a fifth of the markers of a simulated idle
-        frame); the mask thresholds the normal part, as the paper says.
-    ``dome_radius`` : m, radius of curvature of the undeformed pad surface at its apex, or None (flat);
-        >= 5 mm.  The reference markers then lie on ``z = -(x^2 + y^2) / (2 R)``
-        (:func:`dome_height`), the contact's forces act along the dome's normal, and the contact
-        feels the relative curvature ``1/R_obj + 1/R`` (``gentlegrasp_min.sim.sensor``).
+        0.01 mm read as a normal displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold`).
+    ``dome_radius`` : m (>= 5 mm), radius of curvature of the undeformed pad surface at its apex, or
+        None (flat): :func:`~gentlegrasp_min.sim.physics.dome_height`.
+    ``sources`` : where each value comes from (measured, or an assumption), by parameter name.
     """
 
     name: str
@@ -141,15 +130,8 @@ class SensorProfile:
 
 IDEAL = SensorProfile(name="ideal", sources={"noise": IDEAL_NOISE.source})
 
-#: The Tac3D's gel as measured on the vendor's recordings: :func:`gentlegrasp_min.study.tac3d.fit_gel` scans
-#: the thickness (1-8 mm) with which the package's FEM best reproduces the SDK's forces from its
-#: displacements; every sensor's best is 6 mm (correlation 0.97-0.98 over all components, against
-#: 0.88 at 2 mm: a thin pad is too stiff in compression against its shear).  At 6 mm the SDK's normal
-#: force scale implies E = 0.40 MPa on AD2-0065L (6 element layers of 1 mm, the mesh below; 0.41 MPa
-#: with 12 layers) and 0.20 / 0.22 MPa on the two HDL1 sensors.  The profile follows AD2-0065L, the
-#: single sensor whose noise, timing and pitch (1.00-1.01 mm, the grid's 1.0 mm) it also takes; the
-#: HDL1 series is another product (pitch 1.10 mm), its two sensors 10 % apart, the profile's modulus
-#: spread.  ``tests/markers/test_tac3d.py`` re-measures the modulus on the recording.
+#: The Tac3D's gel as fitted on the vendor's recordings (:func:`gentlegrasp_min.study.tac3d.fit_gel`;
+#: ``TAC3D.sources["pad"]``); ``tests/markers/test_tac3d.py`` re-measures the modulus.
 TAC3D_PAD = GelPad(thickness=6.0e-3, layers=6, E=0.40e6)
 
 TAC3D = SensorProfile(
@@ -183,37 +165,12 @@ TAC3D = SensorProfile(
                                   "does (52-74), where 0.01 mm as a force marks 274-294 on our FEM's field"})
 
 
-#: The ``tac3d`` profile's gel and threshold: the gel measured on the recordings (:data:`TAC3D_PAD`),
-#: masking the contact at the paper's threshold read in newtons (``TAC3D_GEL`` is :data:`TAC3D`; the
-#: name stays for code written while the measured gel was not yet the default).  The paper: "the region where the normal force exceeds the threshold value
-#: (set to 0.01 mm)".  The sentence thresholds a force; reading "mm" as a misprint for N is an
-#: assumption (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`).  What the readings give, measured
-#: (:func:`gentlegrasp_min.study.tac3d.contact_readings`, :func:`gentlegrasp_min.study.tac3d.contact_region_by_load`;
-#: markers of 400, medians over the most loaded tenth of each recording's frames):
-#:
-#: * 0.01 mm read as a normal displacement of this gel is a force of 1.5-2.6 mN (2.5 mN on
-#:   :data:`TAC3D_PAD`).  On our 6 mm FEM applied to the recorded displacements (the field the
-#:   simulated sensor rebuilds) it marks 274-294 markers, and on simulated idle frames a 2.5 mN mask
-#:   holds a fifth of the markers (the per-marker force norm reaches 6.9-7.9 mN at its 99.9th
-#:   percentile, 12-22 mN at most, seeds 0-4): no contact mask for this sensor.  On the SDK's own
-#:   forces, whose far field is quiet, it marks 89-156.  Read literally, ``|u_z| > 0.01 mm`` marks
-#:   315-362;
-#: * 0.01 N lies above the simulated noise (on idle frames 0.002-0.008 % of the markers pass it, a
-#:   marker mis-tracked in 1-4 of 120 frames) and marks a region: 66-98 markers on the SDK's forces,
-#:   79-140 on our FEM's; near the paper's 0.4 N preload (0.2-1 N, 5 frames of AD2-0065L only) 37;
-#: * the vendor SDK's own contact threshold for the A and DL series, 0.030 N on the force norm
-#:   (:data:`gentlegrasp_min.study.tac3d.SDK_CONTACT_THRESHOLD`), marks 52-74 (near the preload 16; 15 on
-#:   ``|f_z|``), and our FEM's field the same region.
-#:
-#: So the recordings support two readings, 0.010 and 0.030 N; 0.010 N is taken because it is the
-#: paper's number.  An earlier version of this profile masked at 0.030 N (the teacher then held 23 of
-#: 48 grasps, README); notebook 04 runs the teacher over 2.5 mN-0.030 N.
+#: The former name of :data:`TAC3D` (the gel measured on the recordings, masked at the paper's
+#: threshold read in newtons; ``docs/design/simulator.md``).
 TAC3D_GEL = TAC3D
 
-#: The ``tac3d`` profile on the course's assumed pad (``GelPad()``: 2 mm, 0.3 MPa) with the paper's
-#: 0.01 mm read as a normal displacement of it (5.7 mN): the ``tac3d`` default before the gel measured
-#: on the recordings replaced it.  Kept to show how results move with the gel (notebook 04); its
-#: F_MER,t noise is ``MER_T_NOISE["tac3d-2mm"]``.
+#: The ``tac3d`` profile on the course's assumed pad (``GelPad()``) with the paper's 0.01 mm read as a
+#: normal displacement of it: how results move with the gel (notebook 04).
 TAC3D_2MM = TAC3D.with_(
     name="tac3d-2mm", pad=None, contact_threshold=None,
     sources={**TAC3D.sources,

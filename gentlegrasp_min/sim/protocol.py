@@ -1,31 +1,8 @@
-"""The grasp protocol (preload -> load -> lift) and a driver that records a trajectory.
-
-The paper's online procedure (Section III-B, Fig. 4b): the pads touch the object with a preload
-(0.4 N); in the **load phase** the arm lifts at 1 mm/s while the controller sets the grasp force
-every camera frame, until 4 s have passed "or if the tangential force does not change significantly
-within 0.2 seconds"; in the **lift phase** the arm rises at 10 mm/s "while maintaining the final force
-from the load phase".  A grasp succeeds when the object is lifted and held without a drop.
-
-* :class:`LoadLiftProtocol` is that phase logic alone (arm speed per phase, the 4 s timeout, the
-  0.2 s steadiness test on the load force), so that ``run_episode`` can wrap a controller around it.
-  ``run_episode`` feeds it the *measured* ``F_MER,t`` of the newest tactile frame (eqs. 9-10), as the
-  robot would; :func:`simulate` (no sensor) feeds the world's noise-free mean load force.
-* The steadiness tolerance is stated against the measured noise of ``F_MER,t``
-  (:func:`steady_tolerance`): ``q`` times its frame-to-frame noise ``sigma``
-  (:data:`MER_T_NOISE`, measured per sensor profile by
-  :func:`gentlegrasp_min.study.load_phase.measure_mer_t_noise`), with ``q`` the
-  :data:`STEADY_QUANTILE` quantile of the range (max - min) of ``n`` white-noise samples of unit std
-  (:func:`range_quantile`; ``n`` = the window's frames + 1 = 7: ``q`` = 4.9).  So a steady signal
-  passes a given window with probability 0.99, while a load that still rises by more than
-  ``tolerance + noise`` over the window does not end it.
-* :func:`simulate` drives a :class:`~gentlegrasp_min.sim.world.GraspWorld` through the protocol with
-  a command function and returns a :class:`Trajectory` of per-frame arrays.
-* :func:`run_constant_force` is the simplest controller (one constant force) and
-  :func:`find_slip_threshold` bisects the lowest constant force that lifts and holds an object, the
-  simulator's version of the paper's friction measurement; for an object without a centre-of-mass
-  offset it equals ``F_min = m g / (2 mu)`` (tested).
-
-Taught in notebook 04.
+"""The grasp protocol (Section III-B, Fig. 4b; SI units): preload 0.4 N, load at 1 mm/s until 4 s or a
+steady load over 0.2 s, lift at 10 mm/s holding the final force.  :class:`LoadLiftProtocol` is the
+phase logic; :func:`simulate` drives a world through it (a :class:`Trajectory`), with
+:func:`run_constant_force`, :func:`find_slip_threshold` and :func:`lowest_holding_force` on top.
+The steadiness tolerance: ``docs/design/simulator.md``.  Notebook 04.
 """
 
 from __future__ import annotations
@@ -47,14 +24,9 @@ from .world import GraspWorld
 
 PHASES = ("preload", "load", "lift", "done")
 
-#: Frame-to-frame noise (N) of the measured ``F_MER,t`` on steady frames, per sensor profile:
-#: ``std(diff(F_MER,t)) / sqrt(2)`` (the std of a white signal with those differences), the largest
-#: over objects 1-16 held at 1.5 F_min with their weight's share as load, 120 frames each
-#: (:func:`gentlegrasp_min.study.load_phase.measure_mer_t_noise`; tests/sim/test_load_phase.py
-#: re-measures it): on ``tac3d`` (the measured 6 mm gel) the grapefruit 10's; ``"tac3d-2mm"`` is
-#: :data:`~gentlegrasp_min.sim.profiles.TAC3D_2MM` (the same sensor on the course's 2 mm pad), the rough
-#: object 11's.  The tracking drift's slow part (F_MER,t wanders by a std of up to 0.044 N over 4 s on
-#: ``tac3d``, 0.018 N on the 2 mm pad) is in it only as far as it moves from frame to frame.
+#: Frame-to-frame noise (N) of the measured ``F_MER,t`` on steady frames per sensor profile,
+#: ``std(diff(F_MER,t)) / sqrt(2)``, measured by :func:`gentlegrasp_min.study.load_phase.measure_mer_t_noise`
+#: (tests/sim/test_load_phase.py re-measures it); ``"tac3d-2mm"`` is ``profiles.TAC3D_2MM``.
 MER_T_NOISE = {"ideal": 0.00996, "tac3d": 0.02847, "tac3d-2mm": 0.01361}
 
 #: The probability that a steady signal's window passes the steadiness test (the rule of

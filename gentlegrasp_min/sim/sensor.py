@@ -41,7 +41,7 @@ DEFAULT_NOISE_SIGMA = 3.0e-6
 #: Normal loads (N) below this are treated as no contact (an idle frame).
 MIN_CONTACT_FORCE = 1.0e-3
 
-#: Rows of every float32 noise product ``n @ K`` (module docstring): a fixed shape, so that frame
+#: Rows of every float32 noise product ``n @ K`` (``docs/design/simulator.md``): a fixed shape, so that frame
 #: ``k``'s noise force does not depend on how many frames were drawn at once.
 NOISE_PRODUCT_ROWS = 32
 
@@ -140,7 +140,7 @@ def _rescale(f: np.ndarray, P: float, q: float, mu: float, dir_y: float) -> bool
 
 
 class TactileSensor:
-    """The simulated Tac3D: contact state → noisy markers → FEM forces (module docstring).
+    """The simulated Tac3D: contact state → noisy markers → FEM forces (``docs/design/simulator.md``).
 
     Parameters
     ----------
@@ -158,7 +158,7 @@ class TactileSensor:
     block : frames of noise drawn at once (rounded up so that a block ends on a whole
         :data:`NOISE_PRODUCT_ROWS`-row product; the frames do not depend on it).
     min_contact_force : N; a smaller normal load is no contact (idle frame).
-    patch : m, largest extent of a flat or line contact (module docstring).
+    patch : m, largest extent of a flat or line contact (``docs/design/simulator.md``).
     profile : ``"ideal"`` (default: the frames are the exact inverse of the reconstruction, white
         ``noise_sigma`` noise), ``"tac3d"`` or a :class:`~gentlegrasp_min.sim.profiles.SensorProfile`
         (:mod:`gentlegrasp_min.sim.profiles`: a forward gel that is not the reconstruction's, a
@@ -259,7 +259,7 @@ class TactileSensor:
         """Restart the noise stream from ``seed`` (int or Generator).  ``frames``: size of the first
         noise block (e.g. the episode's maximum length), default ``block``.  The same seed and the same
         sequence of calls give bit-identical frames on the same machine and BLAS kernel, whatever
-        ``block`` and ``frames`` are (module docstring, "Determinism")."""
+        ``block`` and ``frames`` are (``docs/design/simulator.md``, "Fast path")."""
         self._gen = _checks.rng(seed)
         self._first = self.block if frames is None else _checks.integer("frames", frames, 1)
         self._bank_n = self._bank_kn = None

@@ -37,7 +37,7 @@ class WorldState:
         Vertical pull (N, + up) of the arm's tangential compliance on each pad.
     shear_stiffness : (2,)
         The series stiffness ``1 / (1 / k_gel + 1 / k_arm)`` (N/m) of each pad's tangential compliance
-        during this frame (module docstring).
+        during this frame (``docs/design/simulator.md``).
     contact : (2,) bool
         Whether the pad touches the object.
     contact_offset : (2,)

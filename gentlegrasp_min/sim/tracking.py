@@ -1,31 +1,7 @@
-"""Marker tracking noise as a real Tac3D has it: anisotropic, partly shared by all markers, drifting,
-with rare mis-tracked markers.
-
-The ideal sensor adds white noise of one level to every marker and axis.  The recordings of the real
-sensor (:mod:`gentlegrasp_min.study.tac3d`, measured by :func:`gentlegrasp_min.study.tac3d.noise_statistics` on the
-idle frames of ``AD2-0065L``) show four things the ideal sensor lacks, each a parameter of
-:class:`TrackingNoise` (per axis x, y, z, in m):
-
-* ``white_std`` — independent frame-to-frame noise per marker; depth (z, from stereo) is about four
-  times noisier than the plane;
-* ``common_std`` — a shift shared by every marker of a frame (the whole pad jitters together): it is
-  what makes the frame-to-frame errors of neighbouring markers correlate, and their correlation does
-  not fall with distance over the pad;
-* ``drift_step`` and ``drift_corr`` — a slow per-marker error ``d_k = rho d_(k-1) + s e_k`` with
-  innovation std ``s`` (``drift_step``) and frame-to-frame correlation ``rho`` (``drift_corr``): with
-  ``rho = 1`` a random walk starting at zero when the reference is captured; with ``rho < 1`` a
-  stationary (Ornstein-Uhlenbeck) error of std ``s / sqrt(1 - rho^2)``, already present in the frame
-  the reference is captured from.  (The tracked positions of idle frames wander by more than the
-  white noise and their errors are correlated from one frame to the next; over longer lags the real
-  error levels off, :func:`gentlegrasp_min.study.tac3d.lag_structure`, which only the stationary drift
-  reproduces);
-* ``outlier_rate`` and ``outlier_scale`` — the probability per marker, axis and frame of a mis-tracked
-  marker, and its size as a multiple of the frame-to-frame std (:attr:`TrackingNoise.frame_std`).
-
-:data:`TAC3D_NOISE` holds the values derived from the real recording by :meth:`TrackingNoise.fit_lag_structure`
-(``tests/sim/test_tracking.py`` re-derives them from the recording and checks they agree);
-:data:`TAC3D_NOISE_RANDOM_WALK` the earlier random-walk fit (:meth:`TrackingNoise.from_statistics`), which the
-recording's longer lags reject; :data:`IDEAL_NOISE` is today's 3 um white noise.
+"""Marker tracking noise as a real Tac3D has it (m, per axis x, y, z): :class:`TrackingNoise` (white,
+whole-pad common, a stationary or random-walk drift, rare outliers), its fits to the recordings'
+idle-frame statistics (:mod:`gentlegrasp_min.study.tac3d`) and the named models :data:`IDEAL_NOISE`,
+:data:`TAC3D_NOISE` and :data:`TAC3D_NOISE_RANDOM_WALK`.
 """
 
 from __future__ import annotations
@@ -51,7 +27,16 @@ def _axes(name: str, value: Any) -> tuple[float, float, float]:
 
 @dataclass(frozen=True)
 class TrackingNoise:
-    """The tracking noise model; every std per axis (x, y, z) in m.  See the module docstring."""
+    """The tracking noise model; every std per axis (x, y, z) in m.
+
+    ``white_std`` : independent frame-to-frame noise per marker.
+    ``common_std`` : a shift shared by every marker of a frame (the whole pad jitters together).
+    ``drift_step``, ``drift_corr`` : a slow per-marker error ``d_k = rho d_(k-1) + s e_k`` (innovation
+        std ``s``, correlation ``rho``): ``rho = 1`` a random walk from zero at the reference capture,
+        ``rho < 1`` a stationary error of std ``s / sqrt(1 - rho^2)``, present in the reference frame.
+    ``outlier_rate``, ``outlier_scale`` : probability per marker, axis and frame of a mis-tracked
+        marker, and its size in units of :attr:`frame_std`.
+    """
 
     white_std: tuple[float, float, float] = (3e-6, 3e-6, 3e-6)
     common_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -293,28 +278,17 @@ def _within_run_moments(kind: str, lengths: tuple[int, ...]) -> tuple[float, flo
 #: today's ideal sensor: 3 um white noise on every axis (an assumption of the first course version)
 IDEAL_NOISE = TrackingNoise(source="assumption: 3 um white noise")
 
-#: measured on the idle frames of the Tac3D SDK's recording AD2-0065L (pytac3d 3.3.0.9, four idle runs of
-#: 12-34 frames, 2-3 s apart) with ``TrackingNoise.fit_lag_structure(tac3d.lag_structure(rec),
-#: tac3d.noise_statistics(rec), outlier_rate=3e-4)``, rounded to 0.001 um; tests/sim/test_tracking.py
-#: re-derives it from the recording.  The drift is stationary: the rms difference of two frames levels
-#: off (z: 2.5 um at one frame, 4.9 um at four, 5.8 um at sixteen) and each marker's mean position
-#: moves by 3.6-4.6 um (z) from one idle run to the next, seconds apart, where the random walk fitted to
-#: the short runs (:data:`TAC3D_NOISE_RANDOM_WALK`) would move it by 12-15 um.  This model moves it by
-#: 2.4-3.4 um and fits the lag curve within 15 %; the independent white part fits to zero (a single
-#: correlated error of 4.1 um in z, correlation 0.75 from frame to frame, plus the whole-pad jitter).
-#: The outlier rate and size are read off the same frames: about 5e-4 of the frame-to-frame errors lie
-#: beyond 6 robust sigma, with an rms of about 10 sigma (an outlier enters two differences, hence 3e-4
-#: per frame), scaled by the drift's frame-to-frame std where the white part is zero.
+#: fitted on the idle frames of the Tac3D recording AD2-0065L by :meth:`TrackingNoise.fit_lag_structure`
+#: (the stationary drift the recording's longer lags call for; ``source`` says how);
+#: tests/sim/test_tracking.py re-derives it from the recording.
 TAC3D_NOISE = TrackingNoise(white_std=(0.0, 0.0, 0.0), common_std=(0.130e-6, 0.206e-6, 0.300e-6),
                             drift_step=(0.561e-6, 0.623e-6, 2.697e-6), drift_corr=(0.758, 0.729, 0.748),
                             outlier_rate=3e-4, outlier_scale=10.0,
                             source="measured: Tac3D AD2-0065L idle frames (pytac3d 3.3.0.9), stationary drift "
                                    "fitted to the lag structure (tac3d.lag_structure)")
 
-#: The previous ``tac3d`` noise: the same idle frames fitted with a random-walk drift
-#: (:meth:`TrackingNoise.from_statistics`), which matches the short runs' statistics but drifts without
-#: bound (19 um in z over a 150-frame grasp) and moves a marker's mean 3 times more from one idle run to
-#: the next than the recording does.  Kept for the comparison (notebook 04, tests/sim/test_tracking.py).
+#: The same idle frames fitted with a random-walk drift (:meth:`TrackingNoise.from_statistics`), which
+#: the recording's longer lags reject; kept for the comparison (notebook 04).
 TAC3D_NOISE_RANDOM_WALK = TrackingNoise(
     white_std=(0.29e-6, 0.32e-6, 1.38e-6), common_std=(0.10e-6, 0.17e-6, 0.23e-6),
     drift_step=(0.34e-6, 0.37e-6, 1.58e-6), outlier_rate=3e-4, outlier_scale=10.0,

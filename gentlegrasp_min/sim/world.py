@@ -1,81 +1,7 @@
-"""The mechanical grasp world: a vertical 2D pymunk scene of a two-finger grasp-and-lift.
-
-Geometry (SI units, x horizontal = the grasp axis, y up, the ground surface at y = 0)::
-
-            carrier (kinematic, moved up by the arm at the commanded speed)
-              |  long vertical spring-dampers = the arm's tangential compliance
-        [pad L] ---> object <--- [pad R]       grasp force F on each pad, along the grasp axis
-    ====================================== ground (static; pads do not touch it)
-
-* **Object**: one pymunk body from a :class:`gentlegrasp_min.objects.GraspObject`: a box for a block,
-  a box (width 2r, height = length) for a cylinder standing upright and grasped on its side, a circle
-  for a sphere.  Mass is the catalog mass; the centre of mass sits at ``com_offset`` from the
-  geometric centre; the moment about the centre of mass is the uniform solid's (block/upright
-  cylinder/sphere about the depth axis).  A sphere starts rotated so that its centre of mass lies
-  straight below its centre (any other pose would roll away on the ground).  pymunk bodies are rigid:
-  the object's stiffness ``E`` is used by the tactile model, not here.
-* **Pads**: two dynamic bodies (mass ``pad_mass``, rotation locked).  Each pad's collision profile
-  is a circular dome of radius ``pad_radius`` whose apex is the pad's centre (the origin of the sensor
-  frame), so the contact is one point whose position along the pad the sensor model can use, and an
-  object can tilt between the pads.  Each pad is pushed toward the object with the actual grasp
-  force of a :class:`~gentlegrasp_min.sim.gripper.GripperActuator` (force control: the force is
-  applied, never a position); the pads' own weight is compensated (the arm carries it).  A weak
-  damper between the pads (``gripper_damping``) limits the closing speed and a stroke stop keeps them
-  from passing each other when the object is lost.
-* **Arm and tangential compliance**: a kinematic carrier moves up at the arm speed (changes ramp at
-  ``arm_acceleration``).  It drags each pad through a vertical spring-damper, so the load force
-  (tangential force at each pad) builds up gradually as the carrier rises and the object leaves the
-  ground once the two tangential forces exceed its weight.  The springs are 1 m long so that they
-  pull vertically (a horizontal pad motion of 1 mm tilts them by 1 mrad: their pull on the grasp axis
-  is 0.1 % of the load force).  The spring is two compliances in series (the pads themselves are
-  rigid), ``1 / k = 1 / k_gel + 1 / k_arm``:
-
-  - ``k_gel``, the gel's own shear stiffness under the contact patch, from the package's FEM
-    (:func:`gentlegrasp_min.fem.shear.shear_stiffness_law`: ``G A / h`` plus the edge term the FEM
-    measures; 2.9 kN/m for a 3 mm contact radius, 13 kN/m for 8 mm on the default pad).  The patch
-    is the contact the sensor model draws (:func:`gentlegrasp_min.sim.sensor.contact_geometry`:
-    Hertz on the default gel, the block's flat patch), at the pad's *current* normal force: it is
-    updated every frame, because the contact area grows with the grasp force (a 0.4 N preload and a
-    4 N grip differ by 4.6 x in a sphere's contact area).  An update keeps the spring force
-    continuous (the rest length moves): as in Mindlin's contact, a contact that grows under a fixed
-    tangential displacement adds stiffness for later increments, not force.  The world's mechanics
-    are the same for both sensor profiles (the nominal default gel, half-space Hertz contact size):
-    a profile changes what is measured, not the lift;
-  - ``k_arm`` = ``arm_stiffness``, the finger and arm between the gel and the carrier (default
-    :data:`ARM_STIFFNESS`, an assumption, see there).
-
-  ``gel_stiffness`` (N/m) fixes ``k_gel`` instead; ``gel_stiffness=math.inf`` is the rigid-gel world
-  in which ``arm_stiffness`` alone is the compliance (the first course version: 1000 N/m, whose load
-  times ``m g / (2 k v) + 0.2 s`` were 0.47-2.23 s).
-* **Friction**: Coulomb, pymunk's ``shape.friction`` values multiply: pad 1.0 times object ``mu`` =
-  ``mu`` at the pads (static = kinetic); the ground's friction is set so that the object-ground
-  product is ``ground_friction``.
-
-Pivoting.  A vertical 2D world can only rotate the object about the depth axis, not about the grasp
-axis as in the paper (its object 9).  Our stand-in: a sideways centre-of-mass offset makes the pad on
-the heavy side carry more of the weight (the two arm springs share the moment), that pad slips first
-and the object tilts between the domed pads.  With ``com_offset = (0, 0)`` the slip threshold is exactly
-``F_min``; with an offset it is higher (tested).
-
-Scale.  pymunk's defaults suit pixels, not millimetres and newtons.  We stay in SI and set
-``collision_slop`` = 1e-5 m (allowed overlap), ``collision_bias`` = 1e-9 (an overlap is corrected within
-a few frames), ``iterations`` = 20 and ``substeps`` = 20 physics steps per 1/30 s camera frame
-(1.67 ms), with the spring damping handled by pymunk's implicit damped spring.  Resting contacts
-overlap by about ``collision_slop``; an impact (a dropped object hitting the ground) overlaps for a
-few frames by up to its speed times one sub-step (0.8 mm for a 1 cm fall).  The tests check these
-tolerances, that nothing becomes NaN or flies away, that an object at rest stays at rest, and that
-the simulated slip threshold equals ``F_min = m g / (2 mu)`` within 1.5 %.
-
-Measurements (one :class:`WorldState` per frame): the pad-object contact impulses of the frame's last
-sub-step divided by its length give each pad's normal force P and tangential force Q; the spring
-extension gives the arm's pull on each pad (equal to Q in steady motion).  **Macro slip** is detected
-from the relative tangential displacement of object and pad at the contact point over each frame: a pad
-*slips* in a frame when that relative speed exceeds ``slip_speed`` (default 0.2 mm/s, a fifth of the
-load-phase lift speed), and ``macro_slip`` is raised when a pad slips for more than one frame in a row.
-The object is *dropped* once it has been lifted (lowest point above ``lift_detect``) and afterwards
-touches the ground again or loses both pads.
-
-Taught in notebook 04; the tactile sensor model and ``run_episode`` build on :class:`GraspWorld`.
+"""The mechanical grasp world (SI units): a vertical 2D pymunk scene, x the grasp axis, y up, the ground
+at y = 0; one catalog object between two force-controlled pads carried up by the arm through a
+tangential compliance (gel in series with the arm).  :meth:`GraspWorld.step_frame` returns one
+:class:`WorldState` per camera frame.  Design: ``docs/design/simulator.md``.  Notebook 04.
 """
 
 from __future__ import annotations
@@ -98,11 +24,9 @@ from .state import FRAME_RATE, LEFT, RIGHT, WorldState
 _CAT_GROUND, _CAT_OBJECT, _CAT_PAD = 0b001, 0b010, 0b100
 _SPRING_LENGTH = 1.0
 _GROUND_DEPTH = 0.1
-#: Finger + arm stiffness (N/m) in series with the gel along the lift: an *assumption*.  The paper's
-#: platform (a Franka Emika arm and a custom two-finger gripper) publishes no figure; a position-held
-#: lightweight arm with a short aluminium finger is of order 1e4-1e5 N/m at the fingertip, and we take
-#: 2e4 N/m, at the soft end (a 3D-printed finger or a long one: 5e3 N/m and less).  Notebook 04 shows
-#: the load-phase length over 5e3-1e5 N/m; with the gel's 3-13 kN/m in series the arm matters less.
+#: Finger + arm stiffness (N/m) in series with the gel along the lift: an *assumption* (the paper's
+#: platform publishes none; a lightweight arm with a short finger is of order 1e4-1e5 N/m at the
+#: fingertip, this is the soft end).  Notebook 04 shows the load phase over a range of it.
 ARM_STIFFNESS = 2.0e4
 
 _MAX_SPEED = 50.0  # m/s: beyond this the physics has diverged, raise instead of returning garbage
@@ -142,7 +66,7 @@ class GraspWorld:
         and the damping (N s/m) of the tangential compliance between the carrier and each pad.
     gel_stiffness : float or None
         The gel's shear stiffness (N/m, > 0, ``math.inf``: a rigid gel); None (default): from the
-        FEM under the current contact patch, every frame (module docstring).
+        FEM under the current contact patch, every frame (``docs/design/simulator.md``).
     gel_pad : fem.GelPad or None
         The gel whose FEM shear law (:func:`gentlegrasp_min.fem.shear.shear_stiffness_law`) gives
         ``k_gel`` (default ``GelPad()``, 2 mm / 0.3 MPa, the ideal sensor's; an episode of the ``tac3d``
@@ -334,12 +258,12 @@ class GraspWorld:
 
     def tangential_stiffness(self, P: float) -> float:
         """The series stiffness (N/m) of one pad's tangential compliance at a normal force ``P`` (N,
-        >= 0): ``1 / (1 / k_gel(P) + 1 / arm_stiffness)`` (module docstring)."""
+        >= 0): ``1 / (1 / k_gel(P) + 1 / arm_stiffness)`` (``docs/design/simulator.md``)."""
         P = _checks.non_negative("P", P)
         return self._series(self.gel_stiffness if self._gel is None else self._gel.stiffness(P))
 
     def _update_stiffness(self) -> None:
-        """Each touching pad's series stiffness from its current normal force (module docstring); the
+        """Each touching pad's series stiffness from its current normal force (``docs/design/simulator.md``); the
         rest length moves so that the spring force stays what it was."""
         state = self.state
         cy = self.carrier.position.y
