@@ -15,13 +15,8 @@ Printed:
   them (lift-phase frames, whose eqs. 8-11 are computed batched);
 * frames per second, ``os.cpu_count()`` and the load average.  Times are the best CPU time
   (``time.process_time``) of a few repetitions: on a shared machine wall time mostly measures the
-  neighbours.  BLAS threads: the sensor runs its float32 products on one OpenBLAS thread itself,
-  so ``OPENBLAS_NUM_THREADS`` no longer changes the figures (before: twice the CPU time unset).
-
-Measured on the shared 2-core course machine (December 2026, CPU times, means over objects 1-7,
-151-row episodes): before the per-frame work 2.3-2.4 ms per frame (0.34-0.36 s per episode);
-after it 0.92-1.11 ms per frame (0.14-0.17 s per episode by the load, within the 0.2 s budget), of which
-the pymunk mechanics 0.29-0.33 ms.
+  neighbours.  The sensor runs its float32 products on one BLAS thread itself, so
+  ``OPENBLAS_NUM_THREADS`` does not change the figures.
 """
 
 from __future__ import annotations

@@ -2,14 +2,14 @@
 
     python benchmarks/bench_profiles.py [--repeat 3] [--objects 1 3 7] [--course-pad]
 
-Budget (the realistic-sensor issue): a ``tac3d`` frame costs at most twice an ``ideal`` one, one grasp
+Budget: a ``tac3d`` frame costs at most twice an ``ideal`` one, one grasp
 with the sensor <= 0.3 s, the paper-scale demonstration set <= 90 s on 2 workers.  Printed, per
 profile: the sensor alone per frame (``TactileSensor.sense_contact`` on a contact computed once,
 and ``sense`` from a world state), a whole ``run_episode`` of the demonstration law, and the
 ratio tac3d / ideal.  Times are the best CPU time of ``--repeat`` runs (``time.process_time``), the
 figure that does not depend on the neighbours of a shared machine.  ``tac3d`` is on the gel
 measured on the vendor's recordings (6 mm, 0.40 MPa, contact at 0.010 N); ``--course-pad`` adds the
-same sensor on the course's 2 mm pad (``sim.profiles.TAC3D_2MM``, the ``tac3d`` default before).
+same sensor on the course's 2 mm pad (``sim.profiles.TAC3D_2MM``).
 """
 
 from __future__ import annotations

@@ -7,9 +7,9 @@ For every catalog object, over grips 0.5-20 N and load ratios ``Q / (mu P)`` 0.1
 valid grip range (:func:`~gentlegrasp_min.study.validity.valid_grip_range`): the worst ``|F_MER,n / P - 1|``,
 ``|F_MER,t - Q| / P``, ``|rho / mu - 1|`` of the ring estimate at ``Q / (mu P) >= 0.6``, the fraction
 of frames where it is NaN, and the slip cue near stick (0.1) and near slip (0.9).  Then the grip at
-which a sphere's and a cylinder's contact leaves the pad, against their radius.  The figures of the
-docstrings of ``sim/validity.py``, ``contact.mer_forces``, ``evaluate.ring_friction_estimate``,
-``markers.slip_cue`` and notebook 08 come from this script (3 µm marker noise, seed 0).
+which a sphere's and a cylinder's contact leaves the pad, against their radius (3 µm marker noise,
+seed 0); :mod:`gentlegrasp_min.study.validity`, :func:`gentlegrasp_min.controllers.ring_friction_estimate`
+and notebook 08 discuss them.
 """
 
 from __future__ import annotations

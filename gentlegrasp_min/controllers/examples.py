@@ -95,7 +95,7 @@ class ContactFactorController(Controller):
 class FieldFrictionCFController(ContactFactorController):
     """:class:`ContactFactorController` whose friction belief comes from the tactile field.
 
-    Each frame's reading is :func:`gentlegrasp_min.evaluate.ring_friction_estimate`: the traction
+    Each frame's reading is :func:`gentlegrasp_min.controllers.ring_friction_estimate`: the traction
     ratio of the contact's outer ring, which equals mu once the Cattaneo-Mindlin slip annulus covers
     the ring and is smaller before (the stuck zone still reaches into it).  ``mu_hat`` is the running
     maximum of an exponential moving average (weight ``smoothing`` per frame) of the readings, never

@@ -1,21 +1,8 @@
-"""The simulator: the mechanical pymunk grasp world, the tactile sensor model, the grasp protocol and
-the closed-loop episode.
-
-* :mod:`~gentlegrasp_min.sim.gripper` — :class:`GripperActuator`, the force-controlled gripper
-  (command delay + first-order lag + saturation).
-* :mod:`~gentlegrasp_min.sim.world` — :class:`GraspWorld`, a vertical 2D pymunk world (ground, one
-  catalog object, two pads pressed by the gripper and carried by the arm through a tangential
-  compliance); :meth:`GraspWorld.step_frame` returns a :class:`WorldState` per camera frame.
-* :mod:`~gentlegrasp_min.sim.sensor` — :class:`TactileSensor`, the simulated Tac3D (analytic contact →
-  FEM compliance → noisy markers → FEM reconstruction → contact mask) giving a :class:`TactileReading`
-  (with its ``markers.Frame``) per camera frame.
-* :mod:`~gentlegrasp_min.sim.episode` — :func:`run_episode` → :class:`Episode`: one closed-loop grasp
-  (controller + sensor + world + protocol), its force plot and its animation.
-* :mod:`~gentlegrasp_min.sim.protocol` — :class:`LoadLiftProtocol` (load at 1 mm/s until 4 s or a
-  steady load force, lift at 10 mm/s holding the force), :func:`simulate` → :class:`Trajectory`,
-  :func:`run_constant_force`, :func:`find_slip_threshold`, :func:`lowest_holding_force`.
-
-Taught in notebook 04.
+"""The simulator: takes a catalog object and a controller, gives a closed-loop grasp with simulated Tac3D
+frames.  :class:`GraspWorld` (pymunk world, :class:`WorldState` per 30 Hz frame) with its
+:class:`GripperActuator`; :class:`TactileSensor` (contact -> FEM -> noisy markers -> reconstruction ->
+mask, a :class:`TactileReading` per frame) under a sensor profile (:mod:`.profiles`); the protocol
+(:class:`LoadLiftProtocol`); :func:`run_episode` -> :class:`Episode`.  Notebook 04.
 """
 
 from .gripper import GripperActuator

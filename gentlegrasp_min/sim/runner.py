@@ -1,24 +1,7 @@
-"""The trial runner: what runs many grasps on one process, n processes or any executor.
-
-Used by :func:`gentlegrasp_min.demos.generate_demos` and
-:func:`gentlegrasp_min.evaluate.evaluate_controller`:
-
-* :func:`make_executor` — ``workers`` as an executor: 1 → :class:`InProcess` (each task runs at
-  ``submit``), n > 1 → a pool of n forked processes that leave Ctrl-C to the main one, or any object
-  with the ``concurrent.futures.Executor`` ``submit`` method (dask.distributed's
-  ``client.get_executor()``), which is the caller's and is never shut down;
-* :func:`completed` — the futures as they finish; :func:`stop_executor` — shut a pool of our own down
-  (after an interrupt: cancel what has not started and end the worker processes now);
-* :func:`sigterm_interrupts` — SIGTERM raises KeyboardInterrupt like Ctrl-C for the duration, and
-  :class:`RunInterrupted` says what an interrupted run kept;
-* worker death: a pool of our own keeps a shared table of which process runs which task
-  (:func:`submit`, :func:`task_item`), so that after a worker process died (a segfault, ``os._exit``,
-  the out-of-memory killer) :func:`crashed_tasks` names the task it was running; :class:`WorkerDied`
-  is the error of a run that cannot continue without it;
-* :func:`copy_of` — the deep copy every grasp starts from, or a TypeError that says why not;
-* :func:`thread_sensor` — one tactile sensor per thread (a thread pool must not interleave the noise
-  draws of a shared sensor); :func:`resolve_objects`, :func:`as_object` and
-  :func:`check_episode_kwargs` — the inputs every runner validates before its first grasp.
+"""The trial runner of :func:`gentlegrasp_min.demos.generate_demos` and
+:func:`gentlegrasp_min.evaluate.evaluate_controller`: many grasps in one process, n forked processes
+or any ``concurrent.futures`` executor (:func:`make_executor`), with interrupts (Ctrl-C, SIGTERM),
+worker deaths (:func:`crashed_tasks`), one sensor per thread and the inputs every runner validates.
 """
 
 from __future__ import annotations
@@ -70,13 +53,9 @@ class RunInterrupted(KeyboardInterrupt):
 def _worker_init(track=None) -> None:
     """In each worker process: leave Ctrl-C to the main process (which ends the workers), die on
     SIGTERM as a plain process does, keep the shared task table (see :func:`_tracked`), and run torch
-    on one thread.  The last is not only speed: the pool forks, and a parent that has run a
-    multi-threaded torch operation leaves the child an OpenMP thread team whose threads did not
-    survive the fork, so the child's first parallel region waits on them for ever (seen as a hung
-    ``reproduce`` whose forked Table I trainings blocked in ``gomp_team_barrier_wait_end``).  With one
-    thread torch runs every operation inline and never enters that team.  Every task of our pools
-    already asks for one thread (trainings ``threads=1``, the evaluation's network), so no result
-    changes."""
+    on one thread: a forked child of a parent that ran a multi-threaded torch operation inherits an
+    OpenMP thread team whose threads did not survive the fork, and would wait on them for ever.
+    Every task of our pools asks for one thread already, so no result changes."""
     import signal
     import sys
 

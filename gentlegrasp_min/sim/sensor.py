@@ -213,7 +213,7 @@ class TactileSensor:
         self._default_pad = pad == GelPad()
         flat = marker_grid(pad.rows, pad.cols, pad.pitch)
         flat.flags.writeable = False
-        # the undeformed surface: the flat grid, or the profile's dome (profiles.dome_height)
+        # the undeformed surface: the flat grid, or the profile's dome (physics.dome_height)
         self.dome_radius = self.profile.dome_radius
         self.reference = flat
         self._tilt = None
@@ -292,7 +292,7 @@ class TactileSensor:
     def deliver(self, reading: TactileReading) -> TactileReading:
         """The frame the controller receives at this tick of the loop, given this tick's ``reading``:
         the reading itself, or the last delivered one again when no exposure of the tick arrived
-        (:class:`~gentlegrasp_min.sim.profiles.FrameClock`; always the reading with ideal timing).
+        (:class:`~gentlegrasp_min.sim.physics.FrameClock`; always the reading with ideal timing).
         Call once per loop tick after :meth:`reset`."""
         if self._clock is None:
             return reading

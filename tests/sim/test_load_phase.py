@@ -1,4 +1,4 @@
-"""The load phase the robot sees (issue 15 section 4): the gel's FEM shear stiffness against its closed
+"""The load phase the robot sees: the gel's FEM shear stiffness against its closed
 forms, the series compliance of the world, the steadiness test on the measured F_MER,t and its
 noise-based tolerance, and the load-phase length against the closed form."""
 

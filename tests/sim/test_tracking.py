@@ -162,7 +162,7 @@ def test_the_shipped_constants_are_the_fit_of_the_recording(real_rec, real_stats
 
 
 def test_the_tac3d_noise_measures_like_the_real_sensor(real_stats):
-    """The issue's criterion: per-axis levels within a factor of 2, correlations within 0.2."""
+    """Per-axis levels within a factor of 2 of the recording's, correlations within 0.2."""
     for seed in range(3):
         sim = TAC3D_NOISE.idle_statistics(real_stats.run_lengths, seed=seed)
         for name in ("white_std", "total_std"):

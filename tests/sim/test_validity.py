@@ -1,4 +1,4 @@
-"""The validity range of the measured quantities (sim/validity.py): the stated limits hold, and the
+"""The validity range of the measured quantities (study/validity.py): the stated limits hold, and the
 ring friction estimate does not report a number when the contact's edge is off the pad."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from gentlegrasp_min.sim import TactileSensor
 from gentlegrasp_min.study.validity import (FLAT_MAX_GRIP, MIN_VALID_GRIP, contact_on_pad, max_valid_grip,
                                             measure_validity, valid_grip_range, validity_summary)
 
-#: the object of issue 10: the water bottle, heavy and slippery (F_min 8.4 N)
+#: a heavy, slippery water bottle (F_min 8.4 N)
 HEAVY_BOTTLE = get_object(12).replace(mass=0.6, mu=0.35)
 
 
@@ -53,7 +53,7 @@ def rows():
 
 
 def test_inside_the_valid_range_the_stated_limits_hold(rows):
-    """The limits stated in sim/validity.py, contact.mer_forces, ring_friction_estimate, slip_cue."""
+    """The limits stated in study/validity.py, contact.mer_forces, ring_friction_estimate, slip_cue."""
     summary = validity_summary(rows)
     for oid, e in summary.items():
         d = e["in"]
@@ -73,7 +73,7 @@ def test_beyond_the_valid_range_the_limits_of_the_model_show(rows, sensor):
     summary = validity_summary(rows)
     assert summary[6]["above"]["fmt_bias"] > 0.2           # a flat face at 20 N: F_MER,t - Q > 0.2 P
     assert summary[2]["above"]["ring_nan"] > 0             # a cylinder's edge leaves the pad
-    # the issue's oracle frame: a 20 N grip holding the bottle's 2.945 N
+    # the oracle frame: a 20 N grip holding the bottle's 2.945 N
     r = sensor.sense_contact(sensor.contact(HEAVY_BOTTLE, 20.0, 2.945))
     assert r.f_mer_t > 1.2 * 2.945 and abs(r.load_force - 2.945) < 0.03 and abs(r.f_mer_n / 20.0 - 1) < 0.03
 

@@ -387,5 +387,5 @@ def test_random_episodes_100():
 
 @pytest.mark.slow
 def test_random_episodes_1000():
-    """The issue's 1,000 randomised episodes (about 15 s on 2 cores), in the default suite."""
+    """1,000 randomised episodes: no NaN, no explosion, overlaps within bounds."""
     _check_random_episodes(1000)
