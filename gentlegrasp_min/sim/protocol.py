@@ -107,9 +107,8 @@ class LoadLiftProtocol:
         ... or as soon as the load force has stayed within ``steady_tol`` (N, max - min) over the last
         ``steady_window`` seconds (paper: 0.2 s).  ``steady_tol=None`` (default): the tolerance
         stated against the measured noise of the sensor ``profile``'s ``F_MER,t``
-        (:func:`steady_tolerance`: 0.049 N ideal, 0.067 N tac3d); it lies well below the load's rise
-        over one window while the object is still being loaded (the gel and arm in series, 2-12 kN/m,
-        x 1 mm/s x 0.2 s = 0.4-2.4 N).  ``0`` never ends the load phase early.  A frame without a
+        (:func:`steady_tolerance`), below the load's rise over one window while the object is still
+        being loaded.  ``0`` never ends the load phase early.  A frame without a
         measurement (NaN: no contact) is never steady: the window must hold measured values only.
     profile : str or SensorProfile
         The sensor whose noise sets the default ``steady_tol`` (default ``"ideal"``).

@@ -57,8 +57,7 @@ def product_rounding_bound(a, b, dtype=np.float32) -> np.ndarray:
     eq. 3.5) over every order is ``|fl(s) - s| <= gamma_(n+2) sum_i |a_i| |b_i|`` with
     ``gamma_m = m u / (1 - m u)``, ``u`` the unit roundoff of ``dtype`` (barring underflow).  It
     holds for any blocking, thread split or SIMD width, so it is the tolerance between two machines,
-    kernels or thread counts (each side is within it of the exact product; the differences seen
-    are ~100x smaller)."""
+    kernels or thread counts (each side is within it of the exact product)."""
     a, b = np.abs(np.asarray(a, dtype=np.float64)), np.abs(np.asarray(b, dtype=np.float64))
     n = a.shape[-1]
     u = float(np.finfo(dtype).eps) / 2.0

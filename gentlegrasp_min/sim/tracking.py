@@ -275,7 +275,7 @@ def _within_run_moments(kind: str, lengths: tuple[int, ...]) -> tuple[float, flo
     return var / n_var, lag / max(n_lag, 1)
 
 
-#: today's ideal sensor: 3 um white noise on every axis (an assumption of the first course version)
+#: the ideal sensor's noise: 3 um white noise on every axis (an assumption)
 IDEAL_NOISE = TrackingNoise(source="assumption: 3 um white noise")
 
 #: fitted on the idle frames of the Tac3D recording AD2-0065L by :meth:`TrackingNoise.fit_lag_structure`
