@@ -4,17 +4,11 @@
     python benchmarks/bench_demos.py --grasps 10     # a tenth of it
     python benchmarks/bench_demos.py --save /tmp/demos.npz
 
-The paper's set: 81,371 frames from 100 grasps of each *training* object (objects 1-7; the issue's
-"14 objects x 100 grasps" is loose).  Budget: <= 60 s on 2 cores, including the friction measurement
-of the 7 objects (5 s holds, as in the paper).  Also prints one episode's time in process and the
-friction measurement's share, and a projection of the paper-scale set from a reduced run (CPU per
-kept frame without the friction measurement, which does not grow with the number of grasps).
-
-Measured on the shared 2-core course machine (December 2026, ``--grasps 20``, CPU times): before the
-per-frame work 3.06 ms per kept frame (projected paper-scale set ~128 s on 2 idle cores); after it
-1.27 ms per kept frame (projected ~54 s, within the 60 s budget).  The full default run (objects
-1-7 x 100 grasps, 65,685 kept frames with the package's settings, 2 workers, load average 1.6):
-45.9 s wall, 89.5 s CPU including the friction measurement (1.29 ms per kept frame without it).
+The paper's set: 81,371 frames from 100 grasps of each *training* object (objects 1-7).  Budget:
+<= 60 s on 2 cores, including the friction measurement of the 7 objects (5 s holds, as in the paper).
+Also prints one episode's time in process, the friction measurement's share, and a projection of the
+paper-scale set from a reduced run (CPU per kept frame without the friction measurement, which does
+not grow with the number of grasps).
 """
 
 from __future__ import annotations

@@ -160,13 +160,11 @@ def _friction_task(obj: GraspObject, seed: int, hold_time: float, rtol: float, p
     return measure_friction(obj, seed=seed, hold_time=hold_time, rtol=rtol, profile=profile)
 
 
-
 def _concatenate(results: list[dict], metadata: dict) -> DemoDataset:
     parts = [r["arrays"] for r in results]
     names = DemoDataset.array_names()
     arrays = {k: np.concatenate([p[k] for p in parts]) for k in names}
     return DemoDataset(**arrays, metadata=metadata)
-
 
 
 def _range_pair(name: str, value, lo_bound: float) -> tuple[float, float]:

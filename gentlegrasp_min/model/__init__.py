@@ -1,30 +1,8 @@
-"""Target grasp-force prediction from one tactile frame: the Dual-CNN (paper, section II-C, Fig. 5).
-
-Taught in ``notebooks/06_dual_cnn.ipynb``.
-
-The network reads one Tac3D frame and predicts the grasp force (N) to command for the *next* frame
-(the demonstrations' label, :class:`~gentlegrasp_min.demos.DemoDataset` ``target``):
-
-* :class:`DualCNN` — two CNN branches, one on the deformed marker-coordinate field, one on the
-  FEM-reconstructed, contact-masked nodal force field, each 3 x 20 x 20 (channels = x, y, z); each
-  branch is a stack of Conv-BatchNorm-ReLU layers and 2 max-pooling layers (20 -> 10 -> 5); the two
-  feature maps are flattened and concatenated, and an MLP (FC-ReLU, dropout 0.2, FC) gives one output.
-* :class:`CoordCNN` — the coordinate branch alone: Table I's "CNN (trained with deformation only)".
-* :data:`VARIANTS` / :func:`variant` — the five rows of Table I as :class:`ArchConfig` (3 x 3 and
-  5 x 5 kernels, one layer fewer, one more) and ``dual_history``, a Dual-CNN that also reads the
-  frame index and a short history (:data:`HISTORY_INPUTS`, :func:`history_inputs`; not in the paper).
-
-One file a job: :mod:`.networks` (the CNNs and their config), :mod:`.normalise` (normalisation and
-the contact mask), :mod:`.data` (datasets and the two splits), :mod:`.training` (:class:`TrainConfig`,
-:func:`train`), :mod:`.metrics` (per-frame metrics, the confusion matrix of Fig. 6(d)),
-:mod:`.storage` (save, load, :func:`load_pretrained`).  The choices the paper leaves open (sizes,
-normalisation, optimiser and schedule, splits, threads) are stated in those modules; what was measured
-to make them is in ``benchmarks/README.md``.
-
-Files (:func:`save_model` / :func:`load_model`): ``<name>.pt`` (the state dict, loaded with
-``torch.load(weights_only=True)``) and ``<name>.json`` (architecture, normaliser, training summary and
-configuration, training-data checksum, package and torch versions, SHA-256 of the ``.pt``), both
-written atomically.  :func:`load_pretrained` loads the model shipped as ``data/dual_cnn.pt``.
+"""The Dual-CNN (paper, section II-C, Fig. 5; notebook 06): takes a demonstration set
+(:class:`~gentlegrasp_min.demos.DemoDataset`: tactile fields -> next-frame grasp force in N); gives the
+networks and Table I's variants (:mod:`.networks`), normalisation and contact mask (:mod:`.normalise`),
+splits (:mod:`.data`), :func:`train` (:mod:`.training`, :mod:`.parallel`), per-frame metrics and Fig.
+6(d)'s confusion matrix (:mod:`.metrics`), save/load and :func:`load_pretrained` (:mod:`.storage`).
 """
 from __future__ import annotations
 

@@ -1,22 +1,6 @@
-"""Training data of the networks: validation of a dataset's fields, the two splits and the checksum
-that identifies the data a model saw.
-
-``split="random"`` is the paper's 80/20 over *frames*: neighbouring frames of one grasp fall on both
-sides, so its test MSE measures interpolation between nearly identical frames.  ``split="grasp"``
-keeps every grasp on one side: its test MSE measures prediction on unseen grasps of the training
-objects.  Both are reported (:mod:`gentlegrasp_min.study.ablation`).
-
-History inputs (:func:`history_inputs`, the ``dual_history`` row): the frame index, the running
-maximum of F_MER,t and the previous command of every frame, computed *causally* — from the frames of
-the same episode at or before it (by ``frame_index``), never from a later frame or another episode —
-out of the dataset's ``frame_index``, ``f_mer_t``, ``command``, ``preload`` and ``episode`` columns.
-They are computed from the frames *in the data*: a demonstration set keeps a time-resampled subset
-of each grasp's frames (:mod:`gentlegrasp_min.demos`), so the running maximum is over the kept
-frames and the previous command is that of the previous kept frame (one frame older where the
-resampling dropped one); online, :class:`~gentlegrasp_min.controllers.HistoryDualCNNController` sees
-every frame.  A subset of frames of a grasp therefore has other history inputs than the whole grasp:
-compute them on whole grasps (``train_index`` etc. select frames *after* they were computed).
-"""
+"""Training data of the networks: validation of a dataset's fields, the history inputs, the two
+splits (``"random"`` over frames as in the paper, ``"grasp"`` whole grasps on one side) and the
+checksum that identifies the data a model saw (``docs/design/demos-and-model.md``)."""
 
 from __future__ import annotations
 
@@ -143,7 +127,7 @@ def _scalars(get, n: int, episode, config) -> np.ndarray | None:
 
 def history_inputs(frame_index, f_mer_t, command, preload, episode) -> np.ndarray:
     """The history inputs (N, 3), columns :data:`~gentlegrasp_min.model.HISTORY_INPUTS`, of every frame,
-    computed causally from the frames of its own episode at or before it (module docstring):
+    computed causally from the frames of its own episode at or before it:
 
     * ``frame_index`` — camera frames since the load phase began (eq. 13's t), as given;
     * ``f_mer_t_max`` — the largest ``f_mer_t`` (N) over the episode's frames with ``frame_index`` <=
@@ -153,8 +137,9 @@ def history_inputs(frame_index, f_mer_t, command, preload, episode) -> np.ndarra
       the episode's ``preload`` at its first frame.
 
     All arguments (N,); the rows may come in any order (a DemoDataset's are sorted by episode, then
-    frame).  ValueError for mismatched lengths, non-finite values, a negative or repeated
-    (episode, frame_index) pair."""
+    frame); compute them on whole grasps (a subset of a grasp's frames has other history inputs).
+    ValueError for mismatched lengths, non-finite values, a negative or repeated (episode,
+    frame_index) pair."""
     ep = np.asarray(episode)
     if ep.ndim != 1 or not np.issubdtype(ep.dtype, np.integer):
         raise ValueError(f"episode must be a 1-D array of integer ids, got {ep.shape} {ep.dtype}")
@@ -246,19 +231,15 @@ def data_checksum(data) -> str:
     return h.hexdigest()
 
 
-
 def training_threshold(data) -> float | None:
-    """N, the contact mask's threshold of the sensor whose demonstrations ``data`` holds, so that a
-    network masks a raw field (a real sensor's, notebook 07) where its training sensor did: the
-    :meth:`~gentlegrasp_min.sim.profiles.SensorProfile.mask_threshold` of the profile its metadata
-    holds (a :class:`~gentlegrasp_min.sim.profiles.SensorProfile` itself, for data generated in this
-    process), else of the built-in profile it names (:func:`gentlegrasp_min.demos.dataset_profile`).
-    None (the normaliser's default, the course's pad's 5.7 mN) for data without metadata or naming a
-    profile that is not built in."""
+    """N, the contact-mask threshold of the sensor whose demonstrations ``data`` holds (so a network
+    masks a raw field where its training sensor did): ``mask_threshold()`` of the
+    :class:`~gentlegrasp_min.sim.profiles.SensorProfile` in its metadata, or of the built-in profile it
+    names (:func:`gentlegrasp_min.demos.dataset_profile`); None (the normaliser's default) otherwise."""
     meta = getattr(data, "metadata", None)
     if not isinstance(meta, Mapping):
         return None
-    from ..demos import dataset_profile
+    from ..demos.dataset import dataset_profile
     from ..sim.profiles import PROFILES, SensorProfile, get_profile
 
     prof = ((meta.get("parameters") or {}).get("episode_kwargs") or {}).get("profile")

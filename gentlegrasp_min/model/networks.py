@@ -1,22 +1,7 @@
 """The networks of Fig. 5: :class:`ArchConfig`, the Table I variants, :class:`TactileCNN` and its
-two named forms :class:`DualCNN` (both branches) and :class:`CoordCNN` (coordinates only).
-
-Size (the paper gives neither channel counts nor MLP width, only that the added layer of its
-ablation is "Conv-BN-ReLU (64, 5, 5)"): 16 and 32 channels and a 128-unit MLP, about 0.2 M
-parameters, so that a paper-scale set trains in minutes on a 2-core CPU.  The "one layer more"
-variant adds a (64, 5 x 5) layer as in the paper; "one layer fewer" keeps a single (32, 3 x 3) layer
-followed by both poolings.  Dataset fields are ``(N, rows, cols, 3)``; the networks take ``(B, 3,
-rows, cols)`` (channels = x, y, z) and :meth:`TactileCNN.predict` transposes.
-
-What one frame cannot show (issue 16 §3): eq. 12's label ``beta(t)/mu · max(F_MER,t^k, F_m^{k-1})``
-depends on the time ``t`` and on the running maximum, which a single frame does not hold.  An
-``ArchConfig(scalars=HISTORY_INPUTS)`` network (the ``dual_history`` row) feeds three scalars next to
-the CNN features into the MLP: the frame index since the load began, the running maximum of F_MER,t
-over the frames so far and the previous command (:func:`~gentlegrasp_min.model.data.history_inputs`
-computes them causally from a dataset; :class:`~gentlegrasp_min.controllers.HistoryDualCNNController`
-online).  They are standardised with a mean and std fitted on the training frames and stored in the
-normaliser.  The paper's one-frame Dual-CNN stays the default everywhere.
-"""
+two named forms :class:`DualCNN` (both branches) and :class:`CoordCNN` (coordinates only).  Dataset
+fields are ``(N, rows, cols, 3)``; the networks take ``(B, 3, rows, cols)`` (channels = x, y, z).
+Sizes and the history inputs: ``benchmarks/README.md`` and ``docs/design/demos-and-model.md``."""
 
 from __future__ import annotations
 
@@ -159,7 +144,7 @@ VARIANTS: dict[str, ArchConfig] = {
     "dual_5x5": ArchConfig(kernel=5),
     "dual_fewer": ArchConfig(channels=(32,)),
     "dual_more": ArchConfig(channels=(16, 32, 64), kernel=(3, 3, 5)),
-    "dual_history": ArchConfig(scalars=HISTORY_INPUTS),   # not in the paper: issue 16 §3
+    "dual_history": ArchConfig(scalars=HISTORY_INPUTS),   # not in the paper
 }
 #: the five rows the paper's Table I has (``VARIANTS`` adds ``dual_history``)
 PAPER_VARIANTS = ("coord_cnn", "dual_3x3", "dual_5x5", "dual_fewer", "dual_more")
@@ -185,7 +170,6 @@ def variant(name: str) -> ArchConfig:
     if name not in VARIANTS:
         raise ValueError(f"unknown variant {name!r}; known: {', '.join(VARIANTS)}")
     return VARIANTS[name]
-
 
 
 def _branch(cfg: ArchConfig) -> nn.Sequential:
@@ -387,7 +371,7 @@ class TactileCNN(nn.Module):
         elif scalars is not None:
             raise ValueError("this model takes no scalar inputs; pass scalars=None")
         was_training = self.training
-        if was_training:  # Module.train()/eval() walk every submodule: ~0.1 ms, only when needed
+        if was_training:  # Module.train()/eval() walk every submodule: only when needed
             self.eval()
         out = np.empty(ref.shape[0])
         try:

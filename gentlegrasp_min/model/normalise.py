@@ -1,21 +1,6 @@
-"""Input and target normalisation of the networks and the contact mask (:class:`Normaliser`).
-
-Fitted on the training split only, stored in the model's state dict *and* its JSON sidecar:
-coordinates (tiny numbers in m dominated by the fixed marker grid) have the per-marker mean deformed
-field of the training frames subtracted (which removes the undeformed grid, whatever its pitch) and
-are divided by one std per axis; forces are divided by one RMS per axis (no offset, so the masked
-region stays exactly zero); the target is standardised and :meth:`~gentlegrasp_min.model.TactileCNN.predict`
-returns it in N.  The extra scalar inputs of a history model (:data:`~gentlegrasp_min.model.HISTORY_INPUTS`:
-frame index, running maximum of F_MER,t, previous command) are standardised, one mean and std each
-(``scalar_mean``/``scalar_scale``, empty for the paper's one-frame networks).
-
-The contact mask (section II-C: "we suppress the values of the distributed force outside the contact
-region"): the simulator already stores masked forces (threshold
-:data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`); training and prediction apply
-:func:`gentlegrasp_min.fem.mask_forces` again with the threshold stored in the normaliser, which changes
-nothing on masked data and makes a network see on raw reconstructed fields (a real sensor, another
-simulator) what it was trained on.
-"""
+"""Input and target normalisation of the networks and the contact mask of section II-C
+(:class:`Normaliser`): fitted on the training split, stored in the state dict and the sidecar;
+coordinates in m, forces in N, the target in N (``benchmarks/README.md``, "Normalisation")."""
 
 from __future__ import annotations
 
@@ -50,7 +35,7 @@ def _mask(forces: np.ndarray, threshold: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Normaliser:
-    """Input/target normalisation, fitted on the training split (see the module docstring).
+    """Input/target normalisation, fitted on the training split.
 
     ``coord_offset`` (rows, cols, 3) m, the per-marker mean deformed field; ``coord_scale`` (3,) m,
     the per-axis std of ``coords - coord_offset``; ``force_scale`` (3,) N, the per-axis RMS of the

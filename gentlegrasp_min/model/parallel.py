@@ -1,24 +1,6 @@
-"""Independent trainings in parallel processes, one torch thread each.
-
-A Table I run or a study trains many networks that share nothing but the frames.
-:func:`run_trainings` runs ``fn(task)`` for every task, in this process (``workers=1``) or in a pool
-of ``workers`` forked processes (:func:`gentlegrasp_min.sim.runner.make_executor`), and hands each result
-to ``on_result`` in the main process as it finishes (so a caller can store it at once).
-
-The datasets are not pickled to the workers (a paper-scale set is about 0.6 GB): :func:`shared` puts
-them in a module table before the pool forks, the forked workers inherit the table (copy-on-write
-pages, nothing copied), and a task names its dataset by key (:func:`shared_data`).  On a platform
-without ``fork`` the pool falls back to one process.
-
-Each task should train with ``threads=1``: two one-thread trainings on two cores run about twice as
-fast as one two-thread training after the other, and on the CPU a one-thread training gives the same
-weights, bit for bit, in the main process and in a worker (same machine, same torch build): the
-result of a parallel run is the result of the serial one.
-
-Ctrl-C (or SIGTERM) ends the pool's processes at once and raises KeyboardInterrupt; the results that
-``on_result`` had received are the caller's to keep.  A worker process that died raises
-:class:`~gentlegrasp_min.sim.runner.WorkerDied`.
-"""
+"""Independent trainings in parallel forked processes, one torch thread each, sharing the datasets
+copy-on-write (:func:`shared`, :func:`shared_data`, :func:`run_trainings`); without ``fork``, one
+process.  Ctrl-C/SIGTERM ends the pool; a dead worker raises ``WorkerDied``."""
 
 from __future__ import annotations
 

@@ -53,7 +53,6 @@ def check_batch_path(path) -> Path:
 
 
 #: N: largest difference between a loaded model's predictions on its check batch and the stored ones
-#: (float32 across BLAS kernels and thread counts differs by ~1e-6 N; an edited architecture by ~0.1-1 N)
 CHECK_TOLERANCE = 1e-3
 
 
@@ -139,10 +138,8 @@ def read_sidecar(path) -> dict:
 
 def trained_profile(model) -> str:
     """The sensor profile (:mod:`gentlegrasp_min.sim.profiles`) whose demonstrations trained a loaded
-    ``model`` (or a sidecar dict, or a saved model's path): its sidecar's ``metadata["profile"]``,
-    written by ``train`` and ``reproduce``.  A sidecar without it was written before the sensor had
-    profiles, when the only sensor was today's ``"ideal"`` one (the shipped ``data/dual_cnn`` among
-    them), so it reads ``"ideal"``."""
+    ``model`` (or a sidecar dict, or a saved model's path): its sidecar's ``metadata["profile"]``;
+    ``"ideal"`` for a sidecar without one."""
     if isinstance(model, Mapping):
         side = model
     elif isinstance(model, TactileCNN):

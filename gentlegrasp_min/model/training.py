@@ -1,34 +1,7 @@
 """Training a network on one-frame -> next-target pairs (paper, section III-A): :class:`TrainConfig`,
-:func:`train` and its :class:`TrainResult`.
-
-* Optimiser: the paper names both "SGD with a learning rate of 1e-6" and "Adam"; with standardised
-  targets SGD at 1e-6 barely moves (notebook 06 shows both), so the default is Adam, MSE loss, batch
-  256, the weights of the best validation epoch (a split carved out of the training part) restored.
-* Schedule: one cycle (``schedule="onecycle"``: warm-up to the peak ``lr`` over the first ``warmup``
-  fraction of the steps, cosine decay to ~0) over ``epochs``; with it the run lasts the whole
-  schedule (``patience="auto"`` means no early stop: stopping on a plateau in the noisy high-rate
-  middle of the cycle is premature); ``"plateau"`` and ``"constant"`` remain, with a patience of 5.
-* Speed: :func:`train` normalises the whole dataset once into float32 tensors kept in the dataset's
-  (N, rows, cols, 3) order viewed as (N, 3, rows, cols) (torch's channels-last layout) and converts
-  the network to channels-last for its duration (faster convolutions and pooling on the CPU); the
-  weights are converted back before saving.
-* Threads: ``threads`` (default ``min(2, torch.get_num_threads())``) for the duration, the old value
-  restored; on a machine whose cores are busy use 1 (torch's pool waits for the busy core at every
-  small operation).
-* Determinism: weights are initialised from the model's ``seed`` without touching torch's global
-  RNG; the splits and the shuffling come from seeded numpy generators and dropout is seeded inside
-  ``torch.random.fork_rng``.  On the CPU the same seed, the same ``threads`` and the same machine
-  (torch build and CPU capability) give the same history and weights, bit for bit; another thread
-  count or CPU rounds torch's float32 reductions differently, and training carries the rounding on.
-* Device: ``device="cpu"`` (default), ``"cuda"`` (or ``"cuda:N"``) or ``"auto"`` (CUDA when torch
-  sees a GPU, else the CPU).  The dataset's tensors, the model and the optimiser live on the device for
-  the training; the model is moved back to the CPU at the end, so saving, :func:`frame_metrics` and
-  the controllers work on it unchanged.  A GPU's kernels round differently from the CPU's: a CUDA
-  training is not bit-identical to the CPU one (nor, without torch's deterministic algorithms, to
-  another CUDA run).
-
-What was measured to choose these is in ``benchmarks/README.md``.
-"""
+:func:`train` and its :class:`TrainResult`.  Adam with a one-cycle schedule, MSE loss in N^2, the best
+validation epoch restored, channels-last on the CPU (``benchmarks/README.md``; device and
+determinism in ``docs/design/demos-and-model.md``)."""
 
 from __future__ import annotations
 
@@ -261,48 +234,38 @@ def train(model: TactileCNN, data, config: TrainConfig | None = None, *, train_i
 
     Parameters
     ----------
-    model : a :class:`TactileCNN` (DualCNN, CoordCNN, ...); its weights are the starting point and
-        end as the best validation epoch's.  Its normaliser is (re)fitted on the training frames, with
-        the contact mask of the sensor that made ``data`` (:func:`~gentlegrasp_min.model.data.training_threshold`).
-    data : a :class:`~gentlegrasp_min.demos.DemoDataset` (or any object with ``coords``, ``forces``,
+    model : a :class:`TactileCNN`; its weights are the start and end as the best validation epoch's.
+        Its normaliser is (re)fitted on the training frames with the contact mask of the sensor that
+        made ``data`` (:func:`~gentlegrasp_min.model.data.training_threshold`).
+    data : a :class:`~gentlegrasp_min.demos.DemoDataset` (or an object with ``coords``, ``forces``,
         ``target`` and, for ``split="grasp"``, ``episode``), a mapping with those keys, or a tuple
         ``(coords, forces, target[, episode])``; fields (N, rows, cols, 3), target (N,) in N.
-    config : a :class:`TrainConfig` (default ``TrainConfig()``); any of its fields may also be given as
-        a keyword (``train(model, data, epochs=3)``), which overrides the config's value.  The fields:
-    epochs, batch_size : at most ``epochs`` passes over the training frames in mini-batches; with the
-        one-cycle schedule ``epochs`` is also the schedule's length, so a run cut short by
-        ``patience`` or ``max_time`` ends before the rate has decayed.
-    lr, optimizer, momentum, weight_decay : ``"adam"`` (default, peak lr 3e-3) or ``"sgd"`` (the paper's
-        "SGD with a learning rate of 1e-6"; ``momentum`` for SGD only).
-    split : ``"random"`` (frames, the paper's) or ``"grasp"`` (whole episodes); first ``test_fraction``
-        of the data is held out for the test, then ``val_fraction`` of the rest for validation, both
-        drawn the same way.  ``train_index``/``val_index``/``test_index`` override the split.
-    patience, min_delta : early stopping after ``patience`` epochs without the validation MSE falling
-        by more than ``min_delta`` (N^2); None trains all epochs; ``"auto"`` (default) is None with the
-        one-cycle schedule (it runs its whole length) and 5 with the others.  The best validation
-        epoch's weights are restored in every case.
-    schedule, warmup : the learning-rate schedule.  ``"onecycle"`` (default): ``lr`` is the peak of a
-        one-cycle schedule over all ``epochs`` (``OneCycleLR``, stepped every batch: a cosine warm-up
-        from ``lr / 25`` over the first ``warmup`` fraction, then a cosine decay to ``lr / 1e4``);
-        ``"plateau"``: start at ``lr`` and multiply it by ``lr_factor`` after ``lr_patience`` epochs
-        without improvement (``ReduceLROnPlateau``; ``lr_patience=None`` keeps it constant);
-        ``"constant"``: ``lr`` throughout.
+    config : a :class:`TrainConfig` (default ``TrainConfig()``); any field may also be a keyword
+        (``train(model, data, epochs=3)``), overriding the config's value.  The fields:
+    epochs, batch_size : at most ``epochs`` passes in mini-batches; with ``"onecycle"`` also the
+        schedule's length (a run cut short by ``patience`` or ``max_time`` ends before it decays).
+    lr, optimizer, momentum, weight_decay : ``"adam"`` (default, peak lr 3e-3) or ``"sgd"`` (the
+        paper's "SGD with a learning rate of 1e-6"; ``momentum`` for SGD only).
+    split, test_fraction, val_fraction : ``"random"`` (frames, the paper's) or ``"grasp"`` (whole
+        episodes); ``test_fraction`` held out first, then ``val_fraction`` of the rest, drawn alike.
+    patience, min_delta : stop after ``patience`` epochs without the validation MSE falling by more
+        than ``min_delta`` (N^2); None: all epochs; ``"auto"``: None with ``"onecycle"``, else 5.
+    schedule, warmup : ``"onecycle"`` (``OneCycleLR`` with peak ``lr``, stepped every batch: cosine
+        warm-up from ``lr / 25`` over the ``warmup`` fraction, cosine decay to ``lr / 1e4``);
+        ``"plateau"`` (``ReduceLROnPlateau``: times ``lr_factor`` after ``lr_patience`` epochs
+        without improvement; ``lr_patience=None`` keeps it constant); ``"constant"``.
     lr_patience, lr_factor : for ``schedule="plateau"`` only.
-    seed : weights are the model's own; this seeds the splits, the shuffling and dropout.
-    max_time : s, stop after the epoch that crosses it (a budget guard); None: no limit.
-    device : ``"cpu"`` (default), ``"cuda"``/``"cuda:N"`` or ``"auto"`` (CUDA if available): where the
-        training runs (module docstring, "Device"); the model ends on the CPU either way.  ValueError for
-        ``"cuda"`` without a GPU, before any work.
-    threads : torch CPU threads during training (default ``min(2, torch.get_num_threads())``: both
-        cores of the course's laptop, or fewer if you set fewer), restored after.  On a machine whose
-        cores are busy with other work use 1: torch's thread pool then waits for the busy core at every
-        operation and a 2-thread training can run 20x slower than a 1-thread one (measured).
+    seed : seeds the splits, the shuffling and dropout (the weights are the model's own).
+    max_time : s, stop after the epoch that crosses it; None: no limit.
+    device : ``"cpu"`` (default), ``"cuda"``/``"cuda:N"`` or ``"auto"``; the model ends on the CPU.
+        ValueError for ``"cuda"`` without a GPU, before any work.
+    threads : torch CPU threads during training (default ``min(2, torch.get_num_threads())``),
+        restored after; use 1 on a machine whose cores are busy with other work.
     train_index, val_index, test_index : frame indices that override the split.
     progress : a tqdm bar over the epochs.
 
-    Returns a :class:`TrainResult` (its ``config`` is the resolved :class:`TrainConfig`: the seed as
-    an integer, ``patience`` and ``threads`` as used).  ValueError for data of the wrong shape, NaN, length mismatches,
-    an empty split or bad parameters.
+    Returns a :class:`TrainResult` (``config`` the resolved :class:`TrainConfig`).  ValueError for
+    data of the wrong shape, NaN, length mismatches, an empty split or bad parameters.
     """
     if not isinstance(model, TactileCNN):
         raise TypeError(f"model must be a TactileCNN (DualCNN, CoordCNN), got {type(model).__name__}")
@@ -345,7 +308,7 @@ def train(model: TactileCNN, data, config: TrainConfig | None = None, *, train_i
                           force_threshold=training_threshold(data))
     model.set_normaliser(norm)
     # the whole normalised dataset as float32 tensors, built once, in channels-last layout
-    # (N, 3, rows, cols) views of (N, rows, cols, 3) arrays: see "Speed" in the module docstring
+    # (N, 3, rows, cols) views of (N, rows, cols, 3) arrays
     xc = xf = None
     if model.uses_coords:
         xc = torch.from_numpy(np.concatenate([norm.transform_coords(d.coords[lo:lo + CHUNK], nhwc=True)
