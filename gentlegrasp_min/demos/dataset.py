@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _checks, plotstyle
+from .._equality import deep_equal
 from ..io import jsonable, load_arrays, save_arrays
 
 __all__ = ["DATASET_KIND", "FRAME_COLUMNS", "DemoDataset", "dataset_profile"]
@@ -81,8 +82,6 @@ class DemoDataset:
     def equals(self, other) -> bool:
         """True when ``other`` is a DemoDataset with the same arrays (same shapes, dtypes and values,
         NaN equal to NaN) and the same metadata; ``==`` does the same."""
-        from .._equality import deep_equal
-
         return isinstance(other, DemoDataset) and deep_equal(self.arrays(), other.arrays()) and \
             deep_equal(self.metadata, other.metadata)
 

@@ -13,6 +13,9 @@ import numpy as np
 from .. import _checks, plotstyle
 from ..objects import GraspObject
 from ..objects.grasp import G
+from ..sim import LEFT, RIGHT, GraspWorld, LoadLiftProtocol, simulate
+from ..sim.episode import requested_profile
+from ..sim.profiles import world_gel
 from ..sim.runner import as_object, thread_sensor
 from ..sim.world import FRAME_RATE
 
@@ -60,8 +63,6 @@ def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: f
     ``sensor``: a ``TactileSensor`` (default: the thread's own, noise restarted from ``seed``); a
     trial holds when the slip stays below ``slip_tol`` (m).  ``world_kwargs`` go to ``GraspWorld``.
     """
-    from ..sim import GraspWorld, LoadLiftProtocol, simulate
-
     obj = as_object(obj)
     force = _checks.positive("force", force)
     hold_time = _checks.positive("hold_time", hold_time)
@@ -98,8 +99,6 @@ def hold_trial(obj, force: float, *, hold_time: float = 5.0, seed=0, slip_tol: f
 def _sensed(trial: HoldTrial, obj: GraspObject, seed, sensor=None) -> HoldTrial:
     """``trial`` with P and Q read from both pads' simulated tactile frames over its stored states:
     P = eq. 11's grasp force, Q = the magnitude of the tangential resultant, averaged."""
-    from ..sim import LEFT, RIGHT
-
     if not trial.states:
         return trial
     sensor = thread_sensor() if sensor is None else sensor
@@ -204,9 +203,6 @@ def measure_friction_details(obj, *, seed=0, hold_time: float = 5.0, method: str
     step = _checks.in_range("step", step, 0.0, 0.5, lo_open=True)
     mu_guess = _checks.positive("mu_guess", mu_guess)
     max_trials = _checks.integer("max_trials", max_trials, 2)
-    from ..sim.episode import requested_profile
-    from ..sim.profiles import world_gel
-
     world_kwargs = world_gel(world_kwargs, requested_profile(profile).nominal_pad)   # the load path of its gel
     f_max = float(world_kwargs.get("max_force", 20.0))
     force = 3.0 * obj.mass * G / (2.0 * mu_guess) if start is None else _checks.positive("start", start)

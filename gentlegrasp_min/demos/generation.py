@@ -15,7 +15,9 @@ from .. import __version__, _checks
 from ..controllers import DemoController, Observation, is_controller, not_a_controller
 from ..controllers.paper import MeasuredMuController
 from ..io import jsonable
+from ..markers import COLS, ROWS
 from ..objects import GraspObject
+from ..sim.episode import check_episode_args, run_episode
 from ..sim.runner import (RunInterrupted, WorkerDied, as_object, check_episode_kwargs, completed, copy_of,
                           crashed_tasks, make_executor, resolve_objects, sigterm_interrupts, stop_executor,
                           submit, thread_sensor)
@@ -70,8 +72,6 @@ def run_demo_episode(obj, *, mu: float | None = None, preload: float = 0.4, seed
     defaults are the demonstrations' protocol: a fixed 4 s load phase (``max_load_time=4.0,
     steady_tol=0.0``) and a 1 s lift.  Returns the ``Episode``.
     """
-    from ..sim.episode import run_episode
-
     obj = as_object(obj)
     mu = obj.mu if mu is None else _checks.positive("mu", mu)
     preload = _checks.positive("preload", preload)
@@ -100,8 +100,6 @@ def _demo_episode_task(obj: GraspObject, grasp: int, episode: int, seed: int, mu
     object_id = obj.id
     key = {"object_id": object_id, "grasp": grasp, "episode": episode}
     try:
-        from ..sim.episode import run_episode
-
         gen = np.random.default_rng(episode_seed(seed, object_id, grasp))
         lo, hi = params["preload_range"]
         preload = float(gen.uniform(lo, hi))
@@ -202,8 +200,6 @@ def _check_demo_episode_kwargs(objs, kwargs: dict, preload_range, load_time, lif
     """Before any grasp: ``episode_kwargs`` names a keyword of run_episode/GraspWorld that the
     demonstrations do not set themselves, and every value is valid for every object at both ends of
     the preload range (``preload`` in (0, ``max_force``])."""
-    from ..sim.episode import check_episode_args
-
     taken = sorted(set(kwargs) & set(_DEMO_SETS))
     if taken:
         raise TypeError(f"episode_kwargs: generate_demos sets {taken} itself (use preload_range=, "
@@ -237,8 +233,6 @@ def _check_dataset_memory(n_objects: int, grasps: int, load_time: float, sensor=
     (:func:`gentlegrasp_min._checks.memory`): every grasp keeps up to ``load_time`` s of frames, each
     two float32 fields and the per-frame columns, held twice at the end (the grasps' parts and the
     concatenated arrays)."""
-    from ..markers import COLS, ROWS
-
     markers = sensor.pad.rows * sensor.pad.cols if hasattr(sensor, "pad") else ROWS * COLS
     per_frame = 2 * 3 * 4 * markers + sum(np.dtype(dt).itemsize for dt in FRAME_COLUMNS.values())
     per_grasp = 2 * (math.floor(load_time * FRAME_RATE) + 1) * per_frame

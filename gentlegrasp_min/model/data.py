@@ -6,15 +6,16 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping
+from typing import Mapping
 
 import numpy as np
 
 from .. import _checks
+from ..demos.dataset import dataset_profile
+from ..io import array_checksum
+from ..sim.profiles import PROFILES, SensorProfile, get_profile
+from .networks import HISTORY_INPUTS, ArchConfig
 from .normalise import CHUNK
-
-if TYPE_CHECKING:
-    from .networks import ArchConfig
 
 __all__ = ["FrameData", "as_data", "training_threshold", "history_inputs", "split_random", "split_by_grasp", "split_frames", "check_indices",
            "data_checksum"]
@@ -104,8 +105,6 @@ _HISTORY_COLUMNS = ("frame_index", "f_mer_t", "command", "preload", "episode")
 
 def _scalars(get, n: int, episode, config) -> np.ndarray | None:
     """The scalar inputs of :func:`as_data` (see there)."""
-    from .networks import HISTORY_INPUTS
-
     want = tuple(config.scalars) if config is not None else ()
     given = get("scalars")
     if given is not None:
@@ -220,8 +219,6 @@ def split_frames(kind: str, n: int, episode, fraction: float, seed, pool: np.nda
 
 def data_checksum(data) -> str:
     """SHA-256 over the training arrays (coords, forces, target): identifies the data a model saw."""
-    from ..io import array_checksum
-
     d = data if isinstance(data, FrameData) else as_data(data, need_forces=False)
     h = hashlib.sha256()
     for name in ("coords", "forces", "target"):
@@ -239,9 +236,6 @@ def training_threshold(data) -> float | None:
     meta = getattr(data, "metadata", None)
     if not isinstance(meta, Mapping):
         return None
-    from ..demos.dataset import dataset_profile
-    from ..sim.profiles import PROFILES, SensorProfile, get_profile
-
     prof = ((meta.get("parameters") or {}).get("episode_kwargs") or {}).get("profile")
     if isinstance(prof, SensorProfile):
         return prof.mask_threshold()

@@ -11,6 +11,7 @@ from typing import Mapping
 import numpy as np
 
 from .. import _checks
+from ..fem import DEFAULT_FORCE_THRESHOLD, mask_forces
 
 __all__ = ["Normaliser", "CHUNK"]
 
@@ -19,15 +20,11 @@ CHUNK = 8192
 
 
 def _default_threshold() -> float:
-    from ..fem import DEFAULT_FORCE_THRESHOLD
-
     return float(DEFAULT_FORCE_THRESHOLD)
 
 
 def _mask(forces: np.ndarray, threshold: float) -> np.ndarray:
     """:func:`gentlegrasp_min.fem.mask_forces` on a chunk, returned as float32."""
-    from ..fem import mask_forces
-
     if threshold <= 0:
         return np.asarray(forces, dtype=np.float32)
     return mask_forces(forces, threshold).astype(np.float32)

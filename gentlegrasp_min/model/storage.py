@@ -14,8 +14,9 @@ from typing import Mapping
 import numpy as np
 import torch
 
-from .. import DATA_DIR
-from .. import __version__
+from .. import DATA_DIR, __version__
+from ..io import array_files, load_arrays, read_kind, recover, write_group
+from .data import as_data, check_indices
 from .networks import ArchConfig, TactileCNN, build_model
 from .normalise import Normaliser
 from .training import TrainResult
@@ -46,6 +47,11 @@ def _config_sha256(side: Mapping) -> str:
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()
 
 
+def _nonfinite(state: Mapping) -> list:
+    """The keys of a state dict's floating-point tensors that hold NaN or inf."""
+    return [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+
+
 def check_batch_path(path) -> Path:
     """``<stem>_check.npz`` beside the model ``<stem>.pt`` (:func:`save_check_batch`)."""
     pt, _ = model_paths(path)
@@ -66,8 +72,6 @@ def save_model(model: TactileCNN, path, *, result: TrainResult | None = None,
     ``<path>_check.npz`` in the same save; :func:`load_model` then verifies them.  A model with scalar
     inputs (``config.scalars``) takes ``check=(coords, forces, scalars)`` with ``scalars`` (N, k).
     """
-    from ..io import write_group
-
     if not isinstance(model, TactileCNN):
         raise TypeError(f"model must be a TactileCNN, got {type(model).__name__}")
     norm = model.normaliser
@@ -76,7 +80,7 @@ def save_model(model: TactileCNN, path, *, result: TrainResult | None = None,
     pt, js = model_paths(path)
     buf = _io.BytesIO()
     state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
-    bad = [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    bad = _nonfinite(state)
     if bad:
         raise ValueError(f"refusing to save a model with non-finite weights in {bad[:4]}")
     torch.save(state, buf)
@@ -114,8 +118,6 @@ def check_frames(model: TactileCNN, data, index) -> tuple:
     """The ``check=`` of :func:`save_model` for the frames ``index`` of ``data`` (as for
     :func:`~gentlegrasp_min.model.train`): ``(coords, forces)``, with the scalar inputs as a third item
     for a model that takes them."""
-    from .data import as_data, check_indices
-
     d = as_data(data, model.config, need_forces=True)
     idx = check_indices("index", index, len(d))
     return (d.coords[idx], d.forces[idx]) + ((d.scalars[idx],) if model.uses_scalars else ())
@@ -127,8 +129,6 @@ def read_sidecar(path) -> dict:
     if not js.exists():
         raise (FileNotFoundError(f"no such model: {pt}") if not pt.exists() else
                ValueError(f"{pt} has no sidecar {js.name}; it was not written by save_model"))
-    from ..io import read_kind
-
     side = read_kind(js, "model sidecar", MODEL_KIND, version=FORMAT_VERSION)
     for key in ("architecture", "normaliser", "state_dict", "weights_sha256"):
         if key not in side:
@@ -159,8 +159,6 @@ def load_model(path, *, config: ArchConfig | None = None) -> TactileCNN:
     fail their checksum, a state dict whose keys or shapes do not match the sidecar's architecture,
     or (when ``config`` is given) a model of another architecture.
     """
-    from ..io import recover
-
     pt, js = model_paths(path)
     if pt.is_dir():
         raise ValueError(f"{pt} is a folder, not a model's weights file")
@@ -189,7 +187,7 @@ def load_model(path, *, config: ArchConfig | None = None) -> TactileCNN:
         raise ValueError(f"{pt} is not a readable weights file ({type(exc).__name__}: {exc})") from None
     if not isinstance(state, Mapping) or not all(isinstance(v, torch.Tensor) for v in state.values()):
         raise ValueError(f"{pt} does not hold a state dict of tensors")
-    bad = [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    bad = _nonfinite(state)
     if bad:
         raise ValueError(f"{pt} holds non-finite (NaN or inf) weights in {bad[:4]}")
     model = build_model(cfg)
@@ -254,8 +252,6 @@ CHECK_KIND = "gentlegrasp_min.model.check_batch"
 
 def _check_batch_files(model: TactileCNN, coords, forces, path, scalars=None) -> list:
     """``[(npz, write), (sidecar, write, sidecar_bytes)]`` of a check batch (:func:`save_check_batch`)."""
-    from ..io import array_files
-
     c = np.asarray(coords, dtype=np.float32)
     f = np.asarray(forces, dtype=np.float32)
     extra = {}
@@ -277,8 +273,6 @@ def save_check_batch(model: TactileCNN, coords, forces, path, *, scalars=None) -
     with :func:`gentlegrasp_min.io.save_arrays` (npz + JSON sidecar with checksums); to save it with
     the model in one all-or-nothing save use ``save_model(..., check=(coords, forces))``; ``scalars``
     (N, k) for a model with scalar inputs."""
-    from ..io import write_group
-
     files = _check_batch_files(model, coords, forces, path, scalars)
     write_group([files[0], files[1][:2]])
     return files[0][0]
@@ -287,8 +281,6 @@ def save_check_batch(model: TactileCNN, coords, forces, path, *, scalars=None) -
 def verify_check_batch(model: TactileCNN, path) -> float:
     """Largest absolute difference (N) between the model's predictions on a stored check batch and
     the predictions stored with it."""
-    from ..io import load_arrays
-
     arrays, _ = load_arrays(path, CHECK_KIND)
     if model.uses_scalars and "scalars" not in arrays:
         raise ValueError("the check batch holds no scalar inputs, but the model takes them")

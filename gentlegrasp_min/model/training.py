@@ -216,6 +216,11 @@ def _channels_last(model: nn.Module, device: str = "cpu"):
         model.to(device="cpu", memory_format=torch.contiguous_format)
 
 
+def _rows(sel, *tensors) -> tuple:
+    """The rows ``sel`` of each tensor (None stays None)."""
+    return tuple(None if t is None else t[sel] for t in tensors)
+
+
 def _mse_batched(model: TactileCNN, xc, xf, y, idx: np.ndarray, batch: int = 4096, xs=None) -> float:
     """Mean squared error in standardised units over the frames ``idx`` (eval mode)."""
     model.eval()
@@ -223,7 +228,7 @@ def _mse_batched(model: TactileCNN, xc, xf, y, idx: np.ndarray, batch: int = 409
     with torch.inference_mode():
         for lo in range(0, idx.size, batch):
             sel = torch.from_numpy(idx[lo:lo + batch]).to(y.device)
-            p = model(None if xc is None else xc[sel], None if xf is None else xf[sel], None if xs is None else xs[sel])
+            p = model(*_rows(sel, xc, xf, xs))
             total += float(((p - y[sel]) ** 2).sum())
     return total / idx.size
 
@@ -355,8 +360,7 @@ def train(model: TactileCNN, data, config: TrainConfig | None = None, *, train_i
                 running = 0.0
                 for lo in range(0, perm.numel(), batch_size):
                     sel = perm[lo:lo + batch_size]
-                    pred = model(None if xc is None else xc[sel], None if xf is None else xf[sel],
-                                 None if xs is None else xs[sel])
+                    pred = model(*_rows(sel, xc, xf, xs))
                     loss = torch.mean((pred - y[sel]) ** 2)
                     opt.zero_grad(set_to_none=True)
                     loss.backward()
