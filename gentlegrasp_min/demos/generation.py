@@ -191,6 +191,19 @@ def _probe_controller(controller) -> None:
                          f"observation; a controller must return a finite force in N")
 
 
+def _given_mu(mu) -> dict:
+    """``{object_id: mu}`` given to :func:`generate_demos` (None: {}), validated: int keys, mu > 0."""
+    if mu is not None and not isinstance(mu, dict):
+        raise TypeError(f"mu must be a dict {{object_id: mu}}, got {type(mu).__name__}")
+    mu = {} if mu is None else dict(mu)
+    for k, v in mu.items():
+        if isinstance(k, bool) or not isinstance(k, numbers.Integral):
+            raise TypeError(f"mu's keys must be object ids (int), got {k!r} ({type(k).__name__}); "
+                            f"e.g. mu={{1: 0.3}}")
+        _checks.positive(f"mu[{k}]", v)
+    return mu
+
+
 #: run_episode keywords that every demonstration grasp sets itself
 _DEMO_SETS = ("obj", "controller", "preload", "seed", "grasp_offset", "record_frames", "max_load_time",
               "lift_time")
@@ -299,14 +312,7 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
     if not is_controller(controller):
         raise not_a_controller(controller)
     _probe_controller(controller)
-    if mu is not None and not isinstance(mu, dict):
-        raise TypeError(f"mu must be a dict {{object_id: mu}}, got {type(mu).__name__}")
-    mu = {} if mu is None else dict(mu)
-    for k, v in mu.items():
-        if isinstance(k, bool) or not isinstance(k, numbers.Integral):
-            raise TypeError(f"mu's keys must be object ids (int), got {k!r} ({type(k).__name__}); "
-                            f"e.g. mu={{1: 0.3}}")
-        _checks.positive(f"mu[{k}]", v)
+    mu = _given_mu(mu)
     if episode_kwargs is not None and not isinstance(episode_kwargs, dict):
         raise TypeError("episode_kwargs must be a dict")
     _check_demo_episode_kwargs(objs, dict(episode_kwargs or {}), preload_range, load_time, lift_time)
