@@ -17,8 +17,8 @@ from ..sim.profiles import PROFILES, SensorProfile, get_profile
 from .networks import HISTORY_INPUTS, ArchConfig
 from .normalise import CHUNK
 
-__all__ = ["FrameData", "as_data", "training_threshold", "history_inputs", "split_random", "split_by_grasp", "split_frames", "check_indices",
-           "data_checksum"]
+__all__ = ["FrameData", "as_data", "training_threshold", "history_inputs", "split_random", "split_by_grasp",
+           "split_frames", "check_indices", "data_checksum"]
 
 
 @dataclass

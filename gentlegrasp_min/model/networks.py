@@ -16,8 +16,8 @@ from torch import nn
 from .. import _checks
 from .normalise import Normaliser
 
-__all__ = ["ArchConfig", "BRANCHES", "HISTORY_INPUTS", "PAPER_VARIANTS", "TRAINING_BYTES_PER_WEIGHT", "VARIANTS", "TABLE1_LABELS", "TABLE1_PAPER", "variant", "TactileCNN",
-           "DualCNN", "CoordCNN", "build_model"]
+__all__ = ["ArchConfig", "BRANCHES", "HISTORY_INPUTS", "PAPER_VARIANTS", "TRAINING_BYTES_PER_WEIGHT", "VARIANTS",
+           "TABLE1_LABELS", "TABLE1_PAPER", "variant", "TactileCNN", "DualCNN", "CoordCNN", "build_model"]
 
 BRANCHES = ("coords", "forces")
 #: the extra scalar inputs a network may take (``ArchConfig.scalars``), in this order: camera frames
