@@ -1,17 +1,8 @@
-"""Command line of the course: ``python -m gentlegrasp_min <command>`` (``--help`` lists them).
+"""The command line: ``python -m gentlegrasp_min <command>`` (``--help`` lists them).
 
-One home for every command: each module of this package registers the commands of one part of the
-pipeline and calls the package functions that the tests exercise; the stage modules are library code
-only.
-
-* :mod:`.args` — the common option types and :func:`run_command` (one clean error line);
-* :mod:`.course` — ``prepare``, ``student``, ``check``, ``grade``, ``lab``, ``notebooks``;
-* :mod:`.sensor` — ``forcemap``, ``tac3d``;
-* :mod:`.demos` — ``generate``;
-* :mod:`.model` — ``train``, ``table1``;
-* :mod:`.evaluate` — ``evaluate`` (also ``python -m gentlegrasp_min evaluate``);
-* :mod:`.reproduce` — ``reproduce``;
-* :mod:`.study` — ``study table1``.
+Every argparse parser of the package is here, one module per part of the pipeline (:mod:`.course`,
+:mod:`.sensor`, :mod:`.demos`, :mod:`.model`, :mod:`.evaluate`, :mod:`.reproduce`, :mod:`.study`),
+calling the library functions the tests exercise; :mod:`.args` holds the shared option types.
 """
 
 from __future__ import annotations
@@ -33,8 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"gentlegrasp_min {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add in (course.add_prepare, sensor.add_forcemap, sensor.add_tac3d, demos.add_cli, model.add_cli,
-                evaluate.add_cli, reproduce.add_cli, study.add_cli, course.add_student, course.add_check, course.add_grade,
-                course.add_lab, course.add_notebooks):
+                evaluate.add_cli, reproduce.add_cli, study.add_cli, study.add_load_phase, course.add_student,
+                course.add_check, course.add_grade, course.add_lab, course.add_notebooks, course.add_playground,
+                course.add_authoring):
         add(sub)
     return parser
 

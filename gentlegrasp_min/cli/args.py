@@ -66,15 +66,10 @@ INTERRUPTED = 130
 
 
 def exit_process(status: int) -> None:
-    """End the process with ``status``, as ``sys.exit`` does, except after an interrupt: then the
-    output is flushed and the process ends at once (``os._exit``).  After its workers are killed, a
-    ``ProcessPoolExecutor`` can leave its management thread blocked for good in a read of a result
-    a dying worker half wrote (a race in CPython's executor), and the interpreter's normal exit joins
-    that thread: an interrupted run must end even then.  Nothing of ours is left to write at that
-    point (saves are all-or-nothing and already committed or discarded)."""
+    """End the process with ``status`` (``sys.exit``); after an interrupt, flush the output and end at
+    once (``os._exit``), so that a process pool's thread blocked on a dying worker cannot keep it
+    alive (docs/design/course.md)."""
     if status == INTERRUPTED:
-        import os
-
         for stream in (sys.stdout, sys.stderr):
             try:
                 stream.flush()

@@ -1,16 +1,31 @@
-"""The course's commands: ``prepare``, ``student``, ``check``, ``grade``, ``lab`` and ``notebooks``."""
+"""The course's commands: ``prepare``, ``student``, ``check``, ``grade``, ``lab``, ``notebooks``,
+``playground`` and the notebook authoring tools ``student-run``, ``strip``, ``from-percent``, ``to-percent``."""
 
 from __future__ import annotations
 
 import argparse
+import time
 from pathlib import Path
 
 from .. import fem
-from ..course import notebooks
-from ..course.grading import DEFAULT_TIMEOUT, main_grade
+from ..course import notebooks, playground
+from ..course.grading import DEFAULT_TIMEOUT, format_report, grade_submission, main_grade
 from ..course.lab import DEFAULT_PORT, run_lab
 
-__all__ = ["add_prepare", "add_student", "add_check", "add_grade", "add_lab", "add_notebooks"]
+__all__ = ["add_prepare", "add_student", "add_check", "add_grade", "add_lab", "add_notebooks", "add_playground",
+           "add_authoring", "add_student_arguments", "run_all"]
+
+
+def run_all(paths=None, *, full: bool = False) -> int:
+    """Run notebooks (default: every course notebook) top to bottom, printing each one's time."""
+    paths = list(paths) if paths else notebooks.course_notebooks()
+    for p in paths:
+        t0 = time.perf_counter()
+        print(f"running {p} ({'full size' if full else 'fast mode'}) ...", flush=True)
+        notebooks.run_notebook(p, fast=not full)
+        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
+    print(f"{len(paths)} notebook(s) ran top to bottom")
+    return 0
 
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
@@ -26,41 +41,114 @@ def _cmd_student(args: argparse.Namespace) -> int:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    return notebooks.check_notebook(args.notebook, full=args.full, timeout=args.timeout)
+    """Grade a notebook the way ``grade`` does, print the report; 0 when every exercise check passed."""
+    graded = grade_submission(args.notebook, fast=not args.full, timeout=args.timeout)
+    print(format_report(graded))
+    return 0 if graded.passed else 1
 
 
-def _cmd_notebooks(args: argparse.Namespace) -> int:
-    return notebooks.run_all(args.notebooks, full=args.full)
+def _cmd_student_run(args: argparse.Namespace) -> int:
+    """Generate one student version and run it: 1 if a cell raised anything but NotImplementedError."""
+    path = args.notebook
+    student = notebooks.make_student_version(notebooks.read(path), name=path.name)
+    nb = notebooks.run_notebook(student, fast=not args.full, allow_errors=True, cwd=path.resolve().parent)
+    bad = [e for e in notebooks.cell_errors(nb) if e.ename != "NotImplementedError"]
+    for e in notebooks.cell_errors(nb):
+        print(f"cell {e.cell_index}: {e.ename}: {e.evalue}")
+    print(f"student version of {path.name}: {len(bad)} unexpected error(s)")
+    return 1 if bad else 0
+
+
+def _cmd_strip(args: argparse.Namespace) -> int:
+    for p in args.notebooks:
+        notebooks.write(notebooks.clean(notebooks.read(p)), p)
+    return 0
+
+
+def _cmd_from_percent(args: argparse.Namespace) -> int:
+    notebooks.write(notebooks.from_percent(args.source.read_text()), args.target)
+    return 0
+
+
+def _cmd_to_percent(args: argparse.Namespace) -> int:
+    args.target.write_text(notebooks.to_percent(notebooks.read(args.source)))
+    return 0
+
+
+def _cmd_playground(args: argparse.Namespace) -> int:
+    """Check the two reference controllers of notebook 08 and print their per-frame cost."""
+    for ctrl in (playground.ContactFactorController(), playground.FieldFrictionCFController()):
+        print(playground.check_controller(ctrl, (8, 11, 12)))
+        cost = playground.frame_cost(ctrl)
+        print(f"  replayed frames: median {cost['median_ms']:.3f} ms = {cost['fraction_of_budget']:.2%} of "
+              f"the camera period\n")
+    return 0
+
+
+def add_student_arguments(p: argparse.ArgumentParser) -> None:
+    """``--out`` and ``--force`` of the commands that write student notebooks."""
+    p.add_argument("--out", type=Path, default=None, help="student notebook folder (default notebooks/student)")
+    p.add_argument("--force", action="store_true",
+                   help="also replace student notebooks a person has changed (each is first backed up "
+                        "in backups/ next to it); without it they are left alone")
 
 
 def add_prepare(sub) -> None:
     p = sub.add_parser("prepare", help="prepare a lab: build and cache the force map, write student notebooks "
                                        "(never overwriting one a student changed)")
-    notebooks.add_student_arguments(p)
+    add_student_arguments(p)
     p.set_defaults(func=_cmd_prepare)
 
 
 def add_student(sub) -> None:
     p = sub.add_parser("student", help="generate the student notebooks (solutions removed; never overwriting "
                                        "one a student changed)")
-    notebooks.add_student_arguments(p)
+    add_student_arguments(p)
     p.set_defaults(func=_cmd_student)
 
 
-def add_check(sub) -> None:
-    p = sub.add_parser("check", help="grade one (student's) notebook the way 'grade' does and report every "
-                                     "exercise check")
+def _notebook_command(sub, name: str, help: str, func, *, timeout: bool = False) -> None:
+    """A command on one notebook with ``--full`` (and ``--timeout``)."""
+    p = sub.add_parser(name, help=help)
     p.add_argument("notebook", type=Path)
     p.add_argument("--full", action="store_true", help="full size instead of fast mode")
-    p.add_argument("--timeout", type=int, default=600, help="seconds before the notebook is stopped (default 600)")
-    p.set_defaults(func=_cmd_check)
+    if timeout:
+        p.add_argument("--timeout", type=int, default=600, help="seconds before the notebook is stopped (default 600)")
+    p.set_defaults(func=func)
+
+
+def add_check(sub) -> None:
+    _notebook_command(sub, "check", "grade one (student's) notebook the way 'grade' does and report every "
+                      "exercise check", _cmd_check, timeout=True)
 
 
 def add_notebooks(sub) -> None:
     p = sub.add_parser("notebooks", help="run course notebooks top to bottom on a real kernel")
     p.add_argument("notebooks", nargs="*", type=Path, help="default: every course notebook")
     p.add_argument("--full", action="store_true", help="full size instead of fast mode")
-    p.set_defaults(func=_cmd_notebooks)
+    p.set_defaults(func=lambda a: run_all(a.notebooks, full=a.full))
+
+
+def add_authoring(sub) -> None:
+    """The maintainers' notebook tools: ``student-run``, ``strip``, ``from-percent``, ``to-percent``
+    (percent format: ``# %%`` code cells, ``# %% [markdown]`` cells; the ``.ipynb`` stays the source)."""
+    _notebook_command(sub, "student-run", "generate one student version and run it (only NotImplementedError "
+                      "may be raised)", _cmd_student_run)
+    p = sub.add_parser("strip", help="remove outputs and execution counts of notebooks in place")
+    p.add_argument("notebooks", nargs="+", type=Path)
+    p.set_defaults(func=_cmd_strip)
+    for name, help, func in (("from-percent", "convert a percent-format script to a clean notebook", _cmd_from_percent),
+                             ("to-percent", "convert a notebook to percent format", _cmd_to_percent)):
+        p = sub.add_parser(name, help=help)
+        p.add_argument("source", type=Path)
+        p.add_argument("target", type=Path)
+        p.set_defaults(func=func)
+
+
+def add_playground(sub) -> None:
+    p = sub.add_parser("playground", help="check notebook 08's two reference controllers on objects 8, 11, 12 "
+                                          "and print their per-frame cost")
+    p.set_defaults(func=_cmd_playground)
 
 
 def add_grade(subparsers) -> None:
@@ -93,4 +181,4 @@ def add_lab(subparsers) -> None:
     p.add_argument("--port", type=int, default=None, help=f"port (default: the first free one from {DEFAULT_PORT})")
     p.add_argument("--no-browser", action="store_true",
                    help="do not open a browser (never opened on a machine without a display)")
-    p.set_defaults(func=run_lab)
+    p.set_defaults(func=lambda a: run_lab(a.out, fast=a.fast, ip=a.ip, port=a.port, no_browser=a.no_browser))

@@ -1,10 +1,7 @@
-"""``python -m gentlegrasp_min evaluate`` (or ``python -m gentlegrasp_min evaluate``): one sweep, a table.
+"""``python -m gentlegrasp_min evaluate``: one closed-loop sweep, a table.
 
-    python -m gentlegrasp_min evaluate --controller dual_cnn --objects online --trials 30 --workers 2
-    python -m gentlegrasp_min evaluate --controller slip_detection --objects 13,14 --out slip.json
-
-Prints the markdown table of :meth:`~gentlegrasp_min.evaluate.EvalResult.to_markdown` and, with
-``--out``, writes :meth:`~gentlegrasp_min.evaluate.EvalResult.to_dict` as JSON.
+Prints :meth:`~gentlegrasp_min.evaluate.EvalResult.to_markdown` and, with ``--out``, writes
+:meth:`~gentlegrasp_min.evaluate.EvalResult.to_dict` as JSON.
 """
 
 from __future__ import annotations

@@ -1,15 +1,5 @@
-"""The ``study`` commands: the paper's claims as measured experiments (issue 16).
-
-``python -m gentlegrasp_min study virtual [--fast] [--ns ...] [--sensor ...]``: the many-virtual-objects
-study (:func:`gentlegrasp_min.study.run_virtual_study`).
-
-``python -m gentlegrasp_min study table1 [--fast] [--sensor ...] [--out STEM] [--workers N]``: Table I as a study
-(:func:`gentlegrasp_min.study.run_table1_study`).
-
-``python -m gentlegrasp_min study readings`` and ``study history``: both readings of eq. 13
-(:func:`gentlegrasp_min.study.measure_readings`) and what time and history inputs buy
-(:func:`gentlegrasp_min.study.measure_history`).
-"""
+"""The studies' commands: ``study table1|virtual|readings|history`` (the paper's claims as measured
+experiments, :mod:`gentlegrasp_min.study`) and ``load-phase`` (:mod:`gentlegrasp_min.study.load_phase`)."""
 
 from __future__ import annotations
 
@@ -22,7 +12,7 @@ from ..io import atomic_write_bytes, refuse_overwrite, result_written_by
 
 from .args import resolve_workers, workers_arg
 
-__all__ = ["add_cli"]
+__all__ = ["add_cli", "add_load_phase"]
 
 
 def _command(args) -> str:
@@ -140,7 +130,7 @@ def add_cli(subparsers) -> None:
     """Register ``study`` and its sub-commands (``python -m gentlegrasp_min study table1 --help``)."""
     p = subparsers.add_parser("study", help="the paper's claims as experiments: curves with their spread "
                                             "over seeds under both sensor profiles",
-                              description="Measured studies of the paper's claims (issue 16).")
+                              description="Measured studies of the paper's claims.")
     sub = p.add_subparsers(dest="study", required=True, metavar="STUDY")
     t = sub.add_parser("table1", help="Table I as a study: learning curves, three splits, both profiles, 3 seeds",
                        description="Train the CoordCNN and the Dual-CNN on 1, 3, 10, 30 and 100 %% of the "
@@ -148,7 +138,7 @@ def add_cli(subparsers) -> None:
                        "leave-one-object-out splits under the ideal and tac3d sensor profiles, 3 seeds each "
                        "(and the other Table I rows at full data); write <out>.json and <out>.md. "
                        "Resumable: a rerun of the same command skips the finished trainings. "
-                       "--fast: every kind of point on a small set (about 2 min on 2 idle cores).")
+                       "--fast: every kind of point on a small set (a few minutes).")
     t.add_argument("--fast", action="store_true", help="5 grasps per object, one fold, few epochs")
     t.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both",
                    help="the sensor profiles to train on (default both); a study of one profile keeps the "
@@ -166,7 +156,7 @@ def add_cli(subparsers) -> None:
 
     add_virtual(sub)
     r = sub.add_parser("readings", help="the teacher under both readings of eq. 13, both profiles, three load "
-                                        "protocols, with seeds (issue 16, section 4)",
+                                        "protocols, with seeds",
                        description="Measure the demonstration law (true mu) with eq. 13 as printed and with "
                        "the text's decreasing margin, under the ideal and tac3d sensors and the online, demo "
                        "and paper_time load protocols; write <out>.json and <out>.md with the verdict on "
@@ -175,7 +165,7 @@ def add_cli(subparsers) -> None:
     r.add_argument("--objects", type=int, nargs="+", default=None, help="catalog ids (default 1-16)")
     _result_options(r, "eq13_readings", _cmd_readings)
     h = sub.add_parser("history", help="what the frame index and a short history buy the Dual-CNN, offline and "
-                                       "in the closed loop (issue 16, section 3)",
+                                       "in the closed loop",
                        description="Train the one-frame Dual-CNN and the dual_history network on the same "
                        "frames (random and unseen-grasp splits, each seed), run the random-split models in "
                        "closed loop on objects 8-12, and write <out>.json and <out>.md.")
@@ -184,3 +174,27 @@ def add_cli(subparsers) -> None:
     h.add_argument("--epochs", type=int, default=8, help="epochs per training (default 8)")
     h.add_argument("--trials", type=int, default=10, help="closed-loop trials per object and seed (default 10)")
     _result_options(h, "history_study", _cmd_history)
+
+
+def _cmd_load_phase(args) -> int:
+    """Print the F_MER,t noise and the load-phase lengths of objects 1-16 under both profiles, then what
+    moves the load phase on objects 2, 8 and 10."""
+    from ..study.load_phase import load_phase_lengths, load_phase_sensitivity, measure_mer_t_noise
+
+    for profile in ("ideal", "tac3d"):
+        noise = measure_mer_t_noise(profile)
+        print(f"{profile}: F_MER,t frame-to-frame noise {noise['sigma'] * 1e3:.1f} mN (largest over objects)")
+        for r in load_phase_lengths(profile=profile):
+            print(f"  object {r['object_id']:2d}  {r['mass']:.2f} kg  load {r['load_time']:.2f} s "
+                  f"({r['reason']}), lift-off {r['lift_off']:.2f} s, success {r['success']}")
+    for name, case in load_phase_sensitivity().items():
+        print(f"objects 2, 8, 10, {name} ({case['profile']}) {case['world_kwargs'] or ''}: mean load "
+              f"{case['load_time']:.2f} s, success {100 * case['success']:.0f} %")
+    return 0
+
+
+def add_load_phase(subparsers) -> None:
+    """Register ``load-phase`` (the noise of the measured F_MER,t and the load phase's length)."""
+    p = subparsers.add_parser("load-phase", help="the F_MER,t noise and the load-phase length of objects 1-16 "
+                                                 "under both sensor profiles, and what moves it")
+    p.set_defaults(func=_cmd_load_phase)

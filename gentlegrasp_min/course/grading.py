@@ -1,24 +1,9 @@
-"""Grading students' notebooks: ``python -m gentlegrasp_min grade SUBMISSIONS/ --out grades.csv``.
+"""Grading students' notebooks: the grader's notebook, one submission on a fresh kernel, a class.
 
-How a submission is graded (the same way ``python -m gentlegrasp_min check NOTEBOOK`` grades one):
-
-1. The submission is read (never modified) and copied into a temporary folder of its own, which is
-   the kernel's working folder, so one student's code cannot touch another's file.
-2. Its course notebook is found (the ``generated_from`` the student copy records, else the course
-   notebook sharing the most exercise cells).  The grader builds the notebook it runs from the
-   **instructor's solution notebook**: every cell the course gave (imports, explanations, the check
-   cells, the re-imports of the reference solution) is the instructor's version; only the
-   submission's exercise cells (matched by cell id) and the cells the student added are the
-   student's.  Each ``check(...)`` cell is replaced by a grader cell that runs the exercise's checks
-   (:func:`gentlegrasp_min.course.exercises.record_check`) with a fresh secret nonce.
-3. That notebook runs on a fresh kernel in fast mode with a time limit for the whole notebook.  The
-   results are read from the kernel's messages of the grader's own cells, and only a record carrying
-   that cell's nonce counts.  Nothing the notebook prints, writes to a file or puts in the
-   environment is read.
-
-What this guarantees and what it cannot: see the README's "Grading a class".  Exercise and added cells
-that use names a forgery would need (the checker's module, ``sys.modules``, builtins, the display
-machinery…) are listed in the ``review`` column for the instructor to read.
+The grader runs the instructor's solution notebook with only the submission's exercise cells (and
+the cells a student added) swapped in, re-runs each exercise's checks in cells of its own and reads
+only the results tagged with that cell's secret nonce.  Why, and what it cannot guarantee:
+docs/design/course.md and the README's "Grading a class".
 """
 
 from __future__ import annotations
@@ -40,8 +25,9 @@ from typing import TYPE_CHECKING
 
 from .. import FAST_ENV
 from .exercises import ERROR, FAIL, GRADE_MIME, PASS, TODO
+from .notebooks import BEGIN, cell_errors, course_notebooks, make_student_version, read, write_text_atomic
 
-if TYPE_CHECKING:   # imported where used (1.5 s with jsonschema, paid by every CLI command)
+if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) is slow to import
     import nbformat
 
 STATUS = {PASS: "PASS", FAIL: "FAIL", ERROR: "ERROR", TODO: "TODO"}
@@ -110,15 +96,11 @@ def check_calls(source: str) -> list[tuple[str, str]]:
 
 
 def _exercise_cell_ids(nb: nbformat.NotebookNode) -> list[str]:
-    from .notebooks import BEGIN
-
     return [c.id for c in nb.cells if c.cell_type == "code" and BEGIN in c.source]
 
 
 def find_course_notebook(nb: nbformat.NotebookNode) -> Path | None:
     """The solution notebook a submission was made from, or None."""
-    from .notebooks import course_notebooks, read
-
     courses = {p.name: p for p in course_notebooks()}
     named = nb.metadata.get("gentlegrasp_min", {}).get("generated_from")
     if isinstance(named, str) and named in courses:
@@ -137,13 +119,12 @@ def find_course_notebook(nb: nbformat.NotebookNode) -> Path | None:
 def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.NotebookNode, *,
                           name: str = "notebook") -> tuple[nbformat.NotebookNode, dict[int, tuple[str, str]],
                                                            list[str], int]:
-    """The notebook the grader runs (see the module docstring).
+    """The notebook the grader runs: the solution's cells, the submission's exercise cells (matched by
+    cell id) and added cells, and a grader cell with a fresh nonce in place of each ``check`` cell.
 
     Returns ``(notebook, {cell index: (exercise id, nonce)}, review notes, exercise cells found)``.
     """
     import nbformat
-
-    from .notebooks import make_student_version
 
     stubs = {c.id: c for c in make_student_version(solution, name=name).cells}
     given = {c.id for c in solution.cells}
@@ -210,8 +191,6 @@ def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOU
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
-
-    from .notebooks import cell_errors, read
 
     path = Path(path)
     t0 = time.perf_counter()
@@ -427,10 +406,24 @@ def format_report(g: Graded) -> str:
     return "\n".join(lines)
 
 
+def grade_notebook(path: str | os.PathLike, *, fast: bool = True, timeout: int = 600) -> dict:
+    """Grade a (student's) notebook the way ``grade`` does (:func:`grade_submission`).
+
+    Returns ``{"notebook", "reports": [CheckReport.to_json() + "status" ...], "errors": [CellError ...],
+    "reason", "graded"}``.
+    """
+    g = grade_submission(path, fast=fast, timeout=timeout)
+    return {"notebook": os.fspath(path), "reports": list(g.exercises.values()), "errors": g.errors,
+            "reason": g.reason, "graded": g}
+
+
+def format_grade(result: dict) -> str:
+    """:func:`format_report` of a :func:`grade_notebook` result."""
+    return format_report(result["graded"])
+
+
 def main_grade(folder, out, *, timeout: float = DEFAULT_TIMEOUT, jobs: int = 2, force: bool = False) -> int:
     """``grade``: grade a folder, write ``out`` (CSV) and ``out`` with ``.md`` (the summary)."""
-    from .notebooks import write_text_atomic
-
     out = Path(out)
     if out.suffix.lower() != ".csv":
         raise ValueError(f"--out must name a .csv file, got {out}")

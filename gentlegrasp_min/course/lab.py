@@ -1,24 +1,12 @@
-"""``python -m gentlegrasp_min lab``: one command opens the course.
+"""Open the course: prepare what is missing, then serve JupyterLab on the student notebooks.
 
-It prepares what is missing (the cached 3-D force map, the student notebooks, never overwriting one a
-student changed), then starts JupyterLab **from the current Python environment**
-(``sys.executable -m jupyter lab``, so the lab, its widget extension and the kernels all come from the
-environment where the course is installed) on the student notebooks:
-
-* on ``127.0.0.1`` only (``--ip`` to serve elsewhere, e.g. ``--ip 0.0.0.0`` inside a container whose
-  port is forwarded), with a fresh random token that is passed in the environment (not on the
-  command line, where other users could read it) and printed in the URL;
-* full size by default; ``--fast`` sets ``GENTLEGRASP_FAST=1`` for every kernel of this lab;
-* with ``--allow-root`` added automatically when running as root (containers, CI, many lab
-  machines), which JupyterLab otherwise refuses;
-* opening a browser unless ``--no-browser`` is given or there is no display (a headless Linux machine).
-
-Ctrl-C (or SIGTERM) stops the server cleanly, kernels included.
+The server runs from this Python environment on 127.0.0.1 with a random token (passed in the
+environment, printed in the URL); ``--allow-root`` is added as root; Ctrl-C or SIGTERM stops it,
+kernels included.  The command is ``python -m gentlegrasp_min lab`` (:mod:`gentlegrasp_min.cli.course`).
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import secrets
 import signal
@@ -27,7 +15,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .. import FAST_ENV
+from .. import FAST_ENV, fem
+from ..sim.profiles import TAC3D
+from . import notebooks
 
 DEFAULT_PORT = 8888
 
@@ -76,25 +66,26 @@ def lab_environment(*, fast: bool, token: str) -> dict[str, str]:
     return env
 
 
-def run_lab(args: argparse.Namespace) -> int:
-    from .. import fem
-    from . import notebooks
-
-    if args.port is not None and not 0 < args.port < 65536:
-        raise ValueError(f"--port must be in 1..65535, got {args.port}")
-    from ..sim.profiles import TAC3D
+def run_lab(out: str | os.PathLike | None = None, *, fast: bool = False, ip: str = "127.0.0.1",
+            port: int | None = None, no_browser: bool = False) -> int:
+    """Build the cached force maps and the missing student notebooks in ``out`` (default
+    ``notebooks/student``; a changed one is never replaced), then run JupyterLab there until it stops.
+    ``fast`` sets ``GENTLEGRASP_FAST=1`` for every kernel; ``port`` defaults to the first free one from
+    :data:`DEFAULT_PORT`; no browser opens with ``no_browser`` or without a display.  Returns the
+    server's exit status (0 after Ctrl-C)."""
+    if port is not None and not 0 < port < 65536:
+        raise ValueError(f"--port must be in 1..65535, got {port}")
 
     print("preparing the lab: the 3-D force maps of both sensor profiles (built once, then cached) ...", flush=True)
     for pad in (fem.GelPad(), TAC3D.nominal_pad):
         fem.build_force_map(pad, cache=True)
-    copies = notebooks.update_student_notebooks(args.out)
+    copies = notebooks.update_student_notebooks(out)
     notebooks.print_student_copies(copies)
-    root = (Path(args.out) if args.out is not None else notebooks.notebook_dir() / "student").resolve()
+    root = (Path(out) if out is not None else notebooks.notebook_dir() / "student").resolve()
 
-    ip = args.ip
-    port = args.port if args.port is not None else free_port(ip)
+    port = port if port is not None else free_port(ip)
     as_root = hasattr(os, "geteuid") and os.geteuid() == 0
-    browser = not args.no_browser and has_display()
+    browser = not no_browser and has_display()
     token = secrets.token_hex(24)
     cmd = lab_command(root, ip=ip, port=port, browser=browser, as_root=as_root)
     if as_root:
@@ -102,14 +93,14 @@ def run_lab(args: argparse.Namespace) -> int:
     if ip not in ("127.0.0.1", "localhost", "::1"):
         print(f"WARNING: serving on {ip}, not only this machine: anyone who can reach it and has the token "
               "can run code as you")
-    print(f"fast mode {'ON (GENTLEGRASP_FAST=1: small sizes, smoke-test numbers)' if args.fast else 'off (full size)'}"
+    print(f"fast mode {'ON (GENTLEGRASP_FAST=1: small sizes, smoke-test numbers)' if fast else 'off (full size)'}"
           f"; notebooks in {root}")
     host = "127.0.0.1" if ip in ("0.0.0.0", "", "*") else ip
     url = f"http://{host}:{port}/lab?token={token}"
     print(f"JupyterLab: {url}" + ("" if browser else "  (open it in a browser)"), flush=True)
     print("Ctrl-C stops the lab.", flush=True)
 
-    proc = subprocess.Popen(cmd, env=lab_environment(fast=args.fast, token=token), start_new_session=True)
+    proc = subprocess.Popen(cmd, env=lab_environment(fast=fast, token=token), start_new_session=True)
 
     def stop(signum, frame):  # SIGTERM: stop the server like Ctrl-C does
         raise KeyboardInterrupt

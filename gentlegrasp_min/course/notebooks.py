@@ -1,51 +1,26 @@
-"""The course's notebook machinery: clean, generate student versions, execute, grade.
+"""The course's notebook machinery: read, clean, make student versions, execute.
 
-One mechanism serves the whole course (STYLE.md: manipulation, nmaci, nbgrader):
-
-* **Solution notebooks** live in ``notebooks/NN_<topic>.ipynb``, committed with no outputs.  Reference
-  solutions sit between ``### BEGIN SOLUTION`` and ``### END SOLUTION`` lines.
-* :func:`make_student_version` replaces every such block with ``# YOUR CODE HERE`` and
-  ``raise NotImplementedError()`` (same indentation), strips outputs, and keeps cell ids, so the
-  student copy is a deterministic function of the solution notebook.  It is generated, never edited.
-* :func:`run_notebook` executes a notebook top to bottom on a real Jupyter kernel with matplotlib on
-  Agg, in fast mode unless told otherwise (``GENTLEGRASP_FAST=1``, see :func:`gentlegrasp_min.fast_mode`).
-* :func:`grade_notebook` grades a (student's) notebook the way ``grade`` does
-  (:mod:`gentlegrasp_min.course.grading`: the checks re-run by the grader on a fresh kernel).
-
-Command line (also reachable as ``python -m gentlegrasp_min student|check|notebooks``)::
-
-    python -m gentlegrasp_min.course.notebooks run NOTEBOOK [--full]      # execute, fail on any error
-    python -m gentlegrasp_min.course.notebooks student [--out DIR] [--force]  # student versions; never
-                                                                   # overwrites a changed one
-    python -m gentlegrasp_min.course.notebooks student-run NOTEBOOK       # generate one and run it
-    python -m gentlegrasp_min.course.notebooks check NOTEBOOK             # grade a notebook's exercises
-    python -m gentlegrasp_min.course.notebooks strip NOTEBOOK...          # remove outputs in place
-    python -m gentlegrasp_min.course.notebooks from-percent SRC.py OUT.ipynb
-    python -m gentlegrasp_min.course.notebooks to-percent NB.ipynb OUT.py
-
-The percent format (``# %%`` code cells, ``# %% [markdown]`` cells whose lines start with ``# ``) is an
-authoring aid for maintainers who prefer to edit notebooks as text; the ``.ipynb`` stays the source.
+Solution notebooks ``notebooks/NN_<topic>.ipynb`` mark reference solutions between ``### BEGIN
+SOLUTION`` and ``### END SOLUTION``; the student copy replaces each block by a stub.  Grading is
+:mod:`gentlegrasp_min.course.grading`; the commands are in :mod:`gentlegrasp_min.cli.course`.
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import hashlib
 import json
 import os
 import re
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Iterator
 
-if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) costs 1.5 s, which every CLI command paid
+if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) is slow to import
     import nbformat
 
-from .. import REPO_DIR
-from .. import FAST_ENV
+from .. import FAST_ENV, REPO_DIR
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -409,25 +384,6 @@ def cell_errors(nb: nbformat.NotebookNode) -> list[CellError]:
     return errors
 
 
-def grade_notebook(path: str | os.PathLike, *, fast: bool = True, timeout: int = 600) -> dict:
-    """Grade a (student's) notebook the way ``grade`` does (:func:`gentlegrasp_min.course.grading.grade_submission`).
-
-    Returns ``{"notebook", "reports": [CheckReport.to_json() + "status" ...], "errors": [CellError ...],
-    "reason", "graded"}``.
-    """
-    from .grading import grade_submission
-
-    g = grade_submission(path, fast=fast, timeout=timeout)
-    return {"notebook": os.fspath(path), "reports": list(g.exercises.values()), "errors": g.errors,
-            "reason": g.reason, "graded": g}
-
-
-def format_grade(result: dict) -> str:
-    from .grading import format_report
-
-    return format_report(result["graded"])
-
-
 # --------------------------------------------------------------------------------------------------
 # percent format (authoring aid)
 
@@ -479,106 +435,3 @@ def to_percent(nb: nbformat.NotebookNode) -> str:
         elif cell.cell_type == "code":
             parts.append("# %%\n" + cell.source)
     return "\n\n".join(parts) + "\n"
-
-
-# --------------------------------------------------------------------------------------------------
-# command line
-
-
-def _student_run(path: Path, fast: bool) -> int:
-    student = make_student_version(read(path), name=path.name)
-    nb = run_notebook(student, fast=fast, allow_errors=True, cwd=path.resolve().parent)
-    bad = [e for e in cell_errors(nb) if e.ename != "NotImplementedError"]
-    for e in cell_errors(nb):
-        print(f"cell {e.cell_index}: {e.ename}: {e.evalue}")
-    print(f"student version of {path.name}: {len(bad)} unexpected error(s)")
-    return 1 if bad else 0
-
-
-def run_all(paths=None, *, full: bool = False) -> int:
-    """Run notebooks (default: every course notebook) top to bottom, printing each one's time."""
-    import time
-
-    paths = list(paths) if paths else course_notebooks()
-    for p in paths:
-        t0 = time.perf_counter()
-        print(f"running {p} ({'full size' if full else 'fast mode'}) ...", flush=True)
-        run_notebook(p, fast=not full)
-        print(f"  ok in {time.perf_counter() - t0:.1f} s", flush=True)
-    print(f"{len(paths)} notebook(s) ran top to bottom")
-    return 0
-
-
-def check_notebook(path, *, full: bool = False, timeout: int = 600) -> int:
-    """Grade a notebook the way ``grade`` does, print the report; 0 when every exercise check passed."""
-    result = grade_notebook(path, fast=not full, timeout=timeout)
-    print(format_grade(result))
-    return 0 if result["graded"].passed else 1
-
-
-def add_student_arguments(p: argparse.ArgumentParser) -> None:
-    """``--out`` and ``--force`` of the commands that write student notebooks."""
-    p.add_argument("--out", type=Path, default=None, help="student notebook folder (default notebooks/student)")
-    p.add_argument("--force", action="store_true",
-                   help="also replace student notebooks a person has changed (each is first backed up "
-                        "in backups/ next to it); without it they are left alone")
-
-
-def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Register the notebook sub-commands on a parser (shared with the package CLI)."""
-    p = sub.add_parser("run", help="execute notebooks top to bottom on a real kernel (fast mode)")
-    p.add_argument("notebooks", nargs="*", type=Path, help="default: every course notebook")
-    p.add_argument("--full", action="store_true", help="full size instead of fast mode")
-    p = sub.add_parser("student", help="generate the student versions (solutions removed)")
-    add_student_arguments(p)
-    p = sub.add_parser("student-run", help="generate one student version and run it")
-    p.add_argument("notebook", type=Path)
-    p.add_argument("--full", action="store_true")
-    p = sub.add_parser("check", help="run a notebook and report its exercise checks")
-    p.add_argument("notebook", type=Path)
-    p.add_argument("--full", action="store_true")
-    p = sub.add_parser("strip", help="remove outputs and execution counts in place")
-    p.add_argument("notebooks", nargs="+", type=Path)
-    p = sub.add_parser("from-percent", help="convert a percent-format script to a clean notebook")
-    p.add_argument("source", type=Path)
-    p.add_argument("target", type=Path)
-    p = sub.add_parser("to-percent", help="convert a notebook to percent format")
-    p.add_argument("source", type=Path)
-    p.add_argument("target", type=Path)
-
-
-def dispatch(args: argparse.Namespace) -> int:
-    """Run a notebook sub-command parsed by :func:`add_commands`; returns the exit code."""
-    cmd = args.command
-    if cmd == "run":
-        return run_all(args.notebooks, full=args.full)
-    if cmd == "student":
-        print_student_copies(update_student_notebooks(args.out, force=args.force))
-        return 0
-    if cmd == "student-run":
-        return _student_run(args.notebook, fast=not args.full)
-    if cmd == "check":
-        return check_notebook(args.notebook, full=args.full)
-    if cmd == "strip":
-        for p in args.notebooks:
-            write(clean(read(p)), p)
-        return 0
-    if cmd == "from-percent":
-        write(from_percent(args.source.read_text()), args.target)
-        return 0
-    if cmd == "to-percent":
-        args.target.write_text(to_percent(read(args.source)))
-        return 0
-    raise ValueError(f"unknown command {cmd!r}")
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m gentlegrasp_min.course.notebooks",
-                                     description="The course's notebook tools.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_commands(sub)
-    return dispatch(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

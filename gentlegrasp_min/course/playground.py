@@ -1,34 +1,8 @@
-"""The playground of notebook 08: write a controller of the protocol, check it, rank it.
+"""The playground of notebook 08: write a controller of the protocol, check it, rank it, probe it.
 
-Taught in ``notebooks/08_playground.ipynb``.  It builds on :mod:`~gentlegrasp_min.control`,
-:mod:`~gentlegrasp_min.sim` and :mod:`~gentlegrasp_min.evaluate` (the friction reading, the ranking
-against the paper's baselines).
-
-The protocol in one paragraph
------------------------------
-A controller is any object with ``reset(**episode_info)`` and ``__call__(obs) -> float`` (the grasp
-force command, N, for the next camera frame).  ``run_episode`` calls ``reset`` once per grasp with
-``mu`` (the TRUE friction), ``preload``, ``mass``, ``object_id`` and ``frame_rate``: a *fair* controller
-uses ``preload`` and ignores ``mu`` and ``mass`` (the robot does not know them; only the oracle of
-notebook 07 reads ``mu``, on purpose).  It then calls the controller once per load-phase frame with an
-:class:`~gentlegrasp_min.control.Observation`; the lift phase holds the last command.  The camera gives
-a frame every 33 ms; :func:`frame_cost` measures what a controller spends of it.
-
-What is here
-------------
-* the example controllers of :mod:`gentlegrasp_min.controllers.examples`, here by their notebook
-  names: :class:`ContactFactorController` (the first exercise), :class:`FieldFrictionCFController`,
-  :func:`extrapolate` (the second exercise) and :class:`LeadCompensated`;
-* :func:`check_controller` → :class:`ControllerReport` — run a controller on a couple of objects and
-  list its problems (raises, NaN, negative, too slow per frame, drops, squeezes).
-* :func:`try_controller` — one grasp with a controller built from keyword parameters (the slider).
-* :func:`pivot_study` / :func:`plot_pivot_study` — rotational slip: grasp an object with a sideways
-  centre of mass at several heights and record the pivot angle, the macro-slip frames and the marker
-  field's twist (``markers.best_fit_rigid_motion``) and non-rigid residual (``markers.slip_cue``).
-* :func:`ranking_table` / :func:`plot_ranking` (from :mod:`gentlegrasp_min.evaluate.result`, beside
-  ``ranking``) — the ranking against the paper's baselines as a table and a picture.
-* :func:`friction_sweep` — one object with its friction (or stiffness) changed over a range: the low-
-  friction and soft-object directions (objects 15 and 16 are the paper's frozen orange and plush toy).
+A controller has ``reset(**episode_info)`` and ``__call__(obs) -> float`` (the grasp force command, N,
+for the next 33 ms camera frame; :mod:`gentlegrasp_min.controllers.protocol`).  Here: the example
+controllers by their notebook names, checks and per-frame cost, and the directions of notebook 08.
 """
 
 from __future__ import annotations
@@ -60,7 +34,7 @@ FRAME_BUDGET_S = 1.0 / FRAME_RATE
 
 
 # ---------------------------------------------------------------------------------------------------
-# 3. checking a controller
+# checking a controller
 
 
 def baseline_names() -> list[str]:
@@ -277,7 +251,7 @@ def try_controller(controller_cls=ContactFactorController, obj: int = 12, *, see
 
 
 # ---------------------------------------------------------------------------------------------------
-# 4. directions: rotational slip, low friction, soft objects
+# directions: rotational slip, low friction, soft objects
 
 
 def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None = None, *,
@@ -373,18 +347,3 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
                     "load_time_s": load_time(ep),
                     "slip_frames": int(ep.slip.sum())})
     return out
-
-
-def main() -> int:
-    """Demo (``python -m gentlegrasp_min.course.playground``): check the two reference controllers and print
-    their per-frame cost."""
-    for ctrl in (ContactFactorController(), FieldFrictionCFController()):
-        print(check_controller(ctrl, (8, 11, 12)))
-        cost = frame_cost(ctrl)
-        print(f"  replayed frames: median {cost['median_ms']:.3f} ms = {cost['fraction_of_budget']:.2%} of "
-              f"the camera period\n")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -15,7 +15,7 @@ the finger and arm, :class:`~gentlegrasp_min.sim.GraspWorld`) and by the toleran
   (:data:`ARM_RANGE`);
 * :func:`threshold_sensitivity` runs the ``tac3d`` sensor (the measured gel) over the range of its contact threshold
   (:data:`THRESHOLD_RANGE`), each with the steadiness tolerance of its own measured noise.  ``python -m
-  gentlegrasp_min.study.load_phase`` prints both for both profiles (about 30 s on one core).
+  gentlegrasp_min load-phase`` prints both for both profiles (about 30 s on one core).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from ..sim.profiles import TAC3D, TAC3D_PAD
 from ..sim.world import FRAME_RATE, LEFT, GraspWorld
 
 __all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity", "threshold_sensitivity",
-           "SDK_GEL", "ARM_RANGE", "THRESHOLD_RANGE", "main"]
+           "SDK_GEL", "ARM_RANGE", "THRESHOLD_RANGE"]
 
 OBJECTS = tuple(range(1, 17))
 
@@ -184,21 +184,3 @@ def threshold_sensitivity(thresholds=THRESHOLD_RANGE, objects=OBJECTS, *, seeds=
                     "held": held, "grasps": len(rows),
                     "failed": sorted({r["object_id"] for r in rows if not r["success"]}), "rows": rows})
     return out
-
-
-def main(argv=None) -> int:
-    """Print the F_MER,t noise and the load-phase lengths of objects 1-16 under both profiles."""
-    for profile in ("ideal", "tac3d"):
-        noise = measure_mer_t_noise(profile)
-        print(f"{profile}: F_MER,t frame-to-frame noise {noise['sigma'] * 1e3:.1f} mN (largest over objects)")
-        for r in load_phase_lengths(profile=profile):
-            print(f"  object {r['object_id']:2d}  {r['mass']:.2f} kg  load {r['load_time']:.2f} s "
-                  f"({r['reason']}), lift-off {r['lift_off']:.2f} s, success {r['success']}")
-    for name, case in load_phase_sensitivity().items():
-        print(f"objects 2, 8, 10, {name} ({case['profile']}) {case['world_kwargs'] or ''}: mean load "
-              f"{case['load_time']:.2f} s, success {100 * case['success']:.0f} %")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

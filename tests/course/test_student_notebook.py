@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from gentlegrasp_min.course import notebooks as nbt
+from gentlegrasp_min.course import grading
 
 
 def test_student_notebook(request):
@@ -20,10 +20,10 @@ def test_student_notebook(request):
         pytest.skip("pass --notebook PATH to grade a notebook")
     failures = []
     for path in paths:
-        result = nbt.grade_notebook(Path(path), fast=not request.config.getoption("--full"))
-        print(nbt.format_grade(result))
+        result = grading.grade_notebook(Path(path), fast=not request.config.getoption("--full"))
+        print(grading.format_grade(result))
         if not result["reports"] or not all(r["passed"] for r in result["reports"]):
-            failures.append(nbt.format_grade(result))
+            failures.append(grading.format_grade(result))
     assert not failures, "\n\n".join(failures)
 
 

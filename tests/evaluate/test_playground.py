@@ -293,7 +293,9 @@ def test_main_runs(capsys, monkeypatch):
     # (tests never assert a time; the budget itself is checked above with a 1 fs budget)
     check = pg.check_controller
     monkeypatch.setattr(pg, "check_controller", lambda c, *a, **k: check(c, *a, **{"budget_ms": 1e9, **k}))
-    assert pg.main() == 0
+    from gentlegrasp_min.cli import main
+
+    assert main(["playground"]) == 0
     out = capsys.readouterr().out
     assert "squeezes object 11" in out            # the prior 0.5 against mu = 1.3
     assert out.count("no problem found") == 1       # the field belief
