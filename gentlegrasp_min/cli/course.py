@@ -7,10 +7,10 @@ import argparse
 import time
 from pathlib import Path
 
-from .. import fem
 from ..course import notebooks, playground
 from ..course.grading import DEFAULT_TIMEOUT, format_report, grade_submission, main_grade
 from ..course.lab import DEFAULT_PORT, run_lab
+from .sensor import forcemap
 
 __all__ = ["add_prepare", "add_student", "add_check", "add_grade", "add_lab", "add_notebooks", "add_playground",
            "add_authoring", "add_student_arguments", "run_all"]
@@ -30,7 +30,7 @@ def run_all(paths=None, *, full: bool = False) -> int:
 
 def _cmd_prepare(args: argparse.Namespace) -> int:
     """What an instructor runs before a lab: cache the force map and write the student notebooks."""
-    status = fem.main(cache=True)   # the force map built and cached, as 'forcemap' does
+    status = forcemap(cache=True)   # the force map built and cached, as 'forcemap' does
     notebooks.print_student_copies(notebooks.update_student_notebooks(args.out, force=args.force))
     return status
 

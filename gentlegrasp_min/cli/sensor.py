@@ -4,16 +4,27 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from .. import fem
 from ..study.tac3d import describe
 from ..markers.tac3d import fetch_examples
 
-__all__ = ["add_forcemap", "add_tac3d"]
+__all__ = ["add_forcemap", "add_tac3d", "forcemap"]
+
+
+def forcemap(*, cache: bool = True) -> int:
+    """Build (or load, with ``cache``) the default force map and print :func:`gentlegrasp_min.fem.describe`
+    and the time it took.  Returns 0."""
+    t0 = time.perf_counter()
+    fm = fem.build_force_map(fem.GelPad(), cache=cache)
+    print(fem.describe(fm))
+    print(f"  total time: {time.perf_counter() - t0:.2f} s")
+    return 0
 
 
 def _cmd_forcemap(args: argparse.Namespace) -> int:
-    return fem.main(cache=not args.no_cache)
+    return forcemap(cache=not args.no_cache)
 
 
 def _cmd_tac3d(args: argparse.Namespace) -> int:

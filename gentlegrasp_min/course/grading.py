@@ -1,9 +1,8 @@
 """Grading students' notebooks: the grader's notebook, one submission on a fresh kernel, a class.
 
-The grader runs the instructor's solution notebook with only the submission's exercise cells (and
-the cells a student added) swapped in, re-runs each exercise's checks in cells of its own and reads
-only the results tagged with that cell's secret nonce.  Why, and what it cannot guarantee:
-docs/design/course.md and the README's "Grading a class".
+The grader runs the instructor's notebook with the submission's exercise (and added) cells swapped in,
+re-runs each check in a cell of its own and reads only results tagged with that cell's secret nonce
+(why, and its limits: docs/design/course.md and the README's "Grading a class").
 """
 
 from __future__ import annotations

@@ -125,15 +125,12 @@ def check_controller(controller, objects: Sequence[int] = (8, 12), *, trials: in
                      **episode_kwargs) -> ControllerReport:
     """Run a controller on a few objects and report its problems (never raises for a bad controller).
 
-    ``controller``: an instance (deep-copied per grasp), a class or a zero-argument factory.
-    ``objects``: catalog ids or GraspObjects; ``trials`` >= 1 grasps per object with seeds
-    ``seed, seed + 1, ...``.  A problem is listed when the controller raises, returns NaN/inf, a
-    negative force or a non-number (the episode's ``stop_reason``), drops the object (no success),
-    ends above ``max_ratio`` x F_min (squeezes), or spends more than ``budget_ms`` (default the camera
-    period, 33 ms) on more than 5 % of its calls in a grasp (wall time: a single late frame on a
-    loaded machine is not flagged; the report shows the slowest call).  ``episode_kwargs`` go to
-    ``run_episode``.
-    Bad arguments (not a controller, trials < 1, unknown object) raise TypeError/ValueError.
+    ``controller``: an instance (deep-copied per grasp), a class or a zero-argument factory;
+    ``objects``: catalog ids or GraspObjects, ``trials`` grasps each (seeds ``seed, seed + 1, ...``).
+    A problem: it raises or returns NaN/inf, a negative force or a non-number; drops the object; ends
+    above ``max_ratio`` x F_min; or spends more than ``budget_ms`` (default the 33 ms camera period,
+    wall time) on more than 5 % of its calls in a grasp.  ``episode_kwargs`` go to ``run_episode``.
+    Bad arguments raise TypeError/ValueError.
     """
     from ..objects import GraspObject, get_object
     from ..sim import run_episode
@@ -205,9 +202,8 @@ def _recorded(obj_id: int, seed: int) -> tuple:
 
 
 def recorded_observations(obj: int = 12, *, seed: int = 0) -> tuple[list[Observation], dict]:
-    """The load-phase observations of one recorded grasp (the demonstration controller on catalog
-    object ``obj``), and the ``reset`` information of that episode: ``(observations, episode_info)``.
-    Cached per ``(obj, seed)``; for replaying frames into a controller (:func:`frame_cost`, tests)."""
+    """``(observations, episode_info)`` of the load phase of one grasp of catalog object ``obj`` by the
+    demonstration controller (cached per ``(obj, seed)``), for replaying frames into a controller."""
     obj = _checks.integer("obj", obj, 1)
     seed = _checks.integer("seed", seed, 0)
     obs, info = _recorded(obj, seed)
@@ -219,8 +215,8 @@ def frame_cost(controller, *, obj: int = 12, seed: int = 0, repeats: int = 3) ->
     (:func:`recorded_observations`) ``repeats`` times.
 
     Returns ``{"median_ms", "max_ms", "frames", "budget_ms", "fraction_of_budget"}`` (the median's
-    share of the 33 ms camera period).  The controller (instance, class or factory) is copied, so the
-    caller's object is untouched.  Wall-clock figures: they vary with the machine's load.
+    share of the 33 ms camera period, wall clock).  The controller (instance, class or factory) is
+    copied, so the caller's object is untouched.
     """
     factory = controller_factory(controller)
     repeats = _checks.integer("repeats", repeats, 1)
@@ -256,19 +252,15 @@ def try_controller(controller_cls=ContactFactorController, obj: int = 12, *, see
 
 def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None = None, *,
                 seed: int = 0, profile="ideal") -> list[dict]:
-    """Rotational slip: grasp an object with a sideways centre of mass at several heights.
+    """Rotational slip: grasp an object with an off-centre centre of mass (the paper's object 9) at
+    several ``heights`` (m above the ground; default five across its body), one grasp each with
+    ``controller`` (default :class:`ContactFactorController`) under the sensor ``profile``.
 
-    An off-centre centre of mass makes the object pivot between the pads (the paper's object 9).
-    For each grasp height (m above the ground; default five heights across the object's body) one grasp
-    with ``controller`` (default :class:`ContactFactorController`; copied per grasp) and the record
-    ``{"height", "success", "final_ratio", "max_angle_deg"`` (the object's largest tilt),
-    ``"slip_frames"`` (macro slip), ``"twist_deg"`` (the largest in-plane rotation of the contact
-    patch's markers since the first frame, from ``markers.best_fit_rigid_motion``), ``"slip_cue_um"``
-    (the largest ``markers.slip_cue``, µm)}``, over the load phase and the lift (both sensed).
-    ``profile``: the sensor (:mod:`gentlegrasp_min.sim.profiles`).  The ``ideal`` sensor has no
-    torsional traction, so its twist stays at the noise level even when the object pivots; the
-    ``tac3d`` one twists the gel with the object's rotation relative to the pad
-    (:func:`~gentlegrasp_min.sim.profiles.torsion_forces`), so the pivot shows in the marker field.
+    Rows ``{"height", "success", "final_ratio", "max_angle_deg"`` (largest tilt), ``"slip_frames"``,
+    ``"twist_deg"`` (largest in-plane rotation of the contact patch's markers,
+    ``markers.best_fit_rigid_motion``), ``"slip_cue_um"`` (largest ``markers.slip_cue``, µm)}`` over
+    the load phase and the lift.  Only ``tac3d`` has torsional traction, so only there the pivot shows
+    in the marker field.
     """
     from ..markers import best_fit_rigid_motion, slip_cue
     from ..objects import get_object
@@ -328,8 +320,8 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
     """One catalog object with one property changed over ``values`` (``parameter="mu"``: friction;
     ``"E"``: the surface's Young's modulus, Pa, for soft objects), one grasp each with ``controller``
     (default :class:`ContactFactorController`).  Returns ``[{parameter, "f_min", "success",
-    "final_ratio", "load_time_s", "slip_frames"}]``.  The low-friction and soft-object directions of
-    notebook 08 (the paper's frozen orange, mu about 0.3, and plush toy are objects 15 and 16)."""
+    "final_ratio", "load_time_s", "slip_frames"}]``: notebook 08's low-friction and soft-object
+    directions."""
     from ..objects import get_object
     from ..sim import run_episode
     from ..evaluate.trials import load_time

@@ -1,25 +1,8 @@
 """Exercise checks: the same assertions grade a student's work and test the reference solution.
 
-Each exercise of the course has an id (``"<notebook>.<name>"``, e.g. ``"02.hex8_stiffness"``), a
-title, the dotted path of the package's reference implementation, and a list of checks.  A check is a
-plain function that takes the student's object and raises ``AssertionError`` with a readable message
-when something is wrong.  Exercises are registered in the chapter modules of this sub-package
-(``ch01_markers``, ``ch02_fem``, …), imported lazily by :func:`get_exercise`.
-
-In a notebook, after the student's cell::
-
-    from gentlegrasp_min.course.exercises import check
-    check("02.hex8_stiffness", hex8_stiffness)
-
-prints one line per check (pass, fail with the reason, or "not attempted yet" while the function
-still raises ``NotImplementedError``).  In CI, ``tests/exercises/test_exercises.py`` runs every check against the
-reference implementation.
-
-:func:`check` only prints: nothing a notebook prints, writes to a file or sets in the environment
-counts as a grade.  ``python -m gentlegrasp_min check|grade`` (:mod:`gentlegrasp_min.course.grading`) run
-the checks themselves, on a fresh kernel the grader controls, through :func:`record_check`, and read
-the results over the kernel's own messages (see the README's "Grading a class" for what this does and
-does not guarantee).
+An exercise (id ``"<notebook>.<name>"``, e.g. ``"02.hex8_stiffness"``) has a title, the package's
+reference implementation and checks (functions raising ``AssertionError``), registered by the chapter
+modules ``chNN_*``.  :func:`check` prints a report for the student; :func:`record_check` is the grader's.
 """
 
 from __future__ import annotations
@@ -186,12 +169,8 @@ def check(exercise_id: str, obj: Any, *, quiet: bool = False) -> CheckReport:
 
 def record_check(exercise_id: str, answer: Callable[[], Any], nonce: str) -> CheckReport:
     """The grader's check (not for notebooks): run the exercise's checks on ``answer()`` and send the
-    result as one display message of type :data:`GRADE_MIME` tagged with ``nonce``.
-
-    The grader (:mod:`gentlegrasp_min.course.grading`) puts this call in a cell of its own, with a fresh
-    secret ``nonce`` per call, in place of the notebook's ``check`` cell, and accepts only a record
-    carrying that nonce in that cell's own output.  ``answer`` is a function that looks the student's
-    object up (a ``NameError`` becomes an ERROR: the exercise cell did not define it).
+    result as one display message of type :data:`GRADE_MIME` tagged with ``nonce`` (the grader's secret
+    for this cell).  ``answer`` looks the student's object up; a ``NameError`` becomes an ERROR.
     """
     ex = get_exercise(exercise_id)
     try:

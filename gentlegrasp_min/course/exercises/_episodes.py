@@ -1,10 +1,7 @@
 """Hand-made :class:`~gentlegrasp_min.sim.episode.Episode` records for the exercise checks.
 
-A check that feeds a student's function a fake episode must give it every attribute a real one has
-(``load_mask``, ``stability_boundary``, ``final_force``, ``tangential_force``, ...): a student who uses a
-documented attribute must not be told ``AttributeError``.  :func:`toy_episode` therefore builds a real
-``Episode`` from the few arrays a check prescribes and fills every other field consistently (the
-world's and the sensor's forces equal, no slip, the object at rest).
+:func:`toy_episode` builds a real ``Episode`` from the few arrays a check prescribes and fills every
+other field consistently, so a student who uses any documented attribute gets no ``AttributeError``.
 """
 
 from __future__ import annotations

@@ -1,8 +1,5 @@
-"""Exercise checks of notebook 02 (FEM force map): element stiffness, assembly, condensation.
-
-Each check calls the student's function on small cases with known answers and explains, when it
-fails, what physical property is violated and the usual cause.
-"""
+"""Checks for notebook 02 (FEM force map): element stiffness, assembly, condensation; a failing check
+names the physical property violated and the usual cause."""
 
 from __future__ import annotations
 
