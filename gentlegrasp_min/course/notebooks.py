@@ -119,17 +119,16 @@ def output_problems(nb: nbformat.NotebookNode) -> list[str]:
 # student versions
 
 
-def _strip_solutions(source: str, stub: tuple[str, ...], where: str) -> tuple[str, int]:
+def _strip_solutions(source: str, stub: tuple[str, ...], where: str) -> str:
+    """``source`` with every solution block replaced by ``stub`` at the block's indentation."""
     out: list[str] = []
     inside = False
-    n_blocks = 0
     for lineno, line in enumerate(source.splitlines(), 1):
         marker = line.strip()
         if marker.startswith(BEGIN):
             if inside:
                 raise ValueError(f"{where}, line {lineno}: nested {BEGIN!r}")
             inside = True
-            n_blocks += 1
             indent = line[: len(line) - len(line.lstrip())]
             out.extend(indent + s for s in stub)
         elif marker.startswith(END):
@@ -140,7 +139,7 @@ def _strip_solutions(source: str, stub: tuple[str, ...], where: str) -> tuple[st
             out.append(line)
     if inside:
         raise ValueError(f"{where}: {BEGIN!r} is never closed by {END!r}")
-    return "\n".join(out), n_blocks
+    return "\n".join(out)
 
 
 def make_student_version(nb: nbformat.NotebookNode, *, name: str = "notebook") -> nbformat.NotebookNode:
@@ -152,10 +151,9 @@ def make_student_version(nb: nbformat.NotebookNode, *, name: str = "notebook") -
 
     student = clean(nbformat.from_dict(json.loads(json.dumps(nb))))
     for i, cell in enumerate(student.cells):
-        if cell.cell_type == "code":
-            cell.source, _ = _strip_solutions(cell.source, CODE_STUB, f"{name} cell {i}")
-        elif cell.cell_type == "markdown":
-            cell.source, _ = _strip_solutions(cell.source, (MARKDOWN_STUB,), f"{name} cell {i}")
+        stub = {"code": CODE_STUB, "markdown": (MARKDOWN_STUB,)}.get(cell.cell_type)
+        if stub is not None:
+            cell.source = _strip_solutions(cell.source, stub, f"{name} cell {i}")
     student.metadata["gentlegrasp_min"] = {"student_version": True, "generated_from": name,
                                            "content_sha256": content_hash(student)}
     return student
@@ -320,22 +318,24 @@ def print_student_copies(copies: list[StudentCopy]) -> None:
 # execution
 
 
+def _set_env(key: str, value: str | None) -> None:
+    if value is None:
+        os.environ.pop(key, None)
+    else:
+        os.environ[key] = value
+
+
 @contextlib.contextmanager
 def _environ(**values: str | None) -> Iterator[None]:
+    """Set (``None``: unset) environment variables for the block, then restore them."""
     saved = {k: os.environ.get(k) for k in values}
     try:
         for k, v in values.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+            _set_env(k, v)
         yield
     finally:
         for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+            _set_env(k, v)
 
 
 @dataclass
