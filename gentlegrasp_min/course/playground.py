@@ -1,34 +1,8 @@
-"""The playground of notebook 08: write a controller of the protocol, check it, rank it.
+"""The playground of notebook 08: write a controller of the protocol, check it, rank it, probe it.
 
-Taught in ``notebooks/08_playground.ipynb``.  It builds on :mod:`~gentlegrasp_min.control`,
-:mod:`~gentlegrasp_min.sim` and :mod:`~gentlegrasp_min.evaluate` (the friction reading, the ranking
-against the paper's baselines).
-
-The protocol in one paragraph
------------------------------
-A controller is any object with ``reset(**episode_info)`` and ``__call__(obs) -> float`` (the grasp
-force command, N, for the next camera frame).  ``run_episode`` calls ``reset`` once per grasp with
-``mu`` (the TRUE friction), ``preload``, ``mass``, ``object_id`` and ``frame_rate``: a *fair* controller
-uses ``preload`` and ignores ``mu`` and ``mass`` (the robot does not know them; only the oracle of
-notebook 07 reads ``mu``, on purpose).  It then calls the controller once per load-phase frame with an
-:class:`~gentlegrasp_min.control.Observation`; the lift phase holds the last command.  The camera gives
-a frame every 33 ms; :func:`frame_cost` measures what a controller spends of it.
-
-What is here
-------------
-* the example controllers of :mod:`gentlegrasp_min.controllers.examples`, here by their notebook
-  names: :class:`ContactFactorController` (the first exercise), :class:`FieldFrictionCFController`,
-  :func:`extrapolate` (the second exercise) and :class:`LeadCompensated`;
-* :func:`check_controller` → :class:`ControllerReport` — run a controller on a couple of objects and
-  list its problems (raises, NaN, negative, too slow per frame, drops, squeezes).
-* :func:`try_controller` — one grasp with a controller built from keyword parameters (the slider).
-* :func:`pivot_study` / :func:`plot_pivot_study` — rotational slip: grasp an object with a sideways
-  centre of mass at several heights and record the pivot angle, the macro-slip frames and the marker
-  field's twist (``markers.best_fit_rigid_motion``) and non-rigid residual (``markers.slip_cue``).
-* :func:`ranking_table` / :func:`plot_ranking` (from :mod:`gentlegrasp_min.evaluate.result`, beside
-  ``ranking``) — the ranking against the paper's baselines as a table and a picture.
-* :func:`friction_sweep` — one object with its friction (or stiffness) changed over a range: the low-
-  friction and soft-object directions (objects 15 and 16 are the paper's frozen orange and plush toy).
+A controller has ``reset(**episode_info)`` and ``__call__(obs) -> float`` (the grasp force command, N,
+for the next 33 ms camera frame; :mod:`gentlegrasp_min.controllers.protocol`).  Here: the example
+controllers by their notebook names, checks and per-frame cost, and the directions of notebook 08.
 """
 
 from __future__ import annotations
@@ -60,7 +34,7 @@ FRAME_BUDGET_S = 1.0 / FRAME_RATE
 
 
 # ---------------------------------------------------------------------------------------------------
-# 3. checking a controller
+# checking a controller
 
 
 def baseline_names() -> list[str]:
@@ -151,15 +125,12 @@ def check_controller(controller, objects: Sequence[int] = (8, 12), *, trials: in
                      **episode_kwargs) -> ControllerReport:
     """Run a controller on a few objects and report its problems (never raises for a bad controller).
 
-    ``controller``: an instance (deep-copied per grasp), a class or a zero-argument factory.
-    ``objects``: catalog ids or GraspObjects; ``trials`` >= 1 grasps per object with seeds
-    ``seed, seed + 1, ...``.  A problem is listed when the controller raises, returns NaN/inf, a
-    negative force or a non-number (the episode's ``stop_reason``), drops the object (no success),
-    ends above ``max_ratio`` x F_min (squeezes), or spends more than ``budget_ms`` (default the camera
-    period, 33 ms) on more than 5 % of its calls in a grasp (wall time: a single late frame on a
-    loaded machine is not flagged; the report shows the slowest call).  ``episode_kwargs`` go to
-    ``run_episode``.
-    Bad arguments (not a controller, trials < 1, unknown object) raise TypeError/ValueError.
+    ``controller``: an instance (deep-copied per grasp), a class or a zero-argument factory;
+    ``objects``: catalog ids or GraspObjects, ``trials`` grasps each (seeds ``seed, seed + 1, ...``).
+    A problem: it raises or returns NaN/inf, a negative force or a non-number; drops the object; ends
+    above ``max_ratio`` x F_min; or spends more than ``budget_ms`` (default the 33 ms camera period,
+    wall time) on more than 5 % of its calls in a grasp.  ``episode_kwargs`` go to ``run_episode``.
+    Bad arguments raise TypeError/ValueError.
     """
     from ..objects import GraspObject, get_object
     from ..sim import run_episode
@@ -231,9 +202,8 @@ def _recorded(obj_id: int, seed: int) -> tuple:
 
 
 def recorded_observations(obj: int = 12, *, seed: int = 0) -> tuple[list[Observation], dict]:
-    """The load-phase observations of one recorded grasp (the demonstration controller on catalog
-    object ``obj``), and the ``reset`` information of that episode: ``(observations, episode_info)``.
-    Cached per ``(obj, seed)``; for replaying frames into a controller (:func:`frame_cost`, tests)."""
+    """``(observations, episode_info)`` of the load phase of one grasp of catalog object ``obj`` by the
+    demonstration controller (cached per ``(obj, seed)``), for replaying frames into a controller."""
     obj = _checks.integer("obj", obj, 1)
     seed = _checks.integer("seed", seed, 0)
     obs, info = _recorded(obj, seed)
@@ -245,8 +215,8 @@ def frame_cost(controller, *, obj: int = 12, seed: int = 0, repeats: int = 3) ->
     (:func:`recorded_observations`) ``repeats`` times.
 
     Returns ``{"median_ms", "max_ms", "frames", "budget_ms", "fraction_of_budget"}`` (the median's
-    share of the 33 ms camera period).  The controller (instance, class or factory) is copied, so the
-    caller's object is untouched.  Wall-clock figures: they vary with the machine's load.
+    share of the 33 ms camera period, wall clock).  The controller (instance, class or factory) is
+    copied, so the caller's object is untouched.
     """
     factory = controller_factory(controller)
     repeats = _checks.integer("repeats", repeats, 1)
@@ -277,24 +247,20 @@ def try_controller(controller_cls=ContactFactorController, obj: int = 12, *, see
 
 
 # ---------------------------------------------------------------------------------------------------
-# 4. directions: rotational slip, low friction, soft objects
+# directions: rotational slip, low friction, soft objects
 
 
 def pivot_study(controller=None, obj: int = 9, heights: Sequence[float] | None = None, *,
                 seed: int = 0, profile="ideal") -> list[dict]:
-    """Rotational slip: grasp an object with a sideways centre of mass at several heights.
+    """Rotational slip: grasp an object with an off-centre centre of mass (the paper's object 9) at
+    several ``heights`` (m above the ground; default five across its body), one grasp each with
+    ``controller`` (default :class:`ContactFactorController`) under the sensor ``profile``.
 
-    An off-centre centre of mass makes the object pivot between the pads (the paper's object 9).
-    For each grasp height (m above the ground; default five heights across the object's body) one grasp
-    with ``controller`` (default :class:`ContactFactorController`; copied per grasp) and the record
-    ``{"height", "success", "final_ratio", "max_angle_deg"`` (the object's largest tilt),
-    ``"slip_frames"`` (macro slip), ``"twist_deg"`` (the largest in-plane rotation of the contact
-    patch's markers since the first frame, from ``markers.best_fit_rigid_motion``), ``"slip_cue_um"``
-    (the largest ``markers.slip_cue``, µm)}``, over the load phase and the lift (both sensed).
-    ``profile``: the sensor (:mod:`gentlegrasp_min.sim.profiles`).  The ``ideal`` sensor has no
-    torsional traction, so its twist stays at the noise level even when the object pivots; the
-    ``tac3d`` one twists the gel with the object's rotation relative to the pad
-    (:func:`~gentlegrasp_min.sim.profiles.torsion_forces`), so the pivot shows in the marker field.
+    Rows ``{"height", "success", "final_ratio", "max_angle_deg"`` (largest tilt), ``"slip_frames"``,
+    ``"twist_deg"`` (largest in-plane rotation of the contact patch's markers,
+    ``markers.best_fit_rigid_motion``), ``"slip_cue_um"`` (largest ``markers.slip_cue``, µm)}`` over
+    the load phase and the lift.  Only ``tac3d`` has torsional traction, so only there the pivot shows
+    in the marker field.
     """
     from ..markers import best_fit_rigid_motion, slip_cue
     from ..objects import get_object
@@ -354,8 +320,8 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
     """One catalog object with one property changed over ``values`` (``parameter="mu"``: friction;
     ``"E"``: the surface's Young's modulus, Pa, for soft objects), one grasp each with ``controller``
     (default :class:`ContactFactorController`).  Returns ``[{parameter, "f_min", "success",
-    "final_ratio", "load_time_s", "slip_frames"}]``.  The low-friction and soft-object directions of
-    notebook 08 (the paper's frozen orange, mu about 0.3, and plush toy are objects 15 and 16)."""
+    "final_ratio", "load_time_s", "slip_frames"}]``: notebook 08's low-friction and soft-object
+    directions."""
     from ..objects import get_object
     from ..sim import run_episode
     from ..evaluate.trials import load_time
@@ -373,18 +339,3 @@ def friction_sweep(controller=None, obj: int = 12, values: Sequence[float] = (0.
                     "load_time_s": load_time(ep),
                     "slip_frames": int(ep.slip.sum())})
     return out
-
-
-def main() -> int:
-    """Demo (``python -m gentlegrasp_min.course.playground``): check the two reference controllers and print
-    their per-frame cost."""
-    for ctrl in (ContactFactorController(), FieldFrictionCFController()):
-        print(check_controller(ctrl, (8, 11, 12)))
-        cost = frame_cost(ctrl)
-        print(f"  replayed frames: median {cost['median_ms']:.3f} ms = {cost['fraction_of_budget']:.2%} of "
-              f"the camera period\n")
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())
