@@ -1,5 +1,5 @@
 """The studies committed in ``data/``: each is complete, was made by the command it records, and its
-table (the ``.md`` that README and the notebooks quote) is what its JSON says, so a table can be
+table (the ``.md`` that docs/results.md and the notebooks quote) is what its JSON says, so a table can be
 neither typed in nor left stale after the JSON changed."""
 from __future__ import annotations
 
@@ -44,8 +44,8 @@ def test_virtual_study_is_complete_at_full_size_and_its_table_is_its_json():
     assert (DATA / "virtual_study.md").read_text() == study.to_markdown()
     # one simulator made every point (a resumed file cannot mix two sensor models) ...
     assert len({p["simulator"] for p in study.points}) == 1 and study.points[0]["simulator"]
-    # ... and README quotes the table as the file has it
-    assert study.summary_markdown() in (DATA.parent / "README.md").read_text()
+    # ... and docs/results.md quotes the table as the file has it
+    assert study.summary_markdown() in (DATA.parent / "docs" / "results.md").read_text()
 
 
 @pytest.mark.parametrize("stem, kind", [("history_study", "gentlegrasp_min.study.history"),
