@@ -170,3 +170,14 @@ def test_every_package_name_a_document_names_exists(doc):
         if obj is None:
             missing.append(name)
     assert not missing, f"{doc.name} names what the package does not have: {missing}"
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_command_a_document_gives_parses(doc):
+    """Each ``python -m gentlegrasp_min ...`` written out in full (no ``[...]`` or ``a|b`` synopsis) is
+    a command the parser accepts."""
+    parser = build_parser()
+    for argv in _commands(doc.read_text()):
+        if any("[" in a or "|" in a for a in argv):
+            continue
+        parser.parse_args(argv)  # SystemExit (a test error) for an unknown command or flag
