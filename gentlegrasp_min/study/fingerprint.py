@@ -1,8 +1,8 @@
-"""The simulator's fingerprint from its behaviour: a SHA-256 of a few short, seeded canonical grasps.
+"""The simulator's fingerprint from its behaviour: a SHA-256 of small seeded demonstration sets.
 
 Hashed: per-episode statistics rounded to fixed quanta (:data:`QUANTUM`: 1 mN for forces, 1e-3 for
-ratios, 0.1 um for heights and poses, 10 nm for marker shifts): coarse against the float32 rounding
-of another BLAS kernel or CPU, fine against a real change of sensor, world, objects or teacher law.
+ratios, 1 us for times, 0.1 um for marker positions): coarse against the float32 rounding of another
+BLAS kernel or CPU, fine against a real change of sensor, world, objects, friction or teacher law.
 """
 
 from __future__ import annotations
@@ -12,44 +12,40 @@ import hashlib
 
 import numpy as np
 
-from ..controllers import ConstantForce, DemoController, MeasuredMuController
-from ..demos import hold_trial
+from ..controllers import ConstantForce
+from ..demos import generate_demos
 from ..objects import get_object
-from ..sim import run_episode
 
-__all__ = ["simulator_fingerprint", "canonical_statistics", "QUANTUM"]
+__all__ = ["simulator_fingerprint", "canonical_sets", "canonical_statistics", "QUANTUM"]
 
 #: the quantum each kind of quantity is rounded to before hashing (SI units)
-QUANTUM = {"force": 1e-3, "ratio": 1e-3, "length": 1e-7, "shift": 1e-8}
-#: the canonical grasps: the catalog's tea box (a block) and its rubber-coated textured block
-OBJECTS = (1, 11)
+QUANTUM = {"force": 1e-3, "ratio": 1e-3, "time": 1e-6, "shift": 1e-7}
+#: the canonical grasps: the catalog's tea box (a block), soda can (a cylinder), rubber ball (a sphere)
+#: and its rubber-coated textured block, whose friction is measured
+OBJECTS = (1, 2, 3, 11)
 PROFILES = ("ideal", "tac3d")
 SEED = 20240611
-#: s, the canonical load (fixed length, as the demonstrations') and lift phases
-LOAD_TIME, LIFT_TIME = 0.4, 0.6
-#: the rows whose marker fields are summarised
-FIELD_ROWS = (3, 11)
-#: the per-frame columns summarised, with their kind of quantity
-COLUMNS = {"command": "force", "grasp_force": "force", "measured_grasp_force": "force",
+#: s in the air per trial of the textured block's friction measurement
+HOLD_TIME = 0.5
+#: the per-frame columns of a demonstration set summarised, with their kind of quantity
+COLUMNS = {"target": "force", "grasp_force": "force", "measured_grasp_force": "force",
            "load_force": "force", "f_mer_n": "force", "f_mer_t": "force", "contact_factor": "ratio",
-           "stick_ratio": "ratio", "height": "length"}
+           "stick_ratio": "ratio", "mu_measured": "ratio", "preload": "force", "speed_factor": "ratio",
+           "time": "time"}
 
 
-def canonical_episodes():
-    """``(label, Episode)`` of the canonical grasps under each sensor profile: the paper's teacher
-    (eqs. 12-15, the true mu, as the demonstrations run it) on each of :data:`OBJECTS`, and a
-    constant grip of twice F_min on the first."""
+def canonical_sets():
+    """``(label, DemoDataset)`` per sensor profile, made as a study makes them (one grasp per object):
+    the paper's teacher (eqs. 12-15) on :data:`OBJECTS` with their true mu but the last one's, which
+    the friction procedure measures, and a constant grip of twice F_min on the first."""
+    block = get_object(OBJECTS[0])
+    true_mu = {i: get_object(i).mu for i in OBJECTS[:-1]}
     for profile in PROFILES:
-        run = dict(profile=profile, max_load_time=LOAD_TIME, lift_time=LIFT_TIME, steady_tol=0.0)
-        for oid in OBJECTS:
-            obj = get_object(oid)
-            teacher = MeasuredMuController(DemoController(), obj.mu, scalars=True)
-            yield f"{profile}/teacher/{oid}", run_episode(
-                obj, teacher, preload=0.4, seed=SEED + oid, grasp_offset=1e-3,
-                grasp_height=obj.height / 2 + 1e-3, **run)
-        obj = get_object(OBJECTS[0])
-        yield f"{profile}/constant/{obj.id}", run_episode(
-            obj, ConstantForce(2.0 * obj.minimum_grasp_force), preload=0.4, seed=SEED, **run)
+        run = dict(seed=SEED, workers=1, progress=False, friction_hold_time=HOLD_TIME, mu=true_mu,
+                   episode_kwargs={"profile": profile})
+        yield f"{profile}/teacher", generate_demos(list(OBJECTS), 1, **run)
+        yield f"{profile}/constant", generate_demos([block.id], 1, controller=ConstantForce(
+            2.0 * block.minimum_grasp_force), **run)
 
 
 def _column(x) -> list[float]:
@@ -76,26 +72,23 @@ def _field(shift, force) -> tuple[list[float], list[float]]:
 
 def canonical_statistics():
     """Yield ``(label, kind, values)``: every statistic the fingerprint hashes, in order; ``kind`` a
-    key of :data:`QUANTUM`, or ``"exact"`` for outcomes (success, frame counts; not the reasons'
-    wording, which is text)."""
-    for label, ep in canonical_episodes():
-        yield f"{label}/outcome", "exact", (ep.success, ep.load_end_frame, len(ep.t),
-                                            int(np.sum(ep.phase == "load")), int(np.sum(ep.slip)))
-        for name, kind in COLUMNS.items():
-            yield f"{label}/{name}", kind, _column(getattr(ep, name))
-        yield f"{label}/pose", "length", _column(ep.object_pose[:, 0]) + _column(ep.object_pose[:, 1])
-        for k in FIELD_ROWS:
-            shift = np.asarray(ep.coords[k], np.float64) - ep.reference
-            shifts, forces = _field(shift, np.asarray(ep.forces[k], np.float64))
-            yield f"{label}/row{k}/shift", "shift", shifts
-            yield f"{label}/row{k}/force", "force", forces
-    obj = get_object(OBJECTS[1])
-    for factor in (2.0, 0.8):   # the friction measurement's hold: a grip that holds, one that fails
-        trial = hold_trial(obj, factor * obj.minimum_grasp_force, hold_time=0.5, seed=SEED,
-                           load_time=LOAD_TIME, lift_time=LIFT_TIME, measure="contact")
-        yield f"friction/{factor:g}/outcome", "exact", (trial.held,)
-        yield f"friction/{factor:g}/forces", "force", [*trial.normal_force, *trial.tangential_force]
-        yield f"friction/{factor:g}/slip", "shift", [trial.slip]
+    key of :data:`QUANTUM`, or ``"exact"`` for counts and flags (not for text such as skip reasons)."""
+    for label, ds in canonical_sets():
+        yield f"{label}/size", "exact", (len(ds), len(ds.metadata.get("skipped", [])))
+        for e in np.unique(ds.episode):
+            rows = np.flatnonzero(ds.episode == e)
+            at = f"{label}/episode{int(e)}"
+            yield f"{at}/frames", "exact", (int(ds.object_id[rows[0]]), *ds.frame_index[rows].tolist(),
+                                            int(np.sum(ds.slip[rows])))
+            for name, kind in COLUMNS.items():
+                yield f"{at}/{name}", kind, _column(getattr(ds, name)[rows])
+            first = np.asarray(ds.coords[rows[0]], np.float64)
+            yield f"{at}/markers", "shift", [*first.mean(axis=(0, 1)), *first.std(axis=(0, 1))]
+            for k in (rows[len(rows) // 4], rows[-1]):
+                shifts, forces = _field(np.asarray(ds.coords[k], np.float64) - first,
+                                        np.asarray(ds.forces[k], np.float64))
+                yield f"{at}/frame{int(ds.frame_index[k])}/shift", "shift", shifts
+                yield f"{at}/frame{int(ds.frame_index[k])}/force", "force", forces
 
 
 def _quantised(values, kind: str) -> bytes:
