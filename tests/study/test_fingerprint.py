@@ -54,6 +54,7 @@ def test_committed_studies_were_made_by_this_simulator():
     assert found == {name: {F.simulator_fingerprint()} for name in found}
 
 
+@pytest.mark.slow
 def test_changes_with_a_physical_constant_of_the_world(fresh, monkeypatch):
     import gentlegrasp_min.sim.world as world
 
@@ -66,6 +67,7 @@ def test_changes_with_a_physical_constant_of_the_world(fresh, monkeypatch):
     assert fresh() == before
 
 
+@pytest.mark.slow
 def test_changes_with_a_sensor_profile_parameter(fresh, monkeypatch):
     import gentlegrasp_min.sim.profiles as profiles
 
