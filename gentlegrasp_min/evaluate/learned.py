@@ -1,9 +1,8 @@
 """The paper's online force control (Fig. 4b): the Dual-CNN's prediction is the command.
 
-Taught in notebook 07.  :class:`DualCNNController` is the paper's (one frame in, the default
-everywhere); :class:`HistoryDualCNNController` runs the ``dual_history`` network, which also reads the
-frame index, the running maximum of F_MER,t and the previous command (issue 16 §3: what one frame
-cannot show).
+:class:`DualCNNController` is the paper's (one frame in); :class:`HistoryDualCNNController` runs the
+``dual_history`` network, which also reads the frame index, the running maximum of F_MER,t and the
+previous command.
 """
 
 from __future__ import annotations
@@ -38,11 +37,9 @@ class DualCNNController(Controller):
         in eval mode.
     max_force : N, optional upper clip of the command.
 
-    threads : torch intra-op threads for the per-frame inference (default 1), set process-wide by
-        :meth:`reset` when different (``torch.set_num_threads``; None leaves torch alone): torch's pool
-        runs batch-1 inference 20x *slower* than one thread on a loaded 2-core machine
-        (``gentlegrasp_min.model``).  :func:`evaluate_controller` restores the previous count after
-        its sweep; :func:`~gentlegrasp_min.model.train` sets its own.
+    threads : torch intra-op threads for the per-frame inference (default 1: batch-1 inference is
+        faster on one thread), set process-wide by :meth:`reset` when different (None leaves torch
+        alone); :func:`evaluate_controller` restores the previous count after its sweep.
     Copies (``copy.deepcopy``, one per trial) share the read-only network; the controller pickles
     (process workers get their own copy of the network).
     """

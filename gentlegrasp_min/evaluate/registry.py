@@ -32,7 +32,7 @@ BASELINES: dict[str, Callable[..., Any]] = {
     "slip_detection": SlipDetectionController,
     "oracle": _oracle,
     "constant": _constant,
-    "dual_history": HistoryDualCNNController,   # needs model=: a trained dual_history network (issue 16 §3)
+    "dual_history": HistoryDualCNNController,   # needs model=: a trained dual_history network
 }
 
 #: The registry names that cannot be built without ``model=`` (no trained network of theirs is shipped).

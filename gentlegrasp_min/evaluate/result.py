@@ -1,7 +1,4 @@
-"""The result of an evaluation sweep: per-trial records, tables, JSON, plots (Figs. 7 b-d, 8), ranking.
-
-Part of :mod:`gentlegrasp_min.evaluate` (see its docstring); taught in notebooks 07 and 08.
-"""
+"""The result of an evaluation sweep: per-trial records, tables, JSON, plots (Figs. 7 b-d, 8), ranking."""
 
 from __future__ import annotations
 
@@ -13,13 +10,11 @@ import numpy as np
 
 from .. import _checks
 from .. import plotstyle
+from ..objects import grasp
 from ..objects.grasp import SAFETY_FACTOR
 from .._equality import deep_equal
 from ..io import jsonable
-
-
-# ------------------------------------------------------------------------------------------------
-# 6. the result
+from ..results import Result
 
 def safety_distance(ratio: float, lo: float = 1.0, hi: float = SAFETY_FACTOR) -> float:
     """How far a final-force ratio ``F/F_min`` lies outside the gentle band ``[lo, hi]`` (0 inside;
@@ -41,9 +36,9 @@ def _stats(values) -> dict:
 
 def is_gentle(record: Mapping) -> bool:
     """The paper's property of one trial: lifted and held (``success``) with the final *applied* grip
-    in the gentle band, ``1 <= final_ratio <= 1.6`` (both boundaries inclusive)."""
+    in the gentle band, ``1 <= final_ratio <= 1.6`` (both inclusive, :func:`gentlegrasp_min.objects.grasp.is_gentle`)."""
     r = record.get("final_ratio")
-    return bool(record["success"]) and r is not None and 1.0 <= float(r) <= SAFETY_FACTOR
+    return bool(record["success"]) and r is not None and math.isfinite(float(r)) and grasp.is_gentle(float(r), 1.0)
 
 
 #: what the ratio statistics of a summary are computed over (said in every summary and table)
@@ -64,7 +59,7 @@ def _summary(records: list[dict]) -> dict:
     load = _stats(r["load_time_s"] for r in ran)
     peak = _stats(r["peak_overshoot"] for r in ok)
     below = _stats(r["below_stability_fraction"] for r in ran)
-    within = [1.0 <= r["final_ratio"] <= SAFETY_FACTOR for r in ok]
+    within = [is_gentle(r) for r in ok]
     dist = _stats(safety_distance(r["final_ratio"]) for r in ok)
     gentle = sum(is_gentle(r) for r in records)
     saturated = sum(bool(r.get("saturated")) for r in records)
@@ -88,7 +83,7 @@ def _summary(records: list[dict]) -> dict:
 
 
 @dataclass
-class EvalResult:
+class EvalResult(Result):
     """Result of :func:`evaluate_controller` (SI units).
 
     ``records`` — one dict per trial, sorted by (object order, trial): ``object_id``, ``trial``,
@@ -344,11 +339,6 @@ def _plot_curve(ax, tr: dict, rec: dict, *, title: str | None = None) -> None:
     ax.set_xlabel("time (s)")
     ax.set_ylabel("force (N)")
 
-
-# ------------------------------------------------------------------------------------------------
-
-
-# 7. comparisons
 
 def plot_comparison(results: Mapping[str, EvalResult], obj_id: int, axes=None, *, trial: int = 0):
     """Fig. 8: one force-curve panel per method for trial ``trial`` of object ``obj_id``, with the

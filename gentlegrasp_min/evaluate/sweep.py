@@ -1,7 +1,4 @@
-"""The evaluation sweep: ``trials`` closed-loop grasps per object on any executor -> :class:`EvalResult`.
-
-Part of :mod:`gentlegrasp_min.evaluate` (see its docstring); taught in notebook 07.
-"""
+"""The evaluation sweep: ``trials`` closed-loop grasps per object on any executor -> :class:`EvalResult`."""
 
 from __future__ import annotations
 
@@ -31,9 +28,6 @@ from .result import EvalResult
 #: Extra entropy word of the evaluation trials' seeds (keeps them apart from the demonstrations').
 EVAL_TAG = 2 ** 31 - 3
 
-
-# ------------------------------------------------------------------------------------------------
-# 5. the evaluation sweep
 
 def trial_seed(seed: int, object_id: int, trial: int) -> np.random.SeedSequence:
     """The independent seed of evaluation trial ``trial`` of ``object_id`` under the master ``seed``
@@ -261,8 +255,7 @@ def _resolve_eval_objects(objects) -> list[GraspObject]:
     return resolve_objects(objects)
 
 
-#: bytes a trial's record takes in an EvalResult (measured with tracemalloc: about 1.2 kB), and a
-#: kept trace per frame (about 62 B)
+#: bytes budgeted for a trial's record in an EvalResult, and for a kept trace per frame
 _RECORD_BYTES, _TRACE_FRAME_BYTES = 2048, 64
 
 

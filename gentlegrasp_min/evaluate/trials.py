@@ -1,19 +1,7 @@
-"""Reading one closed-loop trial: the Fig. 7(d) verdict, the load-phase duration, the time in the band.
+"""Reading one closed-loop trial (Section III-C, Fig. 7): its verdict, its load time, its time in the band.
 
-Three small functions of an :class:`~gentlegrasp_min.sim.Episode` (or anything with the same
-attributes) that say how a grasp went in the paper's terms (Section III-C, Fig. 7):
-
-* :func:`grasp_verdict` — ``"dropped"``, ``"below F_min"``, ``"gentle"`` or ``"too firm"``: the
-  success criteria (no drop; final force in ``[F_min, 1.6 F_min]``);
-* :func:`load_time` — seconds from the first load frame to the start of the lift (the paper: "the
-  robot can quickly complete the load phase ... within 2~3 seconds"), as
-  :func:`gentlegrasp_min.evaluate.evaluate_controller` records it (``load_time_s``);
-* :func:`band_fraction` — the fraction of load-phase frames whose grasp force lies strictly above the
-  stability boundary ``|F_t| / mu`` and at most at the safety boundary ``1.6 F_min`` (Fig. 7b: "in most
-  cases, the force state can be maintained between the safety and stability boundaries").
-
-They are the reference solutions of notebook 07's exercises ``07.grasp_verdict``, ``07.load_time`` and
-``07.band_fraction``.  Units SI (N, s).
+Functions of an :class:`~gentlegrasp_min.sim.Episode` (SI units: N, s), the reference solutions of
+notebook 07's exercises ``07.grasp_verdict``, ``07.load_time`` and ``07.band_fraction``.
 """
 
 from __future__ import annotations

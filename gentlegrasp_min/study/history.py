@@ -1,13 +1,7 @@
-"""What the frame index and a short history buy the Dual-CNN (issue 16 §3), offline and in the loop.
+"""What the frame index and a short history buy the Dual-CNN, offline and in the closed loop.
 
-:func:`measure_history` trains the paper's one-frame Dual-CNN (``dual_3x3``) and the ``dual_history``
-network (the same, plus the frame index, the running maximum of F_MER,t and the previous command,
-:data:`~gentlegrasp_min.model.HISTORY_INPUTS`) on the *same* train/validation/test frames of each
-split and seed, reports their test MSE side by side, and runs the random-split models of each seed
-in the closed loop (:class:`~gentlegrasp_min.controllers.DualCNNController` and
-:class:`~gentlegrasp_min.controllers.HistoryDualCNNController`) on the online objects 8-12 with the
-evaluation's metrics (success rate, gentle rate).  Every number is measured; the seeds are in
-``params``.
+:func:`measure_history` trains the one-frame Dual-CNN and the ``dual_history`` network on the same frames
+per split and seed (test MSE, N^2) and runs the random-split models on objects 8-12 (success, gentle rate).
 """
 
 from __future__ import annotations
@@ -18,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _checks
+from ..results import Result
 
 __all__ = ["HISTORY_MODELS", "HISTORY_KIND", "HistoryStudy", "measure_history"]
 
@@ -29,14 +24,20 @@ HISTORY_MODELS = ("dual_3x3", "dual_history")
 
 
 @dataclass
-class HistoryStudy:
+class HistoryStudy(Result):
     """``offline``: one dict per (model, split, seed) with ``test_mse`` (N^2), ``n_test``, ``epochs``;
     ``online``: one dict per (model, seed) with ``success_rate``, ``gentle_rate``,
     ``ratio_median`` (final / F_min, successful trials), ``trials``; ``params`` how it was run."""
 
+    KIND = HISTORY_KIND
+
     offline: list = field(default_factory=list)
     online: list = field(default_factory=list)
     params: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "HistoryStudy":
+        return cls(d["offline"], d["online"], d["params"])
 
     def summary(self) -> list[dict]:
         """Mean and standard deviation over the seeds: one dict per (kind, model, split or "online")."""

@@ -1,21 +1,8 @@
 """The load phase the robot sees: the noise of its measured signal and how long the phase lasts.
 
-Issue 15 section 4.  The load phase ends when the measured ``F_MER,t`` (eqs. 9-10) "does not change
-significantly within 0.2 s" (:class:`~gentlegrasp_min.sim.protocol.LoadLiftProtocol`); how long it
-lasts is set by the compliance between pad and object (the gel's FEM shear stiffness in series with
-the finger and arm, :class:`~gentlegrasp_min.sim.GraspWorld`) and by the tolerance of that test.
-
-* :func:`measure_mer_t_noise` measures the frame-to-frame noise of ``F_MER,t`` on steady frames of a
-  sensor profile (the numbers behind :data:`~gentlegrasp_min.sim.protocol.MER_T_NOISE`);
-* :func:`load_phase_lengths` runs grasps and reports the load-phase length per object against its
-  mass (notebook 04 puts it next to the paper's 2-3 s);
-* :func:`load_phase_sensitivity` measures what moves that length: the gel the vendor's forces imply
-  (:data:`SDK_GEL`, 6 mm / 0.40 MPa, in the world's load path or as the whole ``tac3d`` sensor,
-  :data:`~gentlegrasp_min.sim.profiles.TAC3D`, whose gel it is) and the ends of the arm stiffness's stated range
-  (:data:`ARM_RANGE`);
-* :func:`threshold_sensitivity` runs the ``tac3d`` sensor (the measured gel) over the range of its contact threshold
-  (:data:`THRESHOLD_RANGE`), each with the steadiness tolerance of its own measured noise.  ``python -m
-  gentlegrasp_min.study.load_phase`` prints both for both profiles (about 30 s on one core).
+The phase ends when the measured ``F_MER,t`` (eqs. 9-10) is steady within 0.2 s; its length is set by
+the compliance between pad and object and by that tolerance.  Here: the noise of ``F_MER,t``, the
+load-phase length per object, and what moves it (the gel, the arm stiffness, the contact threshold).
 """
 
 from __future__ import annotations

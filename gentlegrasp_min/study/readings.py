@@ -1,38 +1,8 @@
-"""Both readings of eq. 13 measured side by side on the teacher (issue 16 §4).
+"""Both readings of eq. 13 measured side by side on the teacher: the printed (rising) safety margin
+and the text's decreasing one.
 
-Eq. 13 as printed is a safety margin that *rises* from 1.30 at the first frame to ``beta_max = 2``
-(above 1.9 from frame 40, 1.3 s; above 1.99 from frame 64, 2.1 s); the paper's text describes one that
-starts large and *shrinks* (``variant="decreasing"`` of
-:func:`~gentlegrasp_min.controllers.safety_margin`: 1.90 at the first frame, below 1.21 from frame
-64).  A load phase of 15 frames ends at a printed margin of 1.50 and a decreasing one of 1.70.  The
-paper's Fig. 7(d) shows the final grasp force of the online trials with "most tests" meeting the
-gentle requirement (final force between F_min and the 1.6 F_min safety boundary) "or slightly
-exceed[ing] the safety margin".  A teacher whose margin ends near 2 cannot produce that, one ending
-near 1.2 can; :func:`measure_readings` measures which.
-
-What is run: the teacher, :class:`~gentlegrasp_min.controllers.DemoController` (eqs. 12-15 with
-its guards, the *true* mu, as the ``"oracle"`` of the evaluation), with ``margin="printed"`` and
-``margin="decreasing"``, through :func:`gentlegrasp_min.evaluate.evaluate_controller` on the
-training objects 1-7 and the unseen objects 8-16, under each sensor profile (``"ideal"``,
-``"tac3d"``, :mod:`gentlegrasp_min.sim.profiles`), with several master seeds, and under two load
-protocols:
-
-* ``"online"`` — the evaluation's protocol (the load phase ends when the load is steady for 0.2 s
-  or at 4 s), the one of Fig. 7;
-* ``"demo"`` — the demonstrations' fixed-length load phase (``steady_tol=0``, 3.5 s, the middle of
-  their U[3, 4] s), i.e. the labels the Dual-CNN learns from;
-* ``"paper_time"`` — a fixed 2.5 s load phase, the middle of the paper's online "2~3 seconds"
-  (here the online load phase ends far sooner, when the object leaves the ground).
-
-Every number comes from the evaluation's records and summaries (``final_ratio`` = final applied grasp
-force / F_min of the successful trials; ``success_rate``; ``gentle_rate`` = lifted with ``1 <=
-final_ratio <= 1.6`` over *all* trials, :func:`gentlegrasp_min.evaluate.result.is_gentle`;
-``load_time_median_s``).  The verdict (:attr:`ReadingsResult.verdict`) is computed from them: under
-a protocol, a reading matches Fig. 7(d) when, on the online objects 8-12, most (more than half) of
-the successful trials end at or below 1.6 F_min under every profile measured.  Which protocol speaks
-for the paper is also decided by a number: the paper's load phase took "2~3 seconds" (section
-III-C), and eq. 13 is a function of that time, so the verdict reads the protocol whose measured
-median load time on objects 8-12 lies closest to 2.5 s.
+:func:`measure_readings` runs the teacher with each reading on objects 1-16 under each sensor profile and
+load protocol, several seeds; the verdict (which reading gives Fig. 7(d)) is computed from the numbers.
 """
 
 from __future__ import annotations
@@ -44,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _checks, plotstyle
+from ..objects.grasp import SAFETY_FACTOR
+from ..results import Result
 
 __all__ = ["READINGS", "PROTOCOLS", "GROUPS", "PAPER_LOAD_TIME", "ReadingsResult", "measure_readings"]
 
@@ -55,13 +27,15 @@ PROTOCOLS = {"online": {}, "demo": {"steady_tol": 0.0, "max_load_time": 3.5},
 #: object groups: the training objects, the online objects of Fig. 7 and all unseen ones
 GROUPS = {"train": tuple(range(1, 8)), "online": tuple(range(8, 13)), "unseen": tuple(range(8, 17))}
 #: the safety boundary of Fig. 7 (final grasp force / F_min)
-SAFETY = 1.6
+SAFETY = SAFETY_FACTOR
+#: ``kind`` of a saved readings result (``python -m gentlegrasp_min study readings``)
+READINGS_KIND = "gentlegrasp_min.study.readings"
 #: s, the middle of the paper's online load phase ("within 2~3 seconds", section III-C)
 PAPER_LOAD_TIME = 2.5
 
 
 @dataclass
-class ReadingsResult:
+class ReadingsResult(Result):
     """What :func:`measure_readings` measured.
 
     ``rows``: one dict per (protocol, profile, reading, group) with ``trials`` (all seeds), ``seeds``,
@@ -72,9 +46,16 @@ class ReadingsResult:
     trials; ``params`` how it was run; ``verdict`` one sentence per profile, from the numbers.
     """
 
+    KIND = READINGS_KIND
+
     rows: list = field(default_factory=list)
     ratios: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ReadingsResult":
+        """The result of a :meth:`to_dict` (the ratios' keys split back into tuples)."""
+        return cls(d["rows"], {tuple(k.split("|")): v for k, v in d.get("ratios", {}).items()}, d["params"])
 
     def row(self, protocol: str, profile: str, reading: str, group: str) -> dict:
         for r in self.rows:

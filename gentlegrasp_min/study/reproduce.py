@@ -1,62 +1,13 @@
 """The paper, end to end, with one command: ``python -m gentlegrasp_min reproduce [--fast] [--sensor S] [--out DIR]``.
 
-:func:`reproduce` runs every stage of the pipeline from nothing but the package and its object catalog,
-under one sensor profile (:mod:`gentlegrasp_min.sim.profiles`; ``sensor="tac3d"``, the realistic
-sensor, by default; ``"ideal"`` the exact-inverse sensor of the first course version; ``"both"`` runs
-every stage under each and reports them side by side), and writes what it measured:
-
-1. **generate** — the human-free demonstrations (:func:`gentlegrasp_min.demos.generate_demos`) on the
-   training objects 1-7: each object's friction measured the paper's way, then the demonstration law
-   (eqs. 12-15) on many grasps.
-2. **train** — the Dual-CNN (3 x 3 kernels, the shipped model's recipe) on those frames, random 80/20
-   split (:func:`gentlegrasp_min.model.train`); this is the network the closed loop uses.  Training
-   runs on one torch thread: on a 2-core machine with anything else running, torch's 2-thread pool
-   was measured 4-11x *slower* than one thread (model.py, "Threads").
-3. **table1** — the five rows of Table I trained and tested on the same frames
-   (:func:`gentlegrasp_min.study.ablation.run_table1`, the paper's random split; every row capped at the same
-   time budget so the run fits its budget — ``data/table1_measured.md`` holds the uncapped reference),
-   then the CoordCNN and the Dual-CNN again for the other training seeds of the ratio.  Every
-   training starts in one place, ``_table1``: independent trainings run in ``scale.workers`` parallel
-   processes, one thread each (``run_table1(workers=)``, results identical to one worker).
-4. **online** — the trained Dual-CNN in closed loop on the unseen objects 8-12 (Fig. 7;
-   :func:`gentlegrasp_min.evaluate.evaluate_controller`), for every evaluation seed.
-5. **baselines** — online friction estimation, slip detection, the oracle demonstration law with the
-   true mu and a constant force, next to the Dual-CNN, on the comparison objects 13-14 (Fig. 8), for
-   every evaluation seed.
-6. **ood** — the out-of-distribution objects of the paper's conclusion (frozen orange, plush toy).
-
-**Seeds and spread** (``report["claims"]``, :func:`claims`): every claim of the paper is reported
-with ``scale.seeds`` (3) repetitions, as mean and standard deviation (``ddof=1``) over them.  The
-closed loop (online success and gentle rate, the Fig. 8 comparison) is repeated over evaluation
-seeds: new trials (grasp pose, preload, sensor noise and, under ``tac3d``, each episode's captured
-reference; the sensor's gel, one physical sensor, stays) of the *same* trained Dual-CNN on the
-*same* demonstrations, so that spread is the trial sampling only, not the model's or the data's.
-Table I's CoordCNN / Dual-CNN ratio is repeated over training seeds (network initialisation and the
-random 80/20 frame split; with ``scale.ratio_grasps`` also which whole grasps per object are drawn)
-on the one demonstration set of the profile.  Both profiles run the same seeds, so their difference is paired.
-
-Outputs in ``DIR`` (default ``reproduction/``): ``report.md`` (the claims table, then per profile the
-tables, figures, what matches the paper and what does not), ``report.json`` (machine-readable:
-``sensor``, ``profiles``, ``claims``, ``by_profile`` (per profile: ``table1``, ``table1_ratio_seeds``,
-``online``, ``online_seeds``, ``baselines``, ``comparison``, ``comparison_seeds``, ``ood``,
-``envelope`` (each evaluated object's success next to the quantities of it outside the training
-objects' range, :func:`training_envelope`), ``failures``, ``figures``, ``timings_s``); the first
-profile's fields also at the top level, as a single-profile report had them; ``timings_s`` summed
-over the profiles, ``version``, ``seed``, ``scale``), the figures as PNG (``*_<profile>.png``, and
-``fig8_seeds.png`` for every profile), and the trained model of each profile (``dual_cnn_<profile>.pt``
-+ ``.json``, whose sidecar records the profile).  Written atomically; nothing is downloaded.
-
-Sizes (:class:`Scale`): ``FULL`` is the paper's (100 grasps per training object, 30 trials per online
-object and evaluation seed; budget 10 min on 2 cores per profile), ``FAST`` a smaller run of every
-stage (budget 3 min per profile) for a lab or a smoke test; tests pass a tiny custom :class:`Scale`.
-The same seed gives the same report (timings aside).
+:func:`reproduce` generates the demonstrations (objects 1-7), trains the Dual-CNN, measures Table I, and
+evaluates the closed loop on objects 8-12 (Fig. 7), the baselines on 13-14 (Fig. 8) and 15-16, under one
+sensor profile or both, every claim over several seeds; it writes ``report.json``, ``report.md`` and figures.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-import math
 import os
 import platform
 import time
@@ -67,21 +18,17 @@ from typing import Mapping
 import numpy as np
 
 from .. import __version__, _checks
-from .. import plotstyle
 from ..io import jsonable
+from .claims import FIG8_METHODS, _spread, claims  # noqa: F401
+from .report import (BASELINE_NAMES, COMPARISON_OBJECTS, ONLINE_OBJECTS, OOD_OBJECTS, _figures,  # noqa: F401
+                     _fig8_seeds_figure, _profile_report, _report_files, training_envelope, write_report)
 
 __all__ = ["Scale", "FULL", "FAST", "SENSORS", "DEFAULT_SENSOR", "sensor_profiles", "dataset_profile", "claims",
            "reproduce", "write_report"]
 
-ONLINE_OBJECTS = (8, 9, 10, 11, 12)
-COMPARISON_OBJECTS = (13, 14)
-OOD_OBJECTS = (15, 16)
-BASELINE_NAMES = ("online_friction", "slip_detection", "oracle", "constant")
-#: the methods of the paper's Fig. 8, compared in ``claims``
-FIG8_METHODS = ("dual_cnn", "online_friction", "slip_detection")
 #: what ``sensor=`` accepts: a profile of :mod:`gentlegrasp_min.sim.profiles`, or both of them
 SENSORS = ("ideal", "tac3d", "both")
-#: the reproduction's sensor profile unless told otherwise (the realistic sensor, issue 15)
+#: the reproduction's sensor profile unless told otherwise (the realistic sensor)
 DEFAULT_SENSOR = "tac3d"
 
 
@@ -103,21 +50,13 @@ def dataset_profile(ds) -> str:
 
 @dataclass(frozen=True)
 class Scale:
-    """How big each stage is.  ``grasps`` per training object; ``train_epochs`` is the length of the
-    Dual-CNN's one-cycle learning-rate schedule (:func:`gentlegrasp_min.model.train`; early stopping
-    may end it sooner) and ``train_minutes`` only a guard — a run cut by the clock stops before its
-    rate has decayed, so the epochs, not the minutes, should set the cost; ``table1_epochs`` /
-    ``table1_minutes`` the same for every Table I row alike; ``trials`` per online object, ``baseline_trials`` per comparison
-    object and method (each per evaluation seed), ``ood_trials`` per out-of-distribution object; ``workers`` processes for the
-    simulations (generation and closed loop).
-
-    ``seeds``: repetitions of every claim (evaluation seeds of the closed loop, training seeds of
-    Table I's CoordCNN / Dual-CNN ratio).  ``ratio_grasps``: whole grasps per object drawn afresh for
-    each seed of the ratio (None: all the demonstrations, the seed's first run is then Table I's own
-    row); ``ratio_epochs`` the ratio's trainings' epochs (None: ``table1_epochs``) — the full run
-    measures the ratio's spread at the fast sizes, the paper-scale Table I once, to stay in budget.
-    ``friction_hold_time``: s of each hold of the teacher's friction pre-measurement (the paper's 5 s;
-    :func:`gentlegrasp_min.demos.generate_demos`), in [0.5, 60]."""
+    """How big each stage is.  ``grasps`` per training object; ``train_epochs`` the length of the
+    Dual-CNN's one-cycle schedule (:func:`gentlegrasp_min.model.train`) and ``train_minutes`` only a
+    guard; ``table1_epochs`` / ``table1_minutes`` the same for every Table I row; ``trials`` per online
+    object, ``baseline_trials`` per comparison object and method, ``ood_trials`` per out-of-distribution
+    object (each per evaluation seed); ``workers`` processes.  ``seeds``: repetitions of every claim;
+    ``ratio_grasps``: whole grasps per object drawn afresh per seed of Table I's ratio (None: all);
+    ``ratio_epochs`` its epochs (None: ``table1_epochs``); ``friction_hold_time`` s, in [0.5, 60]."""
 
     name: str
     grasps: int
@@ -150,27 +89,9 @@ class Scale:
 #: ratio's spread at the fast sizes (12 grasps per object drawn per seed, 3 epochs).
 FULL = Scale("full", grasps=100, train_epochs=12, train_minutes=6.0, table1_epochs=4, table1_minutes=2.5,
              trials=30, baseline_trials=10, ood_trials=10, ratio_grasps=12, ratio_epochs=3)
-#: Every stage, smaller: budget 3 min on 2 cores.
+#: Every stage, smaller.
 FAST = Scale("fast", grasps=12, train_epochs=8, train_minutes=1.5, table1_epochs=3, table1_minutes=0.5,
              trials=6, baseline_trials=4, ood_trials=3)
-
-
-def _per_object_fields(result) -> dict:
-    """``{"<id>": {trials, success_rate, final_force_ratio_median, load_time_median_s, ...}}``."""
-    return {str(k): dict(v) for k, v in result.per_object().items()}
-
-
-def _save_fig(fig, path: Path, files: list) -> str:
-    """Render ``fig`` as PNG into ``files`` (written with the report in one save)."""
-    import io as _io
-
-    import matplotlib.pyplot as plt
-
-    buf = _io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    files.append((path, buf.getvalue()))
-    return path.name
 
 
 #: ``kind`` of ``MANIFEST.json``, the list of the files :func:`reproduce` wrote into its folder
@@ -322,10 +243,9 @@ LEGACY_FIELDS = ("data", "training", "table1", "table1_ratio", "online", "online
 
 
 def _table1(ds, scale: Scale, *, seed: int, progress: bool, variants=None, epochs=None):
-    """One :func:`~gentlegrasp_min.study.ablation.run_table1` of the reproduction (random split, every row
-    capped alike); the one place its trainings are started, so that running them in parallel is one
-    argument here."""
-    from .ablation import run_table1
+    """One :func:`~gentlegrasp_min.study.table1.run_table1` of the reproduction (random split, every row
+    capped alike); the one place its trainings are started."""
+    from .table1 import run_table1
     from ..model import PAPER_VARIANTS
 
     return run_table1(ds, variants=tuple(PAPER_VARIANTS) if variants is None else variants, splits=("random",),
@@ -476,433 +396,3 @@ def _run_profile(prof: str, ds, scale: Scale, seed: int, say, progress: bool) ->
             "comparison_seeds": [{name: _seed_summary(rs[k], seeds[k] + 1) for name, rs in comparison_runs.items()}
                                  for k in range(len(seeds))],
             "ood": ood, "timings": timings}
-
-
-def _profile_report(run: dict, out: Path, files: list) -> dict:
-    """``report["by_profile"][profile]`` of one :func:`_run_profile`; its figures go into ``files``
-    and its markdown tables into ``run["tables"]``."""
-    from ..evaluate import ranking
-    from ..evaluate.result import ranking_table
-
-    table, online, comparison, ood = run["table"], run["online"], run["comparison"], run["ood"]
-    envelope_fields, envelope_md = training_envelope(run["data"]["objects"], (online, comparison["dual_cnn"], ood))
-    figures = _figures(out, run["profile"], table, online, comparison, ood, files)
-    run["tables"] = {"table1": table.to_markdown(), "online": online.to_markdown(),
-                     "comparison": ranking_table(ranking(comparison)), "ood": ood.to_markdown(),
-                     "envelope": envelope_md}
-    return {
-        "profile": run["profile"],
-        "data": run["data"],
-        "training": run["training"],
-        "table1": [{"model": r["label"], "variant": r["variant"], "test_mse": r["test_mse"],
-                    "paper_mse": r["paper_mse"], "accuracy": r["accuracy"], "epochs_run": r["epochs_run"],
-                    "stopped": r["stopped"], "train_s": r["train_s"]} for r in table.rows],
-        "table1_ratio": table.ratio("random"),
-        "table1_ratio_seeds": run["ratio_seeds"],
-        "online": _per_object_fields(online),
-        "online_overall": online.overall(),
-        "online_seeds": run["online_seeds"],
-        "baselines": {name: _per_object_fields(comparison[name]) for name in BASELINE_NAMES},
-        "comparison": {name: r.overall() for name, r in comparison.items()},
-        "comparison_seeds": run["comparison_seeds"],
-        "ood": _per_object_fields(ood),
-        "envelope": envelope_fields,
-        "failures": {name: _failures(r) for name, r in (("online", online), *comparison.items(), ("ood", ood))},
-        "figures": figures,
-        "timings_s": run["timings"],
-    }
-
-
-_METHOD_LABELS = {"dual_cnn": "Dual-CNN", "online_friction": "online friction estimation",
-                  "slip_detection": "slip detection", "oracle": "oracle (true mu)", "constant": "constant force"}
-#: what the paper says of each Fig. 8 method (it gives curves, no rates)
-_FIG8_PAPER = {
-    "dual_cnn": "Fig. 8(b): the proposed method's force curves stay between the lower limit and 1.6 F_min "
-                "(curves only, no rate)",
-    "online_friction": "Fig. 8(c): 'bias in the estimation of the frictional coefficient can lead to forces "
-                       "approaching the lower boundary' (no rate)",
-    "slip_detection": "Fig. 8(d): 'the force curve [falls] below the lower boundary at certain points'; "
-                      "increments 'may cause the grasp force to exceed the safety boundary' (no rate)",
-}
-
-
-def _spread(values) -> dict:
-    """``{mean, std, n, values}`` over seeds: ``std`` with ddof=1 (None for fewer than 2 finite
-    values, where there is no spread to state); non-finite values are left out and counted out of ``n``."""
-    vals = [float(v) for v in values]
-    ok = [v for v in vals if v is not None and math.isfinite(v)]
-    return {"mean": float(np.mean(ok)) if ok else None,
-            "std": float(np.std(ok, ddof=1)) if len(ok) >= 2 else None, "n": len(ok), "values": vals}
-
-
-def _pm(s: dict, pct: bool = False) -> str:
-    """``"0.62 ± 0.08"`` (or ``"62 % ± 8 %"``) of a :func:`_spread`; ``"n/a"`` without a mean."""
-    if s["mean"] is None:
-        return "n/a"
-    f = (lambda v: f"{100 * v:.0f}%") if pct else (lambda v: f"{v:.2f}")
-    return f(s["mean"]) + ("" if s["std"] is None else f" ± {f(s['std'])}")
-
-
-def _vs_paper(s: dict, paper: float, pct: bool = False) -> str:
-    """Whether the paper's value lies within ours ± 2 std (the seeds' spread), in words."""
-    if s["mean"] is None:
-        return "not measured"
-    if s["std"] is None:
-        return "one seed, so no spread to judge the paper's value against"
-    d = s["mean"] - paper
-    dtext = f"{100 * d:+.1f} points" if pct else f"{d:+.2f}"
-    if s["std"] == 0.0:
-        return f"{dtext} from the paper's; every seed gave the same value"
-    inside = abs(d) <= 2 * s["std"]
-    return f"{dtext} from the paper's, " + ("within" if inside else "outside") + " 2 std of the seeds"
-
-
-def claims(by_profile: Mapping[str, dict], scale: Scale | None = None) -> list[dict]:
-    """``report["claims"]``: per claim of the paper ``{id, claim, paper, paper_says, ours: {profile:
-    {mean, std, n, values}}, spread, note}``, computed from ``report["by_profile"]`` (the per-seed
-    fields ``table1_ratio_seeds``, ``online_seeds``, ``comparison_seeds``).  ``paper`` is the paper's
-    number, or None where it states the result in words only (``paper_says`` quotes it); ``note`` is
-    what the difference means, from the numbers."""
-    from ..model import TABLE1_PAPER
-
-    profiles = list(by_profile)
-    claims_out = []
-
-    def add(cid, claim, paper, paper_says, per_seed, spread, note_fn, pct=False):
-        ours = {p: _spread(per_seed(by_profile[p])) for p in profiles}
-        claims_out.append({"id": cid, "claim": claim, "paper": paper, "paper_says": paper_says, "ours": ours,
-                           "unit": "fraction" if pct else "ratio", "spread": spread,
-                           "note": spread + " " + note_fn(ours)})
-
-    seeds_of = {p: by_profile[p]["online_seeds"] for p in profiles}
-    n_eval = min(len(v) for v in seeds_of.values())
-    grasps = "" if scale is None or scale.ratio_grasps is None else \
-        f", and which {scale.ratio_grasps} whole grasps per object are drawn (at {scale.ratio_epochs or scale.table1_epochs} epochs)"
-    eval_spread = (f"Spread: std over {n_eval} evaluation seeds (new grasp poses, preloads, sensor noise and, "
-                   f"under tac3d, each episode's captured reference; one physical sensor, so its gel is the "
-                   f"same in every trial) of one trained Dual-CNN per profile; the model and data seeds are "
-                   f"not varied.")
-
-    # Table I's ratio ------------------------------------------------------------------------------
-    paper_ratio = TABLE1_PAPER["coord_cnn"] / TABLE1_PAPER["dual_3x3"]
-
-    def ratio_note(ours):
-        parts = [f"{p} {_pm(ours[p])} ({_vs_paper(ours[p], paper_ratio)})" for p in profiles]
-        why = ("; under ideal the frames are the exact inverse of their reconstruction (K C = I, "
-               "sim/profiles.py), so the force branch holds nothing the coordinates lack") if "ideal" in profiles else ""
-        if len(profiles) > 1 and all(ours[p]["mean"] is not None for p in profiles):
-            d = ours["tac3d"]["mean"] - ours["ideal"]["mean"]
-            why += f"; the tac3d sensor moves it by {d:+.2f}"
-        if grasps:   # the seeds ran at smaller sizes than the run's own Table I
-            why += "; this run's Table I on all its frames (one seed) gave " + ", ".join(
-                f"{_fmt(by_profile[p]['table1_ratio'])} ({p})" for p in profiles)
-        return "Ours: " + "; ".join(parts) + why + "."
-
-    n_ratio = min(len(by_profile[p]["table1_ratio_seeds"]) for p in profiles)
-    add("table1_ratio", "Table I: CoordCNN / Dual-CNN test-MSE ratio (random frame split)", paper_ratio,
-        "Table I: 0.0236 / 0.0037 N^2", lambda b: [r["ratio"] for r in b["table1_ratio_seeds"]],
-        f"Spread: std over {n_ratio} training seeds (network initialisation and the random 80/20 frame "
-        f"split{grasps}) on one demonstration set per profile; the data seed is not varied.", ratio_note)
-
-    # online success and gentle rate -----------------------------------------------------------------
-    def worst_object(b):
-        per = b["online"]
-        oid = min(per, key=lambda o: (per[o]["success_rate"], o))
-        env = b.get("envelope", {}).get("objects", {}).get(oid, {})
-        out = env.get("outside") or []
-        return (f"object {oid} held {per[oid]['success_rate']:.0%}"
-                + (f" (outside the training envelope in {', '.join(out)})" if out else " (inside the training envelope)"))
-
-    def success_note(ours):
-        return "Ours: " + "; ".join(f"{p} {_pm(ours[p], True)} ({_vs_paper(ours[p], 149 / 150, True)}; "
-                                    f"fewest lifts: {worst_object(by_profile[p])})" for p in profiles) + "."
-
-    add("online_success", "Online success rate, Dual-CNN on the unseen objects 8-12 (Fig. 7)", 149 / 150,
-        "30 trials on each of objects 8-12; 'only object 9 experienced a single drop case' (149 / 150)",
-        lambda b: [s["success_rate"] for s in b["online_seeds"]], eval_spread, success_note, pct=True)
-
-    def ends(b, key, method=None):
-        rows = b["online_seeds"] if method is None else [s[method] for s in b["comparison_seeds"]]
-        return float(np.mean([s[key] for s in rows]))
-
-    def gentle_note(ours, method=None):
-        return "Ours: " + "; ".join(
-            f"{p} {_pm(ours[p], True)}, the rest {ends(by_profile[p], 'drop_rate', method):.0%} dropped, "
-            f"{ends(by_profile[p], 'above_rate', method):.0%} held above 1.6 F_min and "
-            f"{ends(by_profile[p], 'below_rate', method):.0%} below F_min" for p in profiles) + "."
-
-    add("online_gentle", "Online gentle rate (lifted with the final force in [F_min, 1.6 F_min]), objects 8-12",
-        None, "'Most tests meet the requirements for gentle and stable grasping or slightly exceed the "
-              "safety margin' (Fig. 7(d); no rate given)",
-        lambda b: [s["gentle_rate"] for s in b["online_seeds"]], eval_spread, gentle_note, pct=True)
-
-    # Fig. 8 --------------------------------------------------------------------------------------------
-    n_cmp = min(len(by_profile[p]["comparison_seeds"]) for p in profiles)
-    cmp_spread = eval_spread.replace(f"{n_eval} evaluation seeds", f"{n_cmp} evaluation seeds")
-
-    def paired(b, m, other):
-        return float(np.mean([s[m]["gentle_rate"] - s[other]["gentle_rate"] for s in b["comparison_seeds"]]))
-
-    for m in FIG8_METHODS:
-        others = [o for o in FIG8_METHODS if o != m]
-
-        def note(ours, m=m, others=others):
-            diff = "; ".join(f"{p}: " + ", ".join(f"{100 * paired(by_profile[p], m, o):+.0f} points against "
-                                                  f"{_METHOD_LABELS[o]}" for o in others) for p in profiles)
-            return gentle_note(ours, m) + f" Paired by seed, its gentle rate is {diff}."
-
-        add(f"fig8_gentle_{m}", f"Fig. 8: gentle rate of {_METHOD_LABELS[m]} on objects 13-14", None,
-            _FIG8_PAPER[m], lambda b, m=m: [s[m]["gentle_rate"] for s in b["comparison_seeds"]], cmp_spread,
-            note, pct=True)
-
-    def time_note(ours):
-        parts = []
-        for p in profiles:
-            s = ours[p]
-            if s["mean"] is None:
-                word = "not measured against"
-            elif s["std"] is not None and abs(s["mean"] - 1.0) <= 2 * s["std"]:
-                word = "as long, within 2 std of the seeds, as"
-            else:
-                word = "longer than" if s["mean"] > 1 else "shorter than"
-            parts.append(f"{p} {_pm(s)}: the online-friction baseline's load phase is {word} the Dual-CNN's")
-        return ("Ours: " + "; ".join(parts) + "; our baseline fits mu within the load phase from the incipient-"
-                "slip ring (controllers/baselines.py), not [21]'s process of over 20 s the paper describes.")
-
-    add("fig8_load_time", "Fig. 8: load-phase time of online friction estimation / Dual-CNN (medians, objects 13-14)",
-        1.75, "'significantly longer (approximately 0.75 times) than that of the proposed method' (read as 1.75 x)",
-        lambda b: [s["online_friction"]["load_time_median_s"] / s["dual_cnn"]["load_time_median_s"]
-                   if s["dual_cnn"]["load_time_median_s"] else math.nan for s in b["comparison_seeds"]],
-        cmp_spread, time_note)
-    return claims_out
-
-
-def claims_table(claims_list: list[dict], profiles) -> str:
-    """The markdown table of ``report["claims"]`` (one column per profile), then each claim's note."""
-    head = "| claim | paper | " + " | ".join(f"ours, {p}" for p in profiles) + " |"
-    lines = [head, "|" + " --- |" * (2 + len(profiles))]
-    for c in claims_list:
-        pct = c["unit"] == "fraction"
-        paper = "in words" if c["paper"] is None else (f"{100 * c['paper']:.1f}%" if pct else f"{c['paper']:.2f}")
-        lines.append(f"| {c['claim']} | {paper} | " + " | ".join(_pm(c["ours"][p], pct) for p in profiles) + " |")
-    lines += ["", "Mean ± standard deviation over seeds (ddof 1). What each number means:", ""]
-    lines += [f"- **{c['claim']}** (paper: {c['paper_says']}). {c['note']}" for c in claims_list]
-    return "\n".join(lines)
-
-
-def _failures(result) -> list:
-    """The failed trials with their reasons (a failed trial never aborts the sweep)."""
-    return [{"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": r["failure"]}
-            for r in result.records if not r["success"]]
-
-
-def training_envelope(train_ids, results) -> tuple[dict, str]:
-    """``report["envelope"]`` and its markdown: each evaluated object's success and gentle rate (from
-    the :class:`~gentlegrasp_min.evaluate.EvalResult` s ``results``) next to the quantities of it
-    that lie outside the range of the training objects ``train_ids``
-    (:func:`gentlegrasp_min.objects.envelope`).  A training id the catalog does not know (a dataset
-    of unregistered objects) gives ``{"training_objects": ids, "error": ...}`` and says so."""
-    from ..objects import envelope, get_object
-
-    ids = [int(i) for i in train_ids]
-    try:
-        env = envelope([get_object(i) for i in ids])
-    except ValueError as exc:
-        return ({"training_objects": ids, "error": str(exc), "objects": {}},
-                f"The training envelope is not available: {exc}")
-    stats = {oid: st for res in results for oid, st in res.per_object().items()}
-    objs = [get_object(oid) for oid in stats]
-
-    def rate(x, n):
-        return "–" if x is None or not math.isfinite(float(x)) else f"{float(x):.0%} of {n}"
-
-    cols = {"Dual-CNN success": {o: rate(st["success_rate"], st["trials"]) for o, st in stats.items()},
-            "gentle": {o: rate(st["gentle_rate"], st["trials"]) for o, st in stats.items()}}
-    fields = {"training_objects": ids, "ranges": env.summary(),
-              "objects": {str(o.id): {"name": o.name, "success_rate": stats[o.id]["success_rate"],
-                                      "gentle_rate": stats[o.id]["gentle_rate"],
-                                      "outside": env.outside(o),
-                                      "deviations": [how for _, how in env.deviations(o)]} for o in objs}}
-    md = ("```\n" + env.summary() + "\n```\n\n" + env.table(objs, cols))
-    return fields, md
-
-
-def _figures(out: Path, profile: str, table, online, comparison, ood, files: list) -> dict:
-    from ..evaluate import plot_comparison
-
-    figs = {}
-    fig, axes = plotstyle.subplots(1, 3, figsize=(16, 4.5))
-    online.plot_force_states(ax=axes[0])
-    online.plot_force_curves(ax=axes[1])
-    online.plot_final_forces(ax=axes[2])
-    fig.suptitle(f"Fig. 7 (b-d): Dual-CNN closed loop on the unseen objects 8-12, sensor profile {profile}")
-    figs["fig7"] = _save_fig(fig, out / f"fig7_online_{profile}.png", files)
-    for obj in COMPARISON_OBJECTS:
-        fig, axes = plotstyle.subplots(1, len(comparison), figsize=(4 * len(comparison), 3.6), sharey=True)
-        plot_comparison(comparison, obj, axes=axes)
-        fig.suptitle(f"Fig. 8: methods compared on object {obj}, sensor profile {profile}")
-        figs[f"fig8_{obj}"] = _save_fig(fig, out / f"fig8_object{obj}_{profile}.png", files)
-    fig, ax = plotstyle.subplots(figsize=(6, 4))
-    ood.plot_final_forces(ax=ax)
-    ax.set_title(f"out of distribution: frozen orange (15), plush toy (16); {profile}")
-    figs["ood"] = _save_fig(fig, out / f"ood_{profile}.png", files)
-    axes = table.plot_confusions("random")
-    figs["fig6d"] = _save_fig(axes[0].figure, out / f"fig6d_confusion_{profile}.png", files)
-    return figs
-
-
-def _fig8_seeds_figure(out: Path, by_profile: Mapping[str, dict], files: list) -> str:
-    """Fig. 8 over the evaluation seeds: each method's gentle and success rate on objects 13-14, mean
-    and std over seeds, one panel per profile; written as ``fig8_seeds.png``."""
-    profiles = list(by_profile)
-    methods = list(by_profile[profiles[0]]["comparison_seeds"][0])
-    fig, axes = plotstyle.subplots(1, len(profiles), figsize=(7 * len(profiles), 4.2), sharey=True, squeeze=False)
-    x = np.arange(len(methods))
-    for ax, p in zip(axes[0], profiles):
-        seeds = by_profile[p]["comparison_seeds"]
-        for k, (key, label) in enumerate((("gentle_rate", "gentle"), ("success_rate", "success"))):
-            vals = np.array([[s[m][key] for s in seeds] for m in methods], dtype=float)
-            err = vals.std(axis=1, ddof=1) if vals.shape[1] > 1 else None
-            ax.bar(x + (k - 0.5) * 0.38, vals.mean(axis=1), 0.38, yerr=err, capsize=3, label=label)
-        ax.set_xticks(x, [_METHOD_LABELS.get(m, m).replace(" ", "\n", 1) for m in methods])
-        ax.set_ylim(0, 1.05)
-        ax.set_title(f"sensor profile {p}: {len(seeds)} seeds (mean ± std)")
-    axes[0][0].set_ylabel("fraction of trials, objects 13-14")
-    axes[0][0].legend(loc="upper right")
-    fig.suptitle("Fig. 8: Dual-CNN against the baselines, over evaluation seeds")
-    return _save_fig(fig, out / "fig8_seeds.png", files)
-
-
-def _fmt(v) -> str:
-    return "n/a" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3g}"
-
-
-def write_report(out, report: dict, tables: Mapping) -> tuple[Path, Path]:
-    """Write ``report.json`` and ``report.md`` (one all-or-nothing save) from a :func:`reproduce`
-    report and the markdown ``tables`` of its results: ``{profile: {table1, online, comparison, ood,
-    envelope (optional)}}``, or those keys alone for a report of one profile."""
-    from ..io import write_group
-
-    (md, md_bytes), (js, js_bytes) = _report_files(out, report, tables)
-    write_group([(md, lambda fh: fh.write(md_bytes)), (js, lambda fh: fh.write(js_bytes))])
-    return md, js
-
-
-def _why_ratio(profile: str) -> str:
-    if profile == "ideal":
-        return ("Under the `ideal` sensor the reconstructed force field is a fixed linear map (the FEM stiffness) "
-                "of the marker displacements, so the coordinate branch already carries the information of the "
-                "force branch (notebook 06 measures what the force branch buys).")
-    return ("Under the `tac3d` sensor the frames come from a forward gel other than the reconstructing FEM, "
-            "against a reference measured per episode, with correlated noise (`sim/profiles.py`), so the "
-            "force branch is no longer an exact function of the coordinates.")
-
-
-def _profile_section(report: dict, b: dict, tables: Mapping[str, str]) -> list[str]:
-    """report.md's sections of one profile (``b`` = ``report["by_profile"][profile]``)."""
-    sc, tr, p = report["scale"], b["training"], b["profile"]
-    clocked = [r["variant"] for r in b["table1"] if r.get("stopped") == "max_time"]
-    ratios = ", ".join(f"{r['ratio']:.2f}" for r in b.get("table1_ratio_seeds", [])) or "–"
-    return [
-        f"## Sensor profile `{p}`",
-        "",
-        "### Demonstrations and training",
-        "",
-        f"{b['data']['n_frames']} load-phase frames from objects {b['data']['objects']} under the `{p}` sensor "
-        f"(no human in the loop). The closed-loop Dual-CNN reached a test MSE of {tr['test_mse']:.4g} N² "
-        f"(random 80/20 split of frames) after {tr['epochs_run']} epochs ({tr['stopped']}).",
-        "",
-        f"### Table I, `{p}` (random split, every row trained on the same frames with the same budget)",
-        "",
-        tables["table1"],
-        "",
-        f"Each row was trained for at most {sc['table1_epochs']} epochs (a one-cycle learning-rate schedule of "
-        f"that length, with a guard of {sc['table1_minutes']:g} min"
-        + (f"; stopped by the guard: {', '.join(clocked)}" if clocked else "")
-        + "), fewer than the converged run on the paper-scale set in `data/table1_measured.md`. "
-        f"CoordCNN / Dual-CNN test-MSE ratio of this table: {_fmt(b.get('table1_ratio'))}; over the training "
-        f"seeds: {ratios}; the paper's is 6.4. " + _why_ratio(p),
-        "",
-        f"![Fig. 6(d) confusion matrices, {p}]({b['figures'].get('fig6d', '')})",
-        "",
-        f"### Online evaluation, objects 8-12 (Fig. 7), `{p}`, all evaluation seeds pooled",
-        "",
-        tables["online"],
-        "",
-        f"![Fig. 7, {p}]({b['figures'].get('fig7', '')})",
-        "",
-        "The paper reports one drop in 150 trials (object 9) and final forces mostly between F_min and "
-        "the 1.6 F_min safety boundary.",
-        "",
-        f"### Comparison with the baselines, objects 13-14 (Fig. 8), `{p}`, all evaluation seeds pooled",
-        "",
-        "Ranked by the gentle rate (lifted with the final applied force in [F_min, 1.6 F_min], over all "
-        "trials), then the success rate, then the mean distance of the successful trials' final force from "
-        "[F_min, 1.6 F_min]; load time is shown, not ranked (`gentlegrasp_min.evaluate.ranking`):",
-        "",
-        tables["comparison"],
-        "",
-        *[f"![Fig. 8, object {o}, {p}]({b['figures'][f'fig8_{o}']})" for o in COMPARISON_OBJECTS
-          if f"fig8_{o}" in b["figures"]],
-        "",
-        f"### Out of distribution: frozen orange (15), plush toy (16), `{p}`",
-        "",
-        tables["ood"],
-        "",
-        f"![out of distribution, {p}]({b['figures'].get('ood', '')})",
-        "",
-        *([f"### The training envelope, `{p}`",
-           "",
-           "Each evaluated object's success next to what of it lies outside the range of the training "
-           "objects (`objects.envelope`: mass, per-pad load m g / 2, mu, E, shape, contact curvature "
-           "compared within the shape); an object outside the envelope asks the network to extrapolate.",
-           "",
-           tables["envelope"].rstrip("\n"),
-           ""] if tables.get("envelope") else []),
-        f"### Failed trials, `{p}`",
-        "",
-        *([f"- {name}: " + "; ".join(f"object {f['object_id']} trial {f['trial']}: {f['reason']}" for f in fl)
-           for name, fl in b["failures"].items() if fl] or ["none"]),
-        "",
-    ]
-
-
-def _report_files(out, report: dict, tables: Mapping) -> list:
-    """``[(report.md, bytes), (report.json, bytes)]`` of :func:`write_report`."""
-    out = Path(out)
-    js = out / "report.json"
-    text = json.dumps(report, indent=2) + "\n"
-    profiles = report.get("profiles") or [report.get("sensor", "ideal")]
-    by_profile = report.get("by_profile") or {profiles[0]: {"profile": profiles[0], **report}}
-    if "table1" in tables:   # the tables of a one-profile report
-        tables = {profiles[0]: tables}
-    sc, tm = report["scale"], report["timings_s"]
-    parts = [
-        "# Reproduction of *Learning Gentle Grasping from Human-Free Force Control Demonstration*",
-        "",
-        f"gentlegrasp_min {report['version']}, seed {report['seed']}, scale `{sc['name']}` "
-        f"({sc['grasps']} grasps per training object, {sc['trials']} trials per online object and seed, "
-        f"{sc.get('seeds', 1)} seeds), sensor profile{'s' if len(profiles) > 1 else ''} "
-        f"{', '.join(f'`{p}`' for p in profiles)} (`sim/profiles.py`; every stage runs under it: "
-        f"demonstrations, training, Table I, closed loop), "
-        f"{report['machine']['cpu_count']} CPU cores, Python {report['machine']['python']}; "
-        f"total {tm['total']:.0f} s.",
-        "",
-        *(["## The paper's claims, measured",
-           "",
-           claims_table(report["claims"], profiles),
-           "",
-           f"![Fig. 8 over seeds]({report['fig8_seeds']})" if report.get("fig8_seeds") else "",
-           ""] if report.get("claims") else []),
-    ]
-    for p in profiles:
-        parts += _profile_section(report, by_profile[p], tables[p])
-    parts += [
-        "## Timings (s)",
-        "",
-        "| " + " | ".join(tm) + " |",
-        "|" + " --- |" * len(tm),
-        "| " + " | ".join(f"{v:.1f}" for v in tm.values()) + " |",
-        "",
-    ]
-    return [(out / "report.md", "\n".join(parts).encode()), (js, text.encode())]

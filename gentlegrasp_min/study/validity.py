@@ -1,46 +1,8 @@
 """Validity range of the measured quantities a controller may use, measured on the sensor model.
 
-The quantities: ``F_MER,n`` and ``F_MER,t`` (eqs. 9-10, :func:`gentlegrasp_min.contact.mer_forces`),
-the ring friction estimate (:func:`gentlegrasp_min.evaluate.ring_friction_estimate`) and the slip cue
-(:func:`gentlegrasp_min.markers.slip_cue`).  Each is compared with the truth the simulator knows: the
-pad's normal force ``P``, its tangential force ``Q``, the object's ``mu`` and whether the contact
-slips.  Taught in notebook 08 ("the validity range of what a controller measures").
-
-The limit of the model: the analytic contact (Hertz sphere or line contact, notebook 03) grows with
-the grip, ``a ~ (P R)^(1/3)`` for a sphere and ``b ~ (P R / L)^(1/2)`` for a cylinder, and the pad is
-only 20 mm wide (the gel 2 mm thick).  Once the contact's edge leaves the pad the sensor sees a
-truncated pressure field (rescaled to carry ``P``: :mod:`gentlegrasp_min.sim.sensor`), the
-linear FEM is driven far past small strain at the gel's free border (surface tilts of 15-35 degrees),
-and
-
-* ``F_MER,t``, a sum of per-marker *norms* taken against those tilted normals, counts the normal
-  pressure's projection as tangential force and reads above ``Q`` (a 20 N grip of the 33 mm water
-  bottle: 3.8 N against 2.9 N);
-* the slip annulus, where the ring estimate measures ``mu``, is off the pad:
-  :func:`~gentlegrasp_min.evaluate.ring_friction_estimate` returns NaN for such a frame (before
-  this, it measured the truncated border, which sticks, and read about ``Q / P``);
-* ``F_MER,n`` reads low by the cosine of the tilt (a flat face: 4 % at 14 N, 9 % at 20 N).
-
-A flat face never leaves the pad (it is clipped to the gel's crown), but the same tilts at its rim
-grow with the grip: ``F_MER,t - Q`` is about 0.02 P at 2 N, 0.05 P at 4 N and 0.3 P at 20 N.  At
-the low end, the contact mask (``|f_z| > ~5.7 mN``) cuts a small contact's low-pressure edge:
-between 0.5 and 1.5 N ``F_MER,n`` reads up to 18 % low, ``F_MER,t`` is off by up to 0.23 P and the
-ring estimate by up to 36 % (the grips at which most light objects are held gently).
-
-Measured validity range (``benchmarks/bench_validity.py``; every catalog object, grips 0.5-20 N,
-``Q / (mu P)`` 0.1-0.9, 3 µm noise): inside :func:`valid_grip_range` — from 2 N up to
-:func:`max_valid_grip` for a curved object, up to 4 N for a flat face —
-``|F_MER,n / P - 1| <= 4.2 %``, ``|F_MER,t - Q| <= 0.055 P``, the ring estimate within 3.5 % of
-``mu`` at ``Q / (mu P) >= 0.6`` (low by design below: the stick zone reaches into the ring), and
-the slip cue at ``Q / (mu P) = 0.9`` at least 3.3 times its value at 0.1 at the same grip (near
-stick it is the noise, 7-9 µm, at 2 N and grows with the grip, to 20-30 µm at the top of the
-range: a fixed threshold means a smaller ``Q / (mu P)`` at a larger grip).  ``tests/sim/test_validity.py``
-checks these limits with some margin (5 %, 0.06 P, 10 %, 2.5 x).
-
-:func:`max_valid_grip` gives, per object, the grip up to which the contact stays on the pad (flat
-faces are clipped to the gel's crown, ``patch``, and never leave it); :func:`measure_validity`
-measures the four quantities over grips and load ratios ``Q / (mu P)``;
-``benchmarks/bench_validity.py`` prints the table for the catalog.
+``F_MER,n`` and ``F_MER,t`` (eqs. 9-10), the ring friction estimate and the slip cue, each against the
+truth the simulator knows (``P``, ``Q``, ``mu``, slip), over grips and load ratios ``Q / (mu P)``; why
+the range ends: docs/design/evaluation-and-studies.md.  Taught in notebook 08.
 """
 
 from __future__ import annotations

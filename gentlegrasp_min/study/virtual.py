@@ -378,7 +378,7 @@ def add_cli(subparsers) -> None:
     """Register ``study virtual`` style options on ``subparsers`` as the ``virtual`` command (the
     lead wires it under ``study``)."""
     p = subparsers.add_parser("virtual", help="Dual-CNN trained on N sampled objects, evaluated in "
-                                              "closed loop on objects 8-14 and 15-16 (issue 16, section 2)")
+                                              "closed loop on objects 8-14 and 15-16")
     p.add_argument("--ns", type=int, nargs="+", default=None, help="numbers of sampled objects (default 7 30 100)")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default 0 1 2)")
     p.add_argument("--sensor", dest="profiles", choices=("ideal", "tac3d"), nargs="+", default=["tac3d"],
