@@ -17,7 +17,7 @@ NAME = "gentlegrasp_min"
 #: The pipeline's order (docs/architecture.md): a module may import its own stage and those before it.
 #: The shared utilities come first; ``control`` is the design's name for the controllers stage.
 ORDER = {
-    "": 0, "_checks": 0, "_equality": 0, "io": 0, "plotstyle": 0, "blas": 0,
+    "": 0, "_checks": 0, "_equality": 0, "io": 0, "plotstyle": 0, "blas": 0, "results": 0,
     "markers": 1, "fem": 2, "contact": 3, "objects": 4, "controllers": 5, "control": 5, "sim": 6,
     "demos": 7, "model": 8, "evaluate": 9, "study": 10, "course": 11, "cli": 12, "__main__": 13,
 }
