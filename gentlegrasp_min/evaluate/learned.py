@@ -22,26 +22,19 @@ __all__ = ["DualCNNController", "HistoryDualCNNController"]
 class DualCNNController(Controller):
     """The paper's online force control (Fig. 4b): the Dual-CNN's prediction is the command.
 
-    At every load-phase frame the measured deformed marker positions ``obs.positions`` and the
-    reconstructed, contact-masked force field ``obs.forces`` (both ``(20, 20, 3)``, m and N) go through
-    the network once (batch 1); its output, the target grasp force of the next frame (N), is the
-    command, clipped to ``[0, max_force]`` when ``max_force`` is given (only to ``>= 0`` otherwise: a
-    negative force is not a command).  The controller has no state across frames (the network sees one
-    frame, section II-C).
+    Every load-phase frame's marker positions ``obs.positions`` (m) and masked force field
+    ``obs.forces`` (N), both ``(20, 20, 3)``, go through the network once (batch 1); its target grasp
+    force for the next frame (N) is the command, clipped to ``[0, max_force]``.  No state across frames.
 
     Parameters
     ----------
     model : a trained :class:`~gentlegrasp_min.model.TactileCNN` (default
-        :func:`~gentlegrasp_min.model.load_pretrained`).  Validated once here; every frame then runs
-        the normalisation and the forward pass without re-validation, under ``torch.inference_mode``,
-        in eval mode.
+        :func:`~gentlegrasp_min.model.load_pretrained`), validated once here.
     max_force : N, optional upper clip of the command.
-
     threads : torch intra-op threads for the per-frame inference (default 1: batch-1 inference is
         faster on one thread), set process-wide by :meth:`reset` when different (None leaves torch
         alone); :func:`evaluate_controller` restores the previous count after its sweep.
-    Copies (``copy.deepcopy``, one per trial) share the read-only network; the controller pickles
-    (process workers get their own copy of the network).
+    Copies (one per trial) share the read-only network; the controller pickles.
     """
 
     name = "dual_cnn"
@@ -144,24 +137,12 @@ class DualCNNController(Controller):
 class HistoryDualCNNController(DualCNNController):
     """The ``dual_history`` network in the loop: the frame, plus the time and a short history.
 
-    Like :class:`DualCNNController` (same fields, same clipping, same per-frame cost plus one
-    F_MER,t), and the network also gets the scalars of its ``config.scalars``
-    (:data:`~gentlegrasp_min.model.HISTORY_INPUTS`), built from what the controller has seen in this
-    episode only (reset clears them):
-
-    * ``frame_index`` — ``obs.frame_index``, camera frames since the load phase began (eq. 13's t);
-    * ``f_mer_t_max`` — the largest F_MER,t (``obs.mer()``, from the measured fields or the sensor's
-      value) over this episode's frames so far, this one included;
-    * ``previous_command`` — ``obs.command``, the command in force at this frame; when the runner
-      gives none, the controller's own last command, or the episode's ``preload`` at the first frame.
-
-    These are the quantities :func:`~gentlegrasp_min.model.history_inputs` computes from a
-    demonstration set (there over its time-resampled frames).  ``model``: a trained network with
-    scalar inputs or the path of one (:func:`~gentlegrasp_min.model.load_model`); no such model is
-    shipped (train one: ``python -m gentlegrasp_min train --arch dual_history``).  Registered as
-    ``"dual_history"`` (:func:`~gentlegrasp_min.controllers.make_controller`); the paper's one-frame
-    :class:`DualCNNController` stays the default ``"dual_cnn"``.  ``last_scalars`` holds the scalar
-    inputs of the last frame.
+    Like :class:`DualCNNController`, and the network also gets the scalars of its ``config.scalars``
+    (:data:`~gentlegrasp_min.model.HISTORY_INPUTS`) from this episode only: ``frame_index`` (camera
+    frames since the load phase began, eq. 13's t), ``f_mer_t_max`` (the largest F_MER,t so far, N) and
+    ``previous_command`` (``obs.command``, else the last command, else the episode's ``preload``, N).
+    ``model``: a trained network with scalar inputs or the path of one (none is shipped: ``python -m
+    gentlegrasp_min train --arch dual_history``).  ``last_scalars`` holds the last frame's inputs.
     """
 
     name = "dual_history"

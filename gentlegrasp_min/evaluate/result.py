@@ -87,32 +87,18 @@ class EvalResult(Result):
     """Result of :func:`evaluate_controller` (SI units).
 
     ``records`` — one dict per trial, sorted by (object order, trial): ``object_id``, ``trial``,
-    ``seed`` (the episode's), ``grasp_offset``/``grasp_height`` (m), ``success`` (lifted 5 mm, held,
-    no drop), ``stop_reason`` (``run_episode``'s: ``"completed"`` for a success, ``"dropped ..."``,
-    ``"slipped: ..."``, ``"not lifted: ..."`` or the controller's failure), ``failure`` (why it failed:
-    the stop reason; "" for a success), ``final_command`` (N, the last load-phase command, held in the
-    lift; it may exceed the gripper's ``max_force``), ``final_grasp_force`` (N, the force the gripper
-    actually held at the end of the lift: after its lag, capped at ``max_force``; ``final_force`` is
-    the same number), ``saturated`` (the final command exceeded ``max_force``), ``max_force`` (N),
-    ``f_min`` (``m g / (2 mu)`` of the object that ran), ``mu``, ``final_ratio`` (=
-    ``final_grasp_force / f_min``: 1 slip threshold, 1.6 safety boundary),
-    ``below_stability_fraction`` (fraction of load-phase frames with the grasp force at or below the
-    stability boundary ``|F_t| / mu``, :func:`~gentlegrasp_min.sim.stability_violations`),
-    ``load_time_s`` (duration of the load phase), ``peak_force`` (N, the largest applied grasp force of
-    the load phase), ``peak_overshoot`` (= peak / final grasp force: 1 when the force never went above
-    what it settled at), ``peak_ratio`` (= peak / F_min, compare with 1.6), ``slip_frames`` (macro-slip
-    frames), ``frames``, ``load_end_reason``, ``controller_error`` (the controller failed: its
-    final force is not a result and is left out of the statistics), ``mu_hat`` for controllers that
-    estimate friction.
-
-    ``traces`` — None or one dict per trial (same order): ``t``, ``phase``, ``command``,
-    ``grasp_force``, ``load_force`` arrays and ``f_min``, ``mu``, ``object_id``, ``trial``.
-
-    ``meta`` — controller, seed, trials, objects, parameters, package version, wall time.
-
-    ``a == b`` (or ``a.equals(b)``) compares the results: ``name``, ``records`` and ``traces``, NaN
-    equal to NaN, arrays element by element; ``meta`` describes the run (wall time, workers) and is
-    compared only with ``a.equals(b, meta=True)``.
+    ``seed``, ``grasp_offset``/``grasp_height`` (m), ``success`` (lifted and held), ``stop_reason``
+    (``run_episode``'s), ``failure`` ("" for a success), ``final_command`` (N, the last load-phase
+    command), ``final_grasp_force`` (= ``final_force``, N, applied: after the gripper's lag, capped at
+    ``max_force``), ``saturated``, ``max_force``, ``f_min`` (``m g / (2 mu)``), ``mu``, ``final_ratio``
+    (``final_grasp_force / f_min``), ``below_stability_fraction`` (load frames at or below ``|F_t| / mu``),
+    ``load_time_s``, ``peak_force`` (N, largest applied in the load phase), ``peak_overshoot`` (peak /
+    final), ``peak_ratio`` (peak / F_min), ``slip_frames``, ``frames``, ``load_end_reason``,
+    ``controller_error`` (left out of the statistics), ``mu_hat`` for controllers that estimate it.
+    ``traces`` — None or one dict per trial: ``t``, ``phase``, ``command``, ``grasp_force``,
+    ``load_force`` and ``f_min``, ``mu``, ``object_id``, ``trial``.  ``meta`` — how it was run.
+    ``a == b`` compares ``name``, ``records`` and ``traces`` (NaN equals NaN); ``a.equals(b, meta=True)``
+    compares ``meta`` too.
     """
 
     name: str
@@ -156,16 +142,12 @@ class EvalResult(Result):
         return [r for r in self.records if r["object_id"] == object_id]
 
     def per_object(self) -> dict[int, dict]:
-        """``{object_id: summary}``.  The summary has ``trials``, ``successes``, ``success_rate``,
-        ``gentle`` and ``gentle_rate`` (trials lifted with ``1 <= final_ratio <= 1.6``, over *all*
-        trials: a drop is never gentle, :func:`is_gentle`), and over the **successful trials only**
-        (``ratios_over`` says so): ``final_force_ratio_median`` with its quartiles and IQR,
-        ``peak_ratio_median`` (largest applied load-phase grip / F_min) with quartiles and IQR,
-        ``within_safety_fraction`` (final ratio in [1, 1.6]), ``safety_distance_median``/``_mean``
-        (:func:`safety_distance`) and ``peak_overshoot_median``.  ``load_time_median_s``/``_iqr_s`` and
-        ``below_stability_mean`` are over the trials whose controller did not fail; ``saturated``
-        counts trials whose final command exceeded ``max_force``; ``failures``, ``controller_errors``,
-        ``failure_reasons``."""
+        """``{object_id: summary}``: ``trials``, ``successes``, ``success_rate``, ``gentle``/``gentle_rate``
+        (:func:`is_gentle`, over *all* trials); over the successful trials only (``ratios_over``): the
+        final and peak ``F/F_min`` medians with quartiles and IQR, ``within_safety_fraction``,
+        ``safety_distance_median``/``_mean``, ``peak_overshoot_median``; over the trials whose
+        controller did not fail: ``load_time_median_s``/``_iqr_s``, ``below_stability_mean``; and
+        ``saturated``, ``failures``, ``controller_errors``, ``failure_reasons``."""
         return {oid: {"object_id": oid, **_summary(self.records_of(oid))} for oid in self.object_ids}
 
     def overall(self) -> dict:

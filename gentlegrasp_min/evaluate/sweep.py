@@ -279,54 +279,26 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
 
     Parameters
     ----------
-    controller : a controller instance (``reset(**info)`` + ``__call__(obs)``), copied with
-        ``copy.deepcopy`` for every trial, or a zero-argument factory called once per trial.  Either
-        way every trial starts from a fresh controller, which ``run_episode`` then ``reset``\\ s with
-        the episode's information (``mu`` the truth, ``preload``, ``mass``, ``object_id``).  A registry
-        name is *not* accepted here (TypeError): use :func:`make_controller` or :func:`compare`.
-    objects : a group name (``"online"``, ``"comparison"``, ``"ood"``, ``"train"``, or a split of
-        registered objects), an id, a :class:`~gentlegrasp_min.objects.GraspObject` or a list of them.
-        A GraspObject is run exactly as given (``get_object(12).replace(mu=0.35)`` runs with mu 0.35;
-        a new id needs no registration): objects travel to the workers by value.
+    controller : a controller instance (deep-copied for every trial) or a zero-argument factory
+        (called once per trial); ``run_episode`` resets it with the episode's information.  A registry
+        name is a TypeError: use :func:`make_controller` or :func:`compare`.
+    objects : a group name (``"online"``, ``"comparison"``, ``"ood"``, ``"train"``, a split), an id, a
+        :class:`~gentlegrasp_min.objects.GraspObject` (run exactly as given, sent by value) or a list.
     trials : grasps per object, >= 1 (paper: 30).
-    seed : master seed (int >= 0); trial ``t`` of object ``o`` runs from :func:`trial_seed`, so results
-        are bit-identical whatever ``workers`` is (processes, threads, an executor) on one machine:
-        every trial runs the sensor's products on one OpenBLAS thread and torch on one thread with
-        batch-1 inference, so neither the worker count nor the machine's core count changes a
-        number.  On another CPU (OpenBLAS kernel, torch's CPU capability) the float32 rounding
-        differs (~1e-9 N in the sensor's forces, ~1e-6 N in a network's target) and a closed loop
-        may then take another branch at a threshold: compare such results statistically, not bit
-        for bit (README, "Determinism").
-    workers : 1 (in process), a number of processes, or an executor you own and shut down: a
-        ``concurrent.futures.Executor`` (a ``ThreadPoolExecutor``, a ``ProcessPoolExecutor``) or a
-        dask.distributed ``Client`` (or its ``client.get_executor()``); anything with
-        ``submit(fn, *args)`` returning futures with ``.result()``.  The controller, the objects and the
-        parameters are pickled to process-based executors.  Bit-identical to ``workers=1`` where the
-        same code runs on the same machine (tested for 2 forked processes, a thread pool and a
-        2-process dask ``LocalCluster``); across machines or BLAS builds see README.
-    progress : tqdm bar (off in tests; also off with ``TQDM_DISABLE=1``).
-    keep_traces : keep per-trial ``t, phase, command, grasp_force, load_force`` (+ ``f_min``, ``mu``)
-        for the plots.
-    offset_range, height_range : m, grasp position randomisation as the demonstrations': along the
-        pad's depth ~ U[-offset_range, offset_range], on the object's height ~ centre + U[-h, h].
-    name : label of the result (default: the controller's ``name`` attribute or class name).
-    time_limit : s of wall time per trial (default None: none); a trial that runs over it stops and is
-        a failed record with ``failure == "time limit"`` (a controller that hangs cannot stall a sweep).
-    episode_kwargs : go to :func:`~gentlegrasp_min.sim.run_episode`.  Defaults here:
-        ``record_frames=False`` and ``sense_lift=False`` (the paper's sensor is off in the lift); the
-        preload is the controller's ``preload`` attribute if it has one (0.5 N for the online-friction
-        baseline), else 0.4 N, unless ``preload=`` is given.  A keyword neither ``run_episode`` nor ``GraspWorld`` knows is a
-        TypeError (a typo would otherwise fail every trial); ``grasp_height`` overrides the drawn one.
+    seed : master seed (int >= 0); each trial runs from :func:`trial_seed`, one BLAS and one torch
+        thread, so results are bit-identical whatever ``workers`` is on one machine.
+    workers : 1 (in process), a number of processes, or an executor you own (anything with
+        ``submit(fn, *args)`` returning futures, e.g. a ``ThreadPoolExecutor`` or a dask ``Client``).
+    progress : tqdm bar.  keep_traces : keep the per-trial traces for the plots.
+    offset_range, height_range : m, the grasp position's randomisation, as the demonstrations'.
+    name : label of the result (default: the controller's ``name`` or class name).
+    time_limit : s of wall time per trial (None: none); a trial over it is a failed record.
+    episode_kwargs : go to :func:`~gentlegrasp_min.sim.run_episode` (defaults ``record_frames=False``,
+        ``sense_lift=False``; the preload is ``preload=``, else the controller's ``preload``, else 0.4 N).
 
-    One failing trial (the controller raises or returns NaN/negative: ``stop_reason`` says so; or the
-    trial itself raised) is a failed record, the sweep goes on.  So is the trial that was running in a
-    worker process of ours that died (a segfault, ``os._exit``, the out-of-memory killer): its
-    ``failure`` names the process and its exit, and every other trial the broken pool lost runs again
-    on a fresh pool.  Bad input raises before any trial
-    runs: TypeError for a non-controller (naming what it lacks: a controller needs ``reset(**info)``
-    and ``__call__(obs)``), ValueError for ``trials < 1``, a negative ``seed``, an unknown object, a
-    ``preload`` outside (0, ``max_force``] or a bad episode keyword value
-    (:func:`~gentlegrasp_min.sim.episode.check_episode_args`).
+    A failing trial (the controller raises or returns a bad command, the trial raises, its worker
+    process dies) is a failed record with its reason; the sweep goes on (trials a dead pool lost run
+    again).  Bad input raises TypeError/ValueError before any trial runs.
     """
     if isinstance(controller, str):
         raise TypeError(f"controller must be a controller instance or a factory, got the string "

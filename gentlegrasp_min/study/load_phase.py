@@ -25,9 +25,7 @@ __all__ = ["measure_mer_t_noise", "load_phase_lengths", "load_phase_sensitivity"
 OBJECTS = tuple(range(1, 17))
 
 #: The gel the vendor's recordings imply (``thickness`` m, ``E`` Pa):
-#: :data:`~gentlegrasp_min.sim.profiles.TAC3D_PAD`, fitted by :func:`gentlegrasp_min.study.tac3d.fit_gel` on the
-#: Tac3D SDK's example data: 6 mm, 0.40 MPa (AD2-0065L), against the nominal 2 mm / 0.3 MPa.  (Session
-#: notes once gave 75 kPa: that is the modulus the SDK's forces imply for a 2 mm pad, not for 6 mm.)
+#: :data:`~gentlegrasp_min.sim.profiles.TAC3D_PAD`, fitted by :func:`gentlegrasp_min.study.tac3d.fit_gel`.
 SDK_GEL = {"thickness": TAC3D_PAD.thickness, "E": TAC3D_PAD.E}
 
 #: The stated range of the finger/arm stiffness (N/m, :data:`~gentlegrasp_min.sim.world.ARM_STIFFNESS`).

@@ -153,18 +153,12 @@ def run_table1(data, *, variants=tuple(VARIANTS), splits=("random", "grasp"), ep
     """Train and test every variant on the same frames for each split; returns a :class:`Table1`.
 
     ``data`` as for :func:`gentlegrasp_min.model.train`; ``variants`` names of
-    :data:`~gentlegrasp_min.model.VARIANTS` or a mapping ``name -> ArchConfig`` (e.g. smaller
-    networks for a quick run; the names still label the rows).  Each network starts from the same seed,
-    sees the same train/validation/test frames of a split, and is trained with the same optimiser
-    settings (``epochs``, ``batch_size``, ``lr``, ``schedule``, ``patience`` as for
-    :func:`~gentlegrasp_min.model.train`, whose defaults they share); ``max_time_per_model`` (s) caps
-    each training (None: no cap).  ``out``: a path stem; the table so far is written there
-    (:meth:`Table1.save`) after every trained network, so an interrupted run keeps its finished rows;
-    files there that the package did not write are refused before any training, unless ``force``.
-    ``workers``: trainings run at once, each in its own forked process
-    (:func:`gentlegrasp_min.model.parallel.run_trainings`); give ``threads=1`` with it.  The rows
-    are those of ``workers=1`` in the same order; with ``threads=1`` their numbers are bit-identical
-    on one machine (only the timings differ).
+    :data:`~gentlegrasp_min.model.VARIANTS` or a mapping ``name -> ArchConfig``.  Every network starts
+    from the same seed and sees the same frames with the same optimiser settings (those of
+    :func:`~gentlegrasp_min.model.train`); ``max_time_per_model`` (s) caps each training.  ``out``: a
+    path stem, saved after every trained network (files there the package did not write are refused
+    before any training, unless ``force``).  ``workers``: trainings at once in forked processes; with
+    ``threads=1`` the rows are bit-identical to ``workers=1`` on one machine.
     """
     from ..model.parallel import run_trainings, shared
     configs = dict(variants) if isinstance(variants, dict) else {}
@@ -356,15 +350,12 @@ def run_table1_study(out=None, *, scale="full", seed: int = 0, workers: int = 1,
     :class:`Table1Study`, written to ``out`` (a path stem: ``<out>.json``, ``<out>.md``) after every
     finished training.
 
-    ``out`` may hold a study of the same settings and data (an interrupted run): its finished
-    trainings are kept and not recomputed.  A study of other settings there, or a file the study did
-    not write, is refused with FileExistsError before any work, unless ``force`` (which starts over).
-    ``workers``: processes for the demonstrations and the trainings (one torch thread each).
-    ``data``: ``{profile: DemoDataset or path}`` instead of generating (or loading from the cache) the
-    demonstration sets.  ``variants``: ``{name: ArchConfig}`` replacing networks of
-    :data:`~gentlegrasp_min.model.VARIANTS` (smaller networks for a test; the names label them).
-    ``command``: the command line recorded in the files.  Ctrl-C (or SIGTERM) ends the running
-    trainings and raises KeyboardInterrupt after the finished ones were saved.
+    ``out`` may hold a study of the same settings and data: its finished trainings are kept; other
+    settings there, or a file the study did not write, are refused before any work unless ``force``
+    (which starts over).  ``workers``: processes (one torch thread each).  ``data``: ``{profile:
+    DemoDataset or path}`` instead of generating (or loading from the cache) the demonstrations.
+    ``variants``: ``{name: ArchConfig}`` replacing networks of :data:`~gentlegrasp_min.model.VARIANTS`.
+    ``command``: the command line recorded.  Ctrl-C (or SIGTERM) raises after saving what finished.
     """
     from tqdm.auto import tqdm
 

@@ -56,14 +56,11 @@ FIT_THICKNESSES = (1.0e-3, 2.0e-3, 3.0e-3, 4.0e-3, 5.0e-3, 6.0e-3, 8.0e-3)
 def fit_gel(recording: Recording, thicknesses: Any = FIT_THICKNESSES, *, nu: float = 0.45) -> dict[str, Any]:
     """The gel thickness and modulus with which the package's FEM best reproduces the SDK's forces.
 
-    For each thickness ``h`` (a flat pad with the recording's mean pitch, 0.5 mm element layers and
-    ``nu``), :func:`force_model_fit` compares the map's forces on the SDK's displacements with the
-    SDK's forces.  The thickness sets the ratio of shear to normal stiffness (a thin bonded layer is
-    far stiffer in compression than in shear), so it decides how well the in-plane forces match; the
-    modulus only scales the map.  The consistent gel is the scanned thickness with the highest
-    correlation over all force components, and its modulus is read off the normal scale
-    (``E = s_z E_nominal``).  Returns ``{"scan": [per-thickness dicts with "thickness" and
-    "ratio_xy_z"], "thickness", "E", "corr_all", "pitch"}``."""
+    For each thickness ``h`` (a flat pad with the recording's mean pitch, 0.5 mm layers and ``nu``),
+    :func:`force_model_fit` compares the map's forces on the SDK's displacements with the SDK's; the
+    thickness sets the shear-to-normal stiffness ratio, the modulus only scales the map, so the gel is
+    the thickness of the highest correlation and ``E = s_z E_nominal``.  Returns ``{"scan", "thickness",
+    "E", "corr_all", "pitch"}``."""
     from ..fem import GelPad
 
     thicknesses = sorted(_checks.positive("thickness", h) for h in np.atleast_1d(thicknesses))
@@ -84,34 +81,16 @@ def fit_gel(recording: Recording, thicknesses: Any = FIT_THICKNESSES, *, nu: flo
 
 
 def contact_readings(recording: Recording, pad: Any = None, *, sdk_threshold: float | None = None) -> dict[str, Any]:
-    """How many markers each reading of the paper's contact mask marks on the recording's contact frames.
-
-    The paper: "the region where the normal force exceeds the threshold value (set to 0.01 mm) is
-    considered as the contact region".  A force threshold given in mm has two readings, and the SDK
-    has a third mask of its own; per contact frame this counts the markers of
-
-    * ``"sdk"``: the SDK's own detection (``Analyzer.detectContact``): SDK force norm > ``sdk_threshold``
-      (default :func:`sdk_contact_threshold` of the recording's serial number);
-    * ``"ours_sdk_threshold"``: the same threshold on the force norm of ``pad``'s FEM applied to the
-      SDK's displacements (scaled to the SDK's normal forces, :func:`force_model_fit`);
-    * ``"ours_paper_force"``: ``|f_z|`` of that field > the paper's 0.01 mm read as a normal
-      displacement of ``pad`` (:func:`gentlegrasp_min.fem.normal_force_threshold` at the implied modulus,
-      so per recording: ``"paper_force_threshold_n"``), and ``"sdk_paper_force"``: the SDK's ``|f_z|``
-      above the same threshold;
-    * ``"displacement"``: ``|u_z|`` > 0.01 mm, the threshold read literally as a normal displacement
-      of the SDK's displacement field;
-    * ``"sdk_newton"`` and ``"ours_newton"``: ``|f_z|`` > 0.01 N
-      (:data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`: the unit read as a misprint, since the
-      sentence thresholds a force) on the SDK's forces and on ``pad``'s;
-
-    and, on the idle runs (:func:`idle_segments`; the SDK zeroes their displacements, so only the
-    tracking's own error can be counted there), ``"idle_displacement"``: the fraction of idle markers
-    whose z lies more than 0.01 mm from its mean over the run (None without an idle run).  ``pad`` defaults to the measured gel
-    (:data:`gentlegrasp_min.sim.profiles.TAC3D_PAD` geometry with the recording's pitch).  Returns
-    per reading the ``(frames,)`` counts, their median over the frames of the largest tenth of
-    normal load (``"<reading>_median_loaded"``) and over the frames whose resultant normal load lies
-    in :data:`PRELOAD_RANGE` around the paper's 0.4 N preload (``"<reading>_median_preload"``, None
-    when no frame does; ``"preload_frames"`` counts them)."""
+    """How many markers each reading of the paper's contact mask ("normal force exceeds ... 0.01 mm")
+    marks on the recording's contact frames: ``"sdk"`` (SDK force norm > ``sdk_threshold``, default
+    :func:`sdk_contact_threshold`), ``"ours_sdk_threshold"`` (the same on ``pad``'s FEM forces of the
+    SDK's displacements, scaled by :func:`force_model_fit`), ``"ours_paper_force"`` / ``"sdk_paper_force"``
+    (``|f_z|`` > 0.01 mm read as a normal displacement of ``pad``), ``"displacement"`` (``|u_z|`` > 0.01
+    mm), ``"sdk_newton"`` / ``"ours_newton"`` (``|f_z|`` > 0.01 N), and ``"idle_displacement"`` (the
+    fraction of idle markers whose z lies more than 0.01 mm from its run's mean; None without idle runs).
+    ``pad`` defaults to the measured gel.  Per reading: the ``(frames,)`` counts and their medians over
+    the largest tenth of normal load (``_median_loaded``) and over :data:`PRELOAD_RANGE`
+    (``_median_preload``, None without such frames; ``"preload_frames"`` counts them)."""
     from ..fem import (PAPER_THRESHOLD_DISPLACEMENT as PAPER_THRESHOLD, PAPER_THRESHOLD_NEWTON, GelPad,
                        build_force_map, normal_force_threshold)
     from ..sim.profiles import TAC3D_PAD
@@ -287,18 +266,11 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
                      mu: float | None = None) -> dict[str, np.ndarray]:
     """Run the package's contact measures and a Dual-CNN on every frame of a real recording.
 
-    ``forces``: ``"sdk"`` (the SDK's per-marker forces, as a client of the real sensor gets them) or
-    ``"fem"`` (the force map of the nominal pad of the sensor profile whose demonstrations trained
-    ``model`` applied to the recorded displacements, as that simulated sensor reconstructs).  The
-    contact region is that sensor's mask: ``|f_z|`` above its ``contact_threshold``
-    (:class:`~gentlegrasp_min.sim.profiles.SensorProfile`; for ``ideal`` and ``tac3d`` the paper's
-    0.01 mm on the pad, :data:`gentlegrasp_min.fem.DEFAULT_FORCE_THRESHOLD`), so that the network sees
-    the fields it was trained on.
-    Eqs. 9-10 use the recorded (domed) surface for the normals.  The network gets what it was trained
-    on: coordinates on the undeformed surface of the sensor profile its demonstrations came from
-    (:func:`training_grid`: the flat grid for ``ideal``, the dome for ``tac3d``) plus the recorded
-    displacements, and the masked forces.  ``model``: a network (default :func:`gentlegrasp_min.model.load_pretrained`); ``mu``: a
-    friction coefficient for the contact factor (eq. 8; NaN without it).
+    ``forces``: ``"sdk"`` (the SDK's per-marker forces) or ``"fem"`` (the nominal pad's force map, of the
+    profile whose demonstrations trained ``model``, on the recorded displacements).  The contact region
+    is that profile's mask; eqs. 9-10 use the recorded surface; the network gets the coordinates on its
+    training surface (:func:`training_grid`) plus the recorded displacements, and the masked forces.
+    ``model``: default :func:`gentlegrasp_min.model.load_pretrained`; ``mu``: for the contact factor (eq. 8).
 
     Returns per-frame ``(T,)`` arrays: ``time``, ``in_contact``, ``markers`` (in the mask),
     ``sdk_markers`` (above the SDK's own 0.03 N threshold on the force norm), ``normal_force`` (the

@@ -42,10 +42,7 @@ def max_valid_grip(obj, *, pad: GelPad | None = None, patch: float = DEFAULT_PAT
     the upper end of the validity range of ``F_MER,t`` and of the ring friction estimate.
 
     ``inf`` for a flat face (its contact is the gel's crown, ``patch``, whatever the force); found by
-    bisection on the package's own Hertz laws (so it is exact for the sensor model, to 1e-6
-    relative).  The catalog's cylinders (radius 30-41 mm) reach the border at 5.2-7.1 N, its firm
-    spheres (32-45 mm) at 8.4-12.7 N, the soft plush toy at 1.1 N: ``benchmarks/bench_validity.py``
-    prints them, and the grip against the radius."""
+    bisection on the package's own Hertz laws (to 1e-6 relative)."""
     obj = _obj(obj)
     if obj.shape == "block":
         return math.inf
@@ -125,13 +122,10 @@ def valid_grip_range(obj, *, pad: GelPad | None = None, patch: float = DEFAULT_P
     return MIN_VALID_GRIP, hi
 
 
-#: N: below it the contact mask (``|f_z| > ~5.7 mN``) cuts a large part of a small contact's
-#: low-pressure edge: ``F_MER,n`` reads 5-18 % low at 0.5 N and the ring estimate of a cylinder
-#: 25 % low at 1-1.5 N (``benchmarks/bench_validity.py``).
+#: N: below it the contact mask cuts a large part of a small contact's low-pressure edge
 MIN_VALID_GRIP = 2.0
 
-#: N: a flat face stays on the pad, but the linear FEM's surface tilts at the face's rim grow with the
-#: grip and ``F_MER,t - Q`` grows from ~0.02 P at 2 N to 0.05 P at 4 N and 0.3 P at 20 N.
+#: N: a flat face stays on the pad, but the linear FEM's surface tilts at its rim grow with the grip
 FLAT_MAX_GRIP = 4.0
 
 

@@ -34,13 +34,9 @@ class VirtualSizes:
     """The sizes of one study: what the points of a resumable file must share.
 
     ``total_grasps`` *or* ``grasps_per_object`` (exactly one is set): demonstration grasps held fixed
-    in total (split over the N objects) or per object; ``epochs`` of the one-cycle training (and
-    ``train_minutes``, a guard against a runaway only: a cut one-cycle schedule ends before its rate
-    has decayed, so a guard near the training's own time would make the curve depend on the
-    machine's load; the default 30 min is several times a full training's ~5 min, and the table says
-    when a training was cut); ``trials`` closed-loop grasps per evaluation object;
-    ``friction_hold_time`` s of each hold of the friction pre-measurement.  The sensor profile is
-    part of each point, not of the sizes: one file holds the points of both profiles."""
+    in total (split over the N objects) or per object; ``epochs`` of the one-cycle training and
+    ``train_minutes`` a guard against a runaway only; ``trials`` closed-loop grasps per evaluation
+    object; ``friction_hold_time`` s of each friction hold.  The sensor profile belongs to each point."""
 
     total_grasps: int | None = 700
     grasps_per_object: int | None = None
@@ -80,11 +76,10 @@ class VirtualSizes:
         return dataclasses.asdict(self)
 
 
-#: the study's sizes: 700 demonstration grasps in total (the paper's 7 x 100), 12 epochs (as
-#: ``reproduce``), 30 trials per evaluation object (the paper's Fig. 7), 5 s friction holds, a 30 min
-#: training guard
+#: the study's sizes: 700 demonstration grasps in total (the paper's 7 x 100), 12 epochs, 30 trials
+#: per evaluation object (Fig. 7), 5 s friction holds, a 30 min training guard
 FULL = VirtualSizes()
-#: tiny sizes that show every kind of point (both trainings, two N, two seeds) in a couple of minutes
+#: tiny sizes that show every kind of point (both trainings, two N, two seeds)
 FAST = VirtualSizes(total_grasps=28, epochs=2, train_minutes=1.0, trials=2, friction_hold_time=2.0)
 _FAST_NS, _FAST_SEEDS = (7, 14), (0, 1)
 
@@ -268,17 +263,11 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
     trials : closed-loop trials per evaluation object (default 30, the paper's).
     friction_hold_time : s per hold of the teacher's friction pre-measurement (default 5, the paper's).
     baseline : also run the catalog's objects 1-7 (the 7-object model) for every seed.
-    workers : processes (int >= 1).  With more than one point to run, up to ``workers`` points run at
-        once, one process each (a training is single-threaded and dominates a point's time, so this
-        keeps every core busy); a single point runs its demonstrations and trials on the workers.
-        The demonstrations do not depend on it (bit-identical on one machine); the one-thread
-        training agrees between the main process and a worker to float32 rounding (test MSE equal to
-        about 1e-7 relative, measured), so a closed-loop trial may in rare cases take the other
-        branch at a threshold: compare such runs statistically.
-    out : a JSON file: finished points are written into it as each completes (atomically) and the
-        points it already holds are not recomputed; its sizes must equal these and its points must
-        have been made by this code's simulator (``simulator`` of each point: ValueError naming the
-        differences otherwise); a file of another kind is refused, never overwritten.
+    workers : processes (int >= 1): up to ``workers`` points at once, one process each; a single
+        point runs its demonstrations and trials on the workers.
+    out : a JSON file: each finished point is written into it at once (atomically) and the points it
+        holds are not recomputed; its sizes must equal these and its points must have been made by
+        this code's simulator (ValueError otherwise); a file of another kind is refused.
     restart : start the study in ``out`` over: the points it holds are dropped (the file is
         replaced when the first new point is written).
     fast : tiny sizes (:data:`FAST`: 28 grasps in total, 2 epochs, 2 trials, 2 s holds; ns (7, 14),
