@@ -31,11 +31,8 @@ SDK_GEL = {"thickness": TAC3D_PAD.thickness, "E": TAC3D_PAD.E}
 #: The stated range of the finger/arm stiffness (N/m, :data:`~gentlegrasp_min.sim.world.ARM_STIFFNESS`).
 ARM_RANGE = (5.0e3, 1.0e5)
 
-#: N: the contact thresholds (on ``|f_z|``) over which :func:`threshold_sensitivity` runs the
-#: ``tac3d`` sensor (the measured gel): the paper's 0.01 mm read as a normal displacement of that gel
-#: (2.5 mN, :func:`gentlegrasp_min.fem.normal_force_threshold`), its 0.01 read in N (the profile's,
-#: :data:`gentlegrasp_min.fem.PAPER_THRESHOLD_NEWTON`), and the vendor SDK's presets 0.020 N (DM
-#: series) and 0.030 N (A and DL series, :data:`gentlegrasp_min.study.tac3d.SDK_CONTACT_THRESHOLD`).
+#: N: the contact thresholds (on ``|f_z|``) of :func:`threshold_sensitivity`: the paper's 0.01 mm read
+#: as a normal displacement of the measured gel, its 0.01 read in N, and the vendor SDK's 0.020 and 0.030 N.
 THRESHOLD_RANGE = (round(normal_force_threshold(TAC3D_PAD), 5), PAPER_THRESHOLD_NEWTON, 0.020, 0.030)
 
 
@@ -111,16 +108,10 @@ def load_phase_lengths(objects=OBJECTS, *, profile="ideal", controller=None, see
 
 def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -> dict:
     """What moves the load-phase length: the teacher's mean load time (s) over ``objects`` and
-    ``seeds`` with the nominal world, with the world's load path through the gel of :data:`SDK_GEL`
-    (its FEM shear law; the sensor unchanged), with the arm stiffness at either end of
-    :data:`ARM_RANGE`, and on the whole measured-gel sensor, the ``tac3d`` profile
-    :data:`~gentlegrasp_min.sim.profiles.TAC3D` (its frames and its world; the same as ``"nominal"``
-    when ``profile`` is ``"tac3d"``).
-
-    Returns ``{case: {"load_time": mean s, "success": share of successful grasps, "rows": the rows of
-    load_phase_lengths, "world_kwargs", "profile"}}`` with cases ``"nominal"``, ``"sdk_gel"``,
-    ``"arm_soft"``, ``"arm_stiff"`` and ``"measured_gel_sensor"``.  Defaults are not changed: each
-    case passes its ``world_kwargs`` (or its profile) to the episodes only.
+    ``seeds``, case by case: ``"nominal"``, ``"sdk_gel"`` (the world's load path through the gel of
+    :data:`SDK_GEL`), ``"arm_soft"`` / ``"arm_stiff"`` (the ends of :data:`ARM_RANGE`) and
+    ``"measured_gel_sensor"`` (the whole ``tac3d`` profile).  Returns ``{case: {"load_time",
+    "success", "rows", "world_kwargs", "profile"}}``; defaults are not changed.
     """
     cases = {"nominal": (profile, {}),
              "sdk_gel": (profile, {"gel_pad": TAC3D_PAD}),
@@ -138,18 +129,11 @@ def load_phase_sensitivity(objects=(2, 8, 10), *, profile="ideal", seeds=(0,)) -
 
 def threshold_sensitivity(thresholds=THRESHOLD_RANGE, objects=OBJECTS, *, seeds=(0,),
                           noise_objects=OBJECTS) -> list[dict]:
-    """The load phase of the ``tac3d`` sensor (:data:`~gentlegrasp_min.sim.profiles.TAC3D`, the measured gel) over
-    a range of its contact threshold (N, default :data:`THRESHOLD_RANGE`).
-
-    Per threshold: the sensor with that ``contact_threshold``; the frame-to-frame noise of its
-    measured F_MER,t (:func:`measure_mer_t_noise` over ``noise_objects``, the largest, as
-    :data:`~gentlegrasp_min.sim.protocol.MER_T_NOISE` is measured); the steadiness tolerance that
-    noise gives (:func:`~gentlegrasp_min.sim.protocol.steady_tolerance`); and the teacher's grasps of
-    ``objects`` x ``seeds`` with it (:func:`load_phase_lengths`).  A threshold changes both what the
-    mask holds and the noise the robot's steadiness test must ignore, so each gets its own tolerance.
-    Rows ``{"threshold", "sigma" (N), "steady_tol" (N), "load_time" (mean s), "success" (share of the
-    grasps lifted and held), "held", "grasps", "failed" (ids of objects dropped at least once),
-    "rows"}``.
+    """The load phase of the ``tac3d`` sensor over a range of its contact threshold (N, default
+    :data:`THRESHOLD_RANGE`): per threshold the noise of its F_MER,t (:func:`measure_mer_t_noise`), the
+    steadiness tolerance it gives (:func:`~gentlegrasp_min.sim.protocol.steady_tolerance`) and the
+    teacher's grasps with it (:func:`load_phase_lengths`).  Rows ``{"threshold", "sigma" (N),
+    "steady_tol" (N), "load_time" (mean s), "success", "held", "grasps", "failed", "rows"}``.
     """
     from ..sim.protocol import steady_tolerance
 

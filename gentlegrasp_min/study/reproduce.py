@@ -169,19 +169,12 @@ def _resolve_data(data, profiles) -> dict:
 def reproduce(out="reproduction", *, scale: Scale | str = "full", seed: int = 0, data=None,
               progress: bool = True, log=print, force: bool = False, sensor: str = DEFAULT_SENSOR) -> dict:
     """Run the whole pipeline at ``scale`` (``"full"``, ``"fast"`` or a :class:`Scale`) under the
-    sensor profile ``sensor`` (``"tac3d"`` default, ``"ideal"``, or ``"both"``: every stage under each,
-    reported side by side) and write the report into ``out``; returns the ``report.json`` content.
-
-    ``data``: an existing :class:`~gentlegrasp_min.demos.DemoDataset` or a path to one (skips the
-    generation stage; its timing is then reported as 0), or ``{profile: dataset}`` for ``"both"``; a
-    dataset generated under another profile is refused.  ``log``: where progress lines go
-    (``print``, or ``None`` for silence).
-
-    ``out`` may hold an earlier reproduction: the files it wrote (listed in ``out/MANIFEST.json`` with
-    their SHA-256) are replaced; any other file of the same name (yours, or one changed since) is
-    refused with a FileExistsError before anything runs, unless ``force``.  Other files in ``out`` are
-    never touched.  The models are saved at the end (one all-or-nothing save each), then the report,
-    Table I, the figures and the manifest as another.
+    sensor profile ``sensor`` (``"tac3d"``, ``"ideal"`` or ``"both"``) and write the report into
+    ``out``; returns the ``report.json`` content.  ``data``: a demonstration set (or path), or
+    ``{profile: dataset}``, instead of generating one (one of another profile is refused).  ``log``:
+    where progress lines go (None: silence).  Files in ``out`` that an earlier reproduction wrote
+    (``out/MANIFEST.json``) are replaced; any other file of the same name is refused before anything
+    runs, unless ``force``.
     """
     from ..model import save_model
 

@@ -63,15 +63,10 @@ def max_valid_grip(obj, *, pad: GelPad | None = None, patch: float = DEFAULT_PAT
 def measure_validity(obj, grips, ratios=(0.3, 0.6, 0.9), *, frames: int = 4, seed: int = 0,
                      sensor: TactileSensor | None = None) -> list[dict]:
     """Measure the four quantities against the truth for ``obj`` at every grip ``P`` (N) of ``grips``
-    and load ratio ``r = Q / (mu P)`` of ``ratios`` (the contact sticks at its centre for ``r < 1``).
-
-    Per (P, r), ``frames`` noisy frames of the sensor (default: 3 µm marker noise, seeded) give the
-    means of ``fmn_err = F_MER,n / P - 1``, ``fmt_err = F_MER,t / Q - 1``, ``ring_err = rho / mu - 1``
-    (NaN when the estimator returns NaN on every frame; ``ring_nan`` is the fraction of such frames)
-    and the slip cue (m) between a frame at ``Q = 0`` and one at ``Q`` (``cue``; under stick it is the
-    noise of two frames, with the slip annulus it grows).  Rows also carry ``on_pad``
-    (:func:`contact_on_pad`), ``grip_over_valid`` (``P / max_valid_grip``) and ``valid_range``
-    (:func:`valid_grip_range`).
+    and load ratio ``r = Q / (mu P)`` of ``ratios``: per (P, r) the means over ``frames`` noisy frames
+    of ``fmn_err = F_MER,n / P - 1``, ``fmt_err = F_MER,t / Q - 1``, ``ring_err = rho / mu - 1`` (NaN
+    when always NaN; ``ring_nan`` the fraction of NaN frames) and the slip cue ``cue`` (m, against a
+    frame at ``Q = 0``), with ``on_pad``, ``grip_over_valid`` and ``valid_range``.
     """
     from ..controllers.baselines import ring_friction_estimate
     from ..markers import slip_cue
@@ -131,16 +126,10 @@ FLAT_MAX_GRIP = 4.0
 
 def validity_summary(rows: list[dict]) -> dict:
     """The worst errors of :func:`measure_validity` rows per object, below, inside and above
-    :func:`valid_grip_range`: ``{object_id: {"range": (lo, hi), "below": {...}, "in": {...},
-    "above": {...}}}`` (a part without rows is left out) with
-
-    * ``fmn_err``: largest ``|F_MER,n / P - 1|``;
-    * ``fmt_bias``: largest ``|F_MER,t - Q| / P`` (eq. 10 sums per-marker norms against the deformed
-      surface's normals, so the normal pressure leaks into it in proportion to ``P``);
-    * ``ring_err``: largest ``|rho / mu - 1|`` at ``Q / (mu P) >= 0.6`` (the slip annulus covers the
-      ring; below, the estimate is low by design) over the frames where it is finite, ``ring_nan`` the
-      fraction of frames where it is NaN (the contact's edge off the pad);
-    * ``cue_low`` / ``cue_high``: the slip cue's range (m) at ``Q / (mu P) <= 0.1`` and ``>= 0.9``.
+    :func:`valid_grip_range`: ``{object_id: {"range", "below", "in", "above"}}`` with ``fmn_err``
+    (largest ``|F_MER,n / P - 1|``), ``fmt_bias`` (largest ``|F_MER,t - Q| / P``), ``ring_err``
+    (largest ``|rho / mu - 1|`` at ``Q / (mu P) >= 0.6``), ``ring_nan`` and the slip cue's ranges
+    ``cue_low`` / ``cue_high`` (m) at ``Q / (mu P) <= 0.1`` and ``>= 0.9``.
     """
     out: dict = {}
     for oid in sorted({r["object_id"] for r in rows}):

@@ -248,33 +248,16 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
                       out=None, fast: bool = False, progress: bool = True,
                       command: str | None = None, restart: bool = False) -> VirtualStudy:
     """Train a Dual-CNN on N sampled objects for each N and seed, evaluate it in closed loop on
-    objects 8-14 and 15-16, and return the :class:`VirtualStudy` (module docstring: the design).
+    objects 8-14 and 15-16, and return the :class:`VirtualStudy`.
 
-    Parameters
-    ----------
-    ns : numbers of sampled training objects (default ``(7, 30, 100)``; fast ``(7, 14)``), each >= 1.
-    seeds : seeds (default ``(0, 1, 2)``; fast ``(0, 1)``), each >= 0.
-    profiles : the sensor profiles, each a full set of points (demonstrations and trials under it):
-        ``("tac3d",)`` (default), ``("ideal", "tac3d")`` for both (twice the time).
-    total_grasps / grasps_per_object : what of the demonstrations is held fixed, give at most one:
-        the total (default 700, the paper's 7 x 100, split as ``round(total / N)`` per object) or the
-        grasps per object.
-    epochs, train_minutes : the training's one-cycle length (default 12) and its time guard (min).
-    trials : closed-loop trials per evaluation object (default 30, the paper's).
-    friction_hold_time : s per hold of the teacher's friction pre-measurement (default 5, the paper's).
-    baseline : also run the catalog's objects 1-7 (the 7-object model) for every seed.
-    workers : processes (int >= 1): up to ``workers`` points at once, one process each; a single
-        point runs its demonstrations and trials on the workers.
-    out : a JSON file: each finished point is written into it at once (atomically) and the points it
-        holds are not recomputed; its sizes must equal these and its points must have been made by
-        this code's simulator (ValueError otherwise); a file of another kind is refused.
-    restart : start the study in ``out`` over: the points it holds are dropped (the file is
-        replaced when the first new point is written).
-    fast : tiny sizes (:data:`FAST`: 28 grasps in total, 2 epochs, 2 trials, 2 s holds; ns (7, 14),
-        seeds (0, 1)); explicit arguments override them.
-    progress : a progress bar over the points.
-    command : the command line to record in the result (the CLI passes it).
-
+    ``ns`` (default ``(7, 30, 100)``) and ``seeds`` (default ``(0, 1, 2)``); ``profiles`` each a full
+    set of points; ``total_grasps`` *or* ``grasps_per_object`` held fixed (default 700 in total);
+    ``epochs``, ``train_minutes`` (a guard), ``trials`` per evaluation object, ``friction_hold_time``
+    (s) override :data:`FULL` (or :data:`FAST` with ``fast``: also ns (7, 14), seeds (0, 1));
+    ``baseline`` also runs the catalog's objects 1-7 for every seed.  ``workers``: up to that many
+    points at once, one process each (a single point runs its simulations on them).  ``out``: a JSON
+    file written after every point and resumed (same sizes, same simulator, else ValueError; a file
+    of another kind is refused); ``restart`` starts it over.  ``command``: recorded in the result.
     Bad arguments raise ValueError/TypeError before any simulation.
     """
     ns = _check_list("ns", (_FAST_NS if fast else (7, 30, 100)) if ns is None else ns, 1)

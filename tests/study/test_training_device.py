@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from gentlegrasp_min.study.ablation import run_table1
+from gentlegrasp_min.study.table1 import run_table1
 from gentlegrasp_min.model import DualCNN, TrainConfig, train
 from gentlegrasp_min.model.training import resolve_device
 
