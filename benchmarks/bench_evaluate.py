@@ -1,4 +1,4 @@
-"""Timings of the closed-loop evaluation (issue 6's budget: 150 Dual-CNN trials in at most 60 s on 2 cores).
+"""Timings of the closed-loop evaluation (budget: 150 Dual-CNN trials in at most 60 s on 2 cores).
 
     python benchmarks/bench_evaluate.py                  # objects 8-12 x 30 trials, workers 1 and 2
     python benchmarks/bench_evaluate.py --trials 6 --workers 2
