@@ -46,7 +46,8 @@ from typing import Any
 import numpy as np
 
 from .. import _checks
-from . import COLS, ROWS, Frame, grid_to_sdk, sdk_to_grid
+from .frame import Frame, grid_to_sdk, sdk_to_grid
+from .grid import COLS, ROWS
 
 SDK_PACKAGE = "pytac3d"
 SDK_VERSION = "3.3.0.9"
