@@ -25,7 +25,10 @@ def _train_env() -> Envelope:
 # ------------------------------------------------------------------------------- envelope
 
 def test_doctests_of_the_module_pass():
-    assert doctest.testmod(objects).failed == 0
+    from gentlegrasp_min.objects import envelopes, registry, sampling
+
+    for module in (registry, envelopes, sampling):
+        assert doctest.testmod(module).failed == 0
 
 
 def test_ranges_are_the_training_objects_extremes():
