@@ -1,8 +1,7 @@
 """Stage 1, the markers: the 20 x 20 marker grid of a Tac3D-like pad, kinematic deformation fields,
 rigid motion and the slip cue, and :class:`Frame` (one camera frame, SI units, sensor frame with z
 along the outward normal) with the Tac3D SDK's layout; it takes nothing and gives marker fields
-``(..., rows, cols, 3)`` and frames to the FEM stage.  :mod:`.tac3d` reads real recordings.
-"""
+``(..., rows, cols, 3)`` and frames to the FEM stage.  :mod:`.tac3d` reads real recordings."""
 
 from __future__ import annotations
 

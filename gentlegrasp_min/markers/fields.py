@@ -16,11 +16,8 @@ from .grid import _center, _polar
 
 
 def _hertz_profile(r: np.ndarray, a: float) -> np.ndarray:
-    """``B(r; a)``: Hertz's surface-displacement shape for a contact of radius ``a`` (m^2).
-
-    ``B = (pi / 2) (2 a^2 - r^2)`` inside (``r <= a``) and
-    ``B = (2 a^2 - r^2) asin(a / r) + a sqrt(r^2 - a^2)`` outside; continuous with its slope at
-    ``r = a``, ``B(0; a) = pi a^2``, decaying like ``4 a^3 / (3 r)``.  ``B(r; 0) = 0``.
+    """Hertz's surface-displacement shape ``B(r; a)`` (m^2) for a contact of radius ``a``:
+    ``(pi / 2)(2 a^2 - r^2)`` inside, ``(2 a^2 - r^2) asin(a / r) + a sqrt(r^2 - a^2)`` outside; ``B(r; 0) = 0``.
     """
     if a <= 0.0:
         return np.zeros_like(r)
@@ -32,11 +29,7 @@ def _hertz_profile(r: np.ndarray, a: float) -> np.ndarray:
 
 
 def hertz_contact_radius(depth: float, radius: float) -> float:
-    """Contact radius ``a = sqrt(R d)`` (m) of a sphere of radius ``R`` pressed ``d`` into a half-space.
-
-    Hertz: the surface inside the contact follows the sphere, ``u_z = -(d - r^2 / (2 R))``, and the
-    depth is ``d = a^2 / R``.  Taught in notebook 01.
-    """
+    """Hertz contact radius ``a = sqrt(R d)`` (m) of a sphere of radius ``R`` pressed ``d`` into a half-space."""
     depth = _checks.non_negative("depth", depth)
     radius = _checks.positive("radius", radius)
     return math.sqrt(radius * depth)
@@ -44,27 +37,13 @@ def hertz_contact_radius(depth: float, radius: float) -> float:
 
 def indentation_field(grid: Any, depth: float, radius: float, center: Sequence[float] = (0.0, 0.0), *,
                       nu: float = 0.5) -> np.ndarray:
-    """Displacement field ``(..., rows, cols, 3)`` in m of a spherical indenter pressed into the gel.
+    """Displacement field ``(..., rows, cols, 3)`` in m of a rigid sphere (radius ``radius`` = R, m)
+    pressed ``depth`` = d (m) into an elastic half-space at ``center`` (x, y in m); Hertz, frictionless.
 
-    Teaching model: Hertz's frictionless contact of a rigid sphere (radius ``radius`` = R, m) pressed
-    ``depth`` = d (m) into an elastic half-space.  The contact radius is ``a = sqrt(R d)``; with
-    ``r`` the in-plane distance of the reference marker from ``center`` (x, y in m)
-
-    .. math::
-
-        u_z(r) = -\\frac{d}{\\pi a^2} B(r; a), \\quad
-        B = \\tfrac{\\pi}{2}(2a^2 - r^2) \\ (r \\le a), \\quad
-        B = (2a^2 - r^2)\\arcsin\\tfrac{a}{r} + a\\sqrt{r^2 - a^2} \\ (r > a),
-
-    so inside the contact ``u_z = -(d - r^2 / (2R))`` (the gel takes the sphere's shape; ``u_z = -d`` at
-    the centre) and outside it rises smoothly back to 0 like ``1/r``.  The in-plane part is Hertz's
-    radial displacement, ``u_r = -\\frac{2(1-2\\nu)}{3\\pi(1-\\nu)} \\frac{d a}{r}
-    [1 - (1 - r^2/a^2)^{3/2}]`` inside and ``[...] = 1`` outside (towards the centre); it vanishes for an
-    incompressible gel (``nu = 0.5``, the default; silicone is close to it).
-
-    ``grid`` is a reference marker field ``(..., rows, cols, 3)`` (only x, y are used); the result has its
-    shape.  A real gel is a finite layer bonded to a rigid base, so its far field decays faster than the
-    half-space's; the FEM of notebook 02 captures that.  Taught in notebook 01.
+    ``u_z(r) = -d B(r; a) / (pi a^2)`` with ``a = sqrt(R d)`` (:func:`_hertz_profile`): ``-(d - r^2 / 2R)``
+    inside the contact, back to 0 like ``1/r`` outside.  The radial part
+    ``u_r = -2(1 - 2 nu) / (3 pi (1 - nu)) (d a / r) [1 - (1 - r^2/a^2)^(3/2)]`` (``[...] = 1`` outside)
+    vanishes for an incompressible gel (``nu = 0.5``, the default).  ``grid`` is a reference field (x, y used).
     """
     grid = _checks.field("grid", grid)
     depth = _checks.non_negative("depth", depth)
@@ -88,23 +67,12 @@ def indentation_field(grid: Any, depth: float, radius: float, center: Sequence[f
 
 def shear_field(grid: Any, displacement: Sequence[float], contact_radius: float,
                 center: Sequence[float] = (0.0, 0.0), *, stick_ratio: float = 1.0) -> np.ndarray:
-    """In-plane displacement field ``(..., rows, cols, 3)`` in m of a contact dragged sideways.
+    """In-plane displacement field ``(..., rows, cols, 3)`` in m of a contact of radius
+    ``contact_radius`` = a (m) at ``center`` dragged by ``displacement`` = (dx, dy) (m); half-space, nu = 0.
 
-    The object moves the contact patch (radius ``contact_radius`` = a, m, around ``center``) by
-    ``displacement`` = (dx, dy) in m.  Teaching model of an elastic half-space (exact in-plane for
-    Poisson's ratio 0, where tangential and normal problems are analogous; the weak anisotropy and the
-    tangential-normal coupling of the general Cerruti solution are left out):
-
-    * full stick (``stick_ratio = 1``, default): the whole patch moves with the object,
-      ``u = d`` for ``r <= a``, and outside it decays like the rigid flat punch,
-      ``u = d (2/pi) asin(a / r)``;
-    * partial slip (Cattaneo-Mindlin, ``stick_ratio = c / a`` in ``[0, 1)``): only the central stick
-      disc ``r <= c`` moves with the object; in the slip annulus ``c < r <= a`` the gel lags behind
-      (the object slides over it), ``u = d [B(r; a) - B(r; c)] / (pi (a^2 - c^2))`` with Hertz's
-      profile ``B`` (see :func:`indentation_field`).  ``stick_ratio -> 1`` recovers full stick.
-
-    Slip starts at the edge because the full-stick traction is singular there: this is the
-    *incipient slip* the slip cue of :func:`slip_cue` detects.  Taught in notebook 01.
+    Full stick (``stick_ratio = 1``): ``u = d`` for ``r <= a``, ``d (2/pi) asin(a / r)`` outside (rigid
+    flat punch).  Partial slip (Cattaneo-Mindlin, ``stick_ratio = c / a`` in ``[0, 1)``): the stick disc
+    ``r <= c`` moves with the object, ``u = d [B(r; a) - B(r; c)] / (pi (a^2 - c^2))`` with Hertz's ``B``.
     """
     grid = _checks.field("grid", grid)
     disp = _checks.finite_array("displacement", displacement)
@@ -126,19 +94,11 @@ def shear_field(grid: Any, displacement: Sequence[float], contact_radius: float,
 
 def twist_field(grid: Any, angle: float, contact_radius: float,
                 center: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
-    """In-plane displacement field ``(..., rows, cols, 3)`` in m of a contact twisted about z.
+    """In-plane displacement field ``(..., rows, cols, 3)`` in m of a contact twisted by ``angle`` (rad,
+    counter-clockwise seen from +z) about ``center``.
 
-    The stuck patch ``r <= a`` (``contact_radius`` = a, m, around ``center``) turns rigidly with the
-    object by ``angle`` (rad, counter-clockwise seen from +z): ``u = (Rot(angle) - I)(p - center)``,
-    an exact rotation, so distances between stuck markers are preserved.  Outside, each marker turns
-    about the centre by the smaller angle of a rigid disc twisted on an elastic half-space
-    (Reissner-Sagoci):
-
-    .. math:: \\varphi(r) = \\theta \\, \\tfrac{2}{\\pi}
-              \\left[\\arcsin\\tfrac{a}{r} - \\tfrac{a}{r}\\sqrt{1 - a^2/r^2}\\right],
-
-    equal to ``angle`` at ``r = a`` and decaying like ``1/r^3`` (displacement like ``1/r^2``, as for
-    a point torque).  Taught in notebook 01.
+    The stuck patch ``r <= a`` (``contact_radius``, m) rotates rigidly; outside, each marker turns by the
+    Reissner-Sagoci angle ``phi(r) = angle (2/pi) [asin(a/r) - (a/r) sqrt(1 - a^2/r^2)]`` (like ``1/r^3``).
     """
     grid = _checks.field("grid", grid)
     theta = _checks.real("angle", angle)
@@ -158,15 +118,9 @@ def combined_field(grid: Any, *, depth: float = 0.0, radius: float = 10e-3,
                    shear: Sequence[float] = (0.0, 0.0), twist: float = 0.0,
                    center: Sequence[float] = (0.0, 0.0), contact_radius: float | None = None,
                    stick_ratio: float = 1.0, nu: float = 0.5) -> np.ndarray:
-    """Indentation + shear + twist of one contact: the sum of the three fields, ``(..., rows, cols, 3)``.
-
-    For small strains the gel is linear elastic, so the displacements caused by the normal load, the
-    tangential load and the torque simply add (superposition).  Our twist is an exact finite rotation
-    and the indentation's radial part is not rotated with it, so the sum is exact only to first order
-    in the strains; at the sub-millimetre displacements of a gentle grasp the difference is
-    negligible.  ``contact_radius`` defaults to the Hertz radius ``sqrt(radius * depth)``; it must be
-    given when ``depth`` is 0 but a shear or twist is asked for.  Taught in notebook 01 (the slider).
-    """
+    """Indentation + shear + twist of one contact (superposition, exact to first order in the strains),
+    ``(..., rows, cols, 3)`` in m.  ``contact_radius`` defaults to the Hertz radius ``sqrt(radius * depth)``
+    and must be given (> 0) when ``depth`` is 0 but a shear or twist is set."""
     grid = _checks.field("grid", grid)
     depth = _checks.non_negative("depth", depth)
     radius = _checks.positive("radius", radius)
@@ -187,14 +141,8 @@ def combined_field(grid: Any, *, depth: float = 0.0, radius: float = 10e-3,
 
 
 def add_noise(field: Any, sigma: float | Sequence[float], seed: Any) -> np.ndarray:
-    """``field`` plus independent Gaussian noise of standard deviation ``sigma`` (m), a new array.
-
-    ``field`` is a marker field ``(..., rows, cols, 3)`` (positions or displacements); ``sigma`` is one
-    value for all axes or three per-axis values ``(sx, sy, sz)`` (stereo depth is usually noisier than
-    the in-plane coordinates).  ``seed`` is an int or a ``numpy.random.Generator``; the same seed gives
-    bit-identical noise on the same machine and numpy version (numpy's ``Generator`` stream scaled
-    and added elementwise: no BLAS product is involved).  Taught in notebook 01.
-    """
+    """``field`` plus independent Gaussian noise of std ``sigma`` (m; a scalar or per-axis ``(sx, sy, sz)``),
+    a new array.  ``seed`` is an int or a ``numpy.random.Generator``: the same seed, the same noise."""
     f = _checks.field("field", field)
     if np.ndim(sigma) == 0:
         s = np.full(3, _checks.non_negative("sigma", sigma))

@@ -18,21 +18,14 @@ SIM_SERIAL = "SIM-GENTLEGRASP"
 
 
 def resultant_force(forces: Any) -> np.ndarray:
-    """Sum of the nodal forces over all markers: ``(..., rows, cols, 3) -> (..., 3)``, in N.
-
-    The paper's integral over the contact surface S becomes a sum over markers.  Forces are exerted by
-    the object on the gel, so pressing gives a negative z component.  Taught in notebook 01.
-    """
+    """Sum of the nodal forces over the markers, ``(..., rows, cols, 3) -> (..., 3)``, N (pressing: ``f_z < 0``)."""
     f = _checks.field("forces", forces)
     return f.sum(axis=(-3, -2))
 
 
 def resultant_moment(forces: Any, positions: Any) -> np.ndarray:
-    """Moment of the nodal forces about the sensor origin, ``sum_m p_m x f_m``: ``(..., 3)`` in N m.
-
-    ``forces`` (N) and ``positions`` (m, the points where they act: the deformed marker positions) are
-    marker fields ``(..., rows, cols, 3)`` with broadcastable batch shapes.  Taught in notebook 01.
-    """
+    """Moment ``sum_m p_m x f_m`` (N m) of the nodal forces about the sensor origin, ``(..., 3)``;
+    ``forces`` (N) and ``positions`` (m, deformed) are fields with broadcastable batch shapes."""
     f = _checks.field("forces", forces)
     p = _checks.field("positions", positions)
     if f.shape[-3:] != p.shape[-3:]:
@@ -56,10 +49,9 @@ def _moment_sum(f: np.ndarray, p: np.ndarray) -> np.ndarray:
 def sdk_to_grid(points: Any, rows: int = ROWS, cols: int = COLS) -> np.ndarray:
     """SDK-ordered marker data ``(..., rows*cols, C)`` -> the package's grid ``(..., rows, cols, C)``.
 
-    The SDK's marker ``m`` sits at row ``m // cols`` and column ``m % cols`` of a grid whose rows run
-    towards -y and columns towards -x (measured on the SDK's recordings, :mod:`gentlegrasp_min.study.tac3d`;
-    ``PyTac3D.Analyzer.points2matrix`` reshapes to ``(ny, nx)``); the package's grid runs towards +y
-    and +x, so both axes are reversed (a relabelling of markers, not a change of coordinates).
+    The SDK's marker ``m`` is at row ``m // cols``, column ``m % cols`` of a grid running towards -y and
+    -x; the package's runs towards +y and +x, so both axes are reversed (a relabelling, not a change of
+    coordinates).
     """
     rows = _checks.integer("rows", rows, minimum=1)
     cols = _checks.integer("cols", cols, minimum=1)
@@ -97,29 +89,12 @@ def _frozen_copy(arr: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Frame:
-    """One tactile frame: marker positions, displacements, nodal forces and their resultants (SI).
+    """One tactile frame in SI units: ``index`` (30 Hz frame number), ``time`` (s), ``positions``
+    (deformed, m), ``displacements`` (m) and ``forces`` (by the object on the gel, N) as ``(rows, cols, 3)``,
+    ``resultant_force`` (N) and ``resultant_moment`` (N m, about the origin) as ``(3,)``.
 
-    Attributes
-    ----------
-    index : int
-        Frame number (the camera runs at 30 Hz, so ``time ~ index / 30``).
-    time : float
-        Time in s.
-    positions : (rows, cols, 3) array
-        Deformed marker positions in m (reference + displacement).
-    displacements : (rows, cols, 3) array
-        Marker displacements from the unloaded gel, m.
-    forces : (rows, cols, 3) array
-        Nodal forces by the object on the gel, N (pressing: ``f_z < 0``).
-    resultant_force : (3,) array
-        Sum of ``forces``, N.
-    resultant_moment : (3,) array
-        Moment of ``forces`` about the sensor origin, N m.
-
-    Arrays are copied and made read-only on construction.  Build frames with :meth:`from_fields`, which
-    computes positions and resultants; :meth:`to_tac3d_dict` / :meth:`from_tac3d_dict` convert to and
-    from the dictionary layout of the Tac3D SDK so course code transfers to the real sensor.
-    Taught in notebook 01; produced by the simulator (notebook 04).
+    Arrays are copied read-only.  Build with :meth:`from_fields`; :meth:`to_tac3d_dict` /
+    :meth:`from_tac3d_dict` convert to and from the Tac3D SDK's dictionary.
     """
 
     index: int
@@ -164,13 +139,9 @@ class Frame:
     @classmethod
     def from_fields(cls, displacements: Any, forces: Any, *, reference: Any = None, time: float = 0.0,
                     index: int = 0) -> "Frame":
-        """A frame from a displacement field and a force field, both ``(rows, cols, 3)`` (m, N).
-
-        ``reference`` is the undeformed grid (default: :func:`marker_grid` of the same size at the
-        default pitch); positions are ``reference + displacements`` and the resultants are computed
-        with :func:`resultant_force` and :func:`resultant_moment` (about the origin, at the deformed
-        positions).
-        """
+        """A frame from a displacement field (m) and a force field (N), both ``(rows, cols, 3)``;
+        ``reference`` defaults to :func:`marker_grid`, positions are ``reference + displacements`` and the
+        resultants are computed at the deformed positions."""
         u = _checks.field("displacements", displacements)
         if u.ndim != 3:
             raise ValueError(f"displacements must be one frame's field (rows, cols, 3), got shape {u.shape}")
@@ -185,20 +156,12 @@ class Frame:
                    resultant_force=f.sum(axis=(0, 1)), resultant_moment=_moment_sum(f, pos))
 
     def to_tac3d_dict(self, units: str = "SI") -> dict[str, Any]:
-        """This frame in the layout of the Tac3D SDK's frame dictionary.
+        """This frame as the Tac3D SDK's frame dictionary (fresh arrays).
 
-        Keys: ``"3D_Positions"``, ``"3D_Displacements"``, ``"3D_Forces"`` as ``(rows*cols, 3)`` arrays,
-        ``"3D_ResultantForce"`` and ``"3D_ResultantMoment"`` as ``(1, 3)`` arrays, plus the SDK's
-        metadata ``"index"``, ``"SN"`` (:data:`SIM_SERIAL`) and ``"sendTimestamp"`` (our ``time``, s).
-        ``3D_Positions`` are the deformed positions.  All arrays are fresh copies.
-
-        ``units="SI"`` (default): m, N and N m, markers flattened in the package's order
-        (``m = row*cols + col``, rows along +y, columns along +x).
-
-        ``units="sdk"``: exactly what the real SDK delivers (measured on its recordings,
-        :mod:`gentlegrasp_min.study.tac3d`): lengths in mm, forces in N, the moment in N mm, and the markers
-        in the SDK's order (:func:`grid_to_sdk`: rows towards -y, columns towards -x), so code written
-        against a simulated dictionary runs unchanged on the sensor's.
+        ``"3D_Positions"`` (deformed), ``"3D_Displacements"``, ``"3D_Forces"`` ``(rows*cols, 3)``,
+        ``"3D_ResultantForce"``, ``"3D_ResultantMoment"`` ``(1, 3)``, and ``"index"``, ``"SN"``
+        (:data:`SIM_SERIAL`), ``"sendTimestamp"`` (s).  ``units="SI"``: m, N, N m, package marker order
+        (``m = row*cols + col``); ``units="sdk"``: mm, N, N mm, the SDK's order (:func:`grid_to_sdk`).
         """
         k = _units(units)
         n = self.rows * self.cols
@@ -217,14 +180,9 @@ class Frame:
     @classmethod
     def from_tac3d_dict(cls, d: dict[str, Any], *, rows: int = ROWS, cols: int = COLS,
                         units: str = "SI") -> "Frame":
-        """The inverse of :meth:`to_tac3d_dict`: a frame from an SDK-style dictionary.
-
-        Needs the five ``3D_*`` keys; ``"index"`` (default 0) and ``"sendTimestamp"`` (s, default 0.0)
-        are used if present.  ``rows``/``cols`` give the grid (default 20 x 20); ``units`` says whether
-        ``d`` is in the package's layout (``"SI"``: m, N m, package marker order) or the SDK's
-        (``"sdk"``: mm, N mm, SDK marker order, as a real sensor's frame).  Resultants are taken from
-        the dictionary as they are (the real sensor computes its own).
-        """
+        """The inverse of :meth:`to_tac3d_dict`: needs the five ``3D_*`` keys (``"index"``,
+        ``"sendTimestamp"`` optional); ``rows``/``cols`` give the grid, ``units`` is ``"SI"`` or ``"sdk"``.
+        Resultants are taken as given."""
         if not isinstance(d, dict):
             raise TypeError(f"d must be a dict with the Tac3D keys, got {type(d).__name__}")
         missing = [key for key in TAC3D_KEYS if key not in d]
@@ -255,11 +213,8 @@ class Frame:
 
 
 def stack_frames(frames: Iterable[Frame]) -> dict[str, np.ndarray]:
-    """Batch a sequence of frames: ``{"index": (T,), "time": (T,), "positions": (T, rows, cols, 3),
-    "displacements", "forces", "resultant_force": (T, 3), "resultant_moment": (T, 3)}``.
-
-    All frames must share one grid.  Taught in notebook 01; used by the simulator and the demos.
-    """
+    """Batch frames of one grid: ``{"index", "time": (T,), "positions", "displacements", "forces":
+    (T, rows, cols, 3), "resultant_force", "resultant_moment": (T, 3)}``."""
     frames = list(frames)
     if not frames:
         raise ValueError("frames must contain at least one Frame")

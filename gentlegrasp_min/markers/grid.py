@@ -19,12 +19,8 @@ FRAME_RATE = 30.0
 
 
 def marker_grid(rows: int = ROWS, cols: int = COLS, pitch: float = PITCH) -> np.ndarray:
-    """Reference (undeformed) marker positions, shape ``(rows, cols, 3)``, in m.
-
-    The grid is centred on the sensor origin and lies in the plane z = 0:
-    ``x = (col - (cols - 1) / 2) * pitch`` and ``y = (row - (rows - 1) / 2) * pitch``.
-    Defaults are Tac3D's 20 x 20 markers at 1 mm pitch.  Taught in notebook 01.
-    """
+    """Reference (undeformed) marker positions ``(rows, cols, 3)`` in m, centred, in the plane z = 0:
+    ``x = (col - (cols - 1) / 2) * pitch``, ``y = (row - (rows - 1) / 2) * pitch``."""
     rows = _checks.integer("rows", rows, minimum=1)
     cols = _checks.integer("cols", cols, minimum=1)
     pitch = _checks.positive("pitch", pitch)
@@ -60,11 +56,8 @@ def _polar(grid: np.ndarray, center: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def disc_mask(reference: Any, radius: float, center: Sequence[float] = (0.0, 0.0)) -> np.ndarray:
-    """Boolean mask ``(..., rows, cols)`` of the markers within ``radius`` (m) of ``center`` (in-plane).
-
-    Use it as the ``weights`` of :func:`best_fit_rigid_motion` / :func:`slip_cue` to fit only the
-    contact patch.  Taught in notebook 01.
-    """
+    """Boolean mask ``(..., rows, cols)`` of the markers within ``radius`` (m) of ``center`` (in-plane),
+    e.g. the ``weights`` of :func:`best_fit_rigid_motion` / :func:`slip_cue` for the contact patch."""
     grid = _checks.field("reference", reference)
     radius = _checks.positive("radius", radius)
     _, r = _polar(grid, _center(center))

@@ -20,13 +20,9 @@ def _one_field(name: str, value: Any) -> np.ndarray:
 
 def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float | None = None,
                 title: str | None = None, colorbar: bool = True):
-    """Draw a displacement field: in-plane arrows at the reference markers, coloured by ``u_z``.
-
-    ``field`` is ``(rows, cols, 3)`` in m, ``reference`` the undeformed grid (default
-    :func:`marker_grid` of that size).  Axes are labelled in mm.  ``scale`` magnifies the arrows
-    (default: the longest arrow is 1.5 marker pitches); the factor is shown in the title.
-    Markers are coloured by ``u_z`` in mm (blue = pressed into the gel, red = raised).  Returns the axes.  Taught in notebook 01.
-    """
+    """Draw a displacement field ``(rows, cols, 3)`` (m): in-plane arrows at the reference markers,
+    coloured by ``u_z`` (mm); axes in mm.  ``scale`` magnifies the arrows (default: the longest is 1.5
+    pitches; shown in the title).  Returns the axes."""
 
     u = _one_field("field", field)
     ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _one_field("reference", reference)
@@ -58,11 +54,8 @@ def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float 
 
 
 def plot_surface(positions: Any, ax: Any = None, title: str | None = None, z_exaggeration: float = 1.0):
-    """3D surface of marker positions ``(rows, cols, 3)`` (m), drawn in mm and coloured by height.
-
-    ``z_exaggeration`` stretches z for visibility (noted on the z label).  ``ax`` must be a 3D axes
-    (``projection="3d"``); one is created if omitted.  Returns the axes.  Taught in notebook 01.
-    """
+    """3-D surface of marker positions ``(rows, cols, 3)`` (m) in mm, z stretched by ``z_exaggeration``;
+    ``ax`` must be a 3-D axes (one is made if omitted).  Returns the axes."""
     import matplotlib.pyplot as plt
 
     p = _one_field("positions", positions)
@@ -86,14 +79,10 @@ def plot_surface(positions: Any, ax: Any = None, title: str | None = None, z_exa
 def plot_deformation(field: Any, reference: Any = None, *, scale: float | None = None,
                      z_exaggeration: float = 5.0, heat: str = "norm", title: str | None = None,
                      quiver_title: str | None = None):
-    """Three views of one displacement field ``(rows, cols, 3)`` (m) in a figure the width of the
-    notebook column: the in-plane arrows coloured by ``u_z`` (:func:`plot_quiver`, ``scale`` as
-    there), the deformed surface in 3-D (:func:`plot_surface`, z stretched by ``z_exaggeration``) and
-    a heat map (:func:`plot_heatmap`) of ``|u|`` (``heat="norm"``) or of ``u_z`` centred on zero
-    (``heat="uz"``), in mm.  The layout does not depend on the field (fixed label pads, constrained
-    layout), so a slider that redraws it never prints one panel's labels over another's.  ``title``
-    goes over the 3-D panel, ``quiver_title`` over the arrows.  Returns the figure.  Used by
-    notebook 01's cells and its slider."""
+    """Three views of one displacement field ``(rows, cols, 3)`` (m) in one notebook-wide figure:
+    :func:`plot_quiver`, :func:`plot_surface` of the deformed grid, and :func:`plot_heatmap` of ``|u|``
+    (``heat="norm"``) or ``u_z`` (``heat="uz"``) in mm.  Fixed layout, so a slider's redraws do not
+    overlap.  Returns the figure."""
     import matplotlib.pyplot as plt
 
     u = _one_field("field", field)
@@ -126,15 +115,11 @@ def plot_deformation(field: Any, reference: Any = None, *, scale: float | None =
 def plot_heatmap(values: Any, ax: Any = None, title: str | None = None, reference: Any = None,
                  label: str | None = None, cmap: str | None = None, symmetric: bool | None = None,
                  vmin: float | None = None, vmax: float | None = None):
-    """Heat map of one value per marker, ``values`` of shape ``(rows, cols)``, on the pad in mm.
+    """Heat map of one value per marker, ``values`` ``(rows, cols)``, on the pad in mm (row 0 at the bottom).
 
-    Row 0 is drawn at the bottom (smallest y), as in the sensor frame.  ``reference`` (default: the
-    default-pitch :func:`marker_grid`) sets the extent; ``label`` names the colour bar;
-    ``symmetric=True`` centres the colour scale on 0 (:func:`plotstyle.diverging`: 0 is white, the
-    colour map defaults to ``"RdBu_r"``), the default ``None`` does so for a field of both signs unless
-    ``vmin``/``vmax`` are given; ``vmin``/``vmax`` fix the scale (e.g. to share one between panels;
-    with ``symmetric`` only ``vmax`` counts, the scale is ``-vmax .. vmax``).  ``cmap`` defaults to
-    ``"viridis"`` for an unsigned field.  Returns the axes.  Taught in notebook 01.
+    ``reference`` sets the extent (default :func:`marker_grid`); ``label`` names the colour bar;
+    ``symmetric`` centres the scale on 0 (default: for a field of both signs without ``vmin``/``vmax``;
+    then only ``vmax`` counts); ``cmap`` defaults to ``"RdBu_r"`` / ``"viridis"``.  Returns the axes.
     """
 
     v = _checks.finite_array("values", values, ndim=2)

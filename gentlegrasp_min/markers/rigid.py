@@ -78,30 +78,28 @@ def _kabsch(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np
     return rot, t
 
 
+def _residual(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``q - (R p + t)`` for the best-fit rigid motion of prepared ``(..., M, 3)`` point sets."""
+    rot, t = _kabsch(p, q, w)
+    return q - (np.einsum("...ij,...mj->...mi", rot, p) + t[..., None, :])
+
+
 def best_fit_rigid_motion(reference: Any, deformed: Any, weights: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """The rotation ``R`` (..., 3, 3) and translation ``t`` (..., 3) that best map reference onto deformed.
+    """Rotation ``R`` (..., 3, 3) and translation ``t`` (..., 3) minimising ``sum_m w_m |R p_m + t - q_m|^2``.
 
-    Minimises ``sum_m w_m |R p_m + t - q_m|^2`` over rotations (``det R = +1``) and translations
-    (Kabsch / Umeyama): subtract the weighted centroids ``p_c``, ``q_c``, form the 3 x 3 covariance
-    ``H = sum_m w_m (p_m - p_c)(q_m - q_c)^T = U S V^T``, take ``R = V diag(1, 1, det(V U^T)) U^T``
-    (the last factor is the reflection guard: without it a noisy or flat marker set can yield a mirror
-    image) and ``t = q_c - R p_c``.
-
-    ``reference`` and ``deformed`` are marker fields ``(..., rows, cols, 3)`` with broadcastable batch
-    shapes, or two ``(N, 3)`` point sets; ``weights`` (``(..., rows, cols)`` or ``(N,)``, >= 0, e.g. a
-    boolean contact mask from :func:`disc_mask`) selects the markers to fit.  The flat undeformed grid
-    (all z = 0) is fine: three non-collinear markers determine a rigid motion.  Taught in notebook 01.
+    Kabsch: with weighted centroids ``p_c``, ``q_c`` and ``H = sum_m w_m (p_m - p_c)(q_m - q_c)^T = U S V^T``,
+    ``R = V diag(1, 1, det(V U^T)) U^T`` (the reflection guard) and ``t = q_c - R p_c``.  ``reference`` and
+    ``deformed`` are fields ``(..., rows, cols, 3)`` with broadcastable batches or ``(N, 3)`` point sets;
+    ``weights`` (``(..., rows, cols)`` or ``(N,)``, >= 0) selects the markers.  ``ValueError`` when fewer
+    than 3 non-collinear markers are weighted.
     """
     p, q, w, _ = _prepare(reference, deformed, weights)
     return _kabsch(p, q, w)
 
 
 def apply_rigid_motion(rotation: Any, translation: Any, points: Any) -> np.ndarray:
-    """``R p + t`` for every point of ``points`` (``(..., rows, cols, 3)`` or ``(N, 3)``), same shape.
-
-    ``rotation`` is ``(3, 3)`` (or a batch ``(..., 3, 3)`` matching a batch of fields) and
-    ``translation`` ``(3,)`` (or ``(..., 3)``).  Taught in notebook 01.
-    """
+    """``R p + t`` for every point of ``points`` (``(..., rows, cols, 3)`` or ``(N, 3)``), same shape;
+    ``rotation`` (..., 3, 3), ``translation`` (..., 3)."""
     rot = _checks.finite_array("rotation", rotation, shape_tail=(3, 3))
     t = _checks.finite_array("translation", translation, shape_tail=(3,))
     pts = _checks.finite_array("points", points, shape_tail=(3,))
@@ -111,43 +109,24 @@ def apply_rigid_motion(rotation: Any, translation: Any, points: Any) -> np.ndarr
 
 
 def remove_rigid_motion(reference: Any, deformed: Any, weights: Any = None) -> np.ndarray:
-    """The residual ``deformed - (R reference + t)`` after removing the best-fit rigid motion.
-
-    Same shape as the (broadcast) inputs: a field ``(..., rows, cols, 3)`` or ``(N, 3)`` in m.  The fit
-    uses ``weights`` (see :func:`best_fit_rigid_motion`); the residual is returned for every marker.
-    Taught in notebook 01.
-    """
+    """The residual ``deformed - (R reference + t)`` (m) after the best-fit rigid motion (fitted with
+    ``weights``, returned for every marker), in the shape of the broadcast inputs."""
     p, q, w, field_shape = _prepare(reference, deformed, weights)
-    rot, t = _kabsch(p, q, w)
-    res = q - (np.einsum("...ij,...mj->...mi", rot, p) + t[..., None, :])
+    res = _residual(p, q, w)
     if field_shape is not None:
         res = res.reshape(res.shape[:-2] + field_shape + (3,))
     return res
 
 
 def slip_cue(reference: Any, deformed: Any, weights: Any = None) -> np.ndarray | float:
-    """The simplest slip cue: weighted RMS (m) of the marker motion that no rigid motion explains.
+    """Slip cue (m): weighted RMS ``sqrt(sum_m w_m |r_m|^2 / sum_m w_m)`` of the residual of
+    :func:`remove_rigid_motion` between a reference frame and a later one.
 
-    Under full stick the contact patch moves as one rigid body together with the object, so between a
-    frame taken at the start of loading (``reference``, e.g. just after the preload) and a later one
-    (``deformed``) the patch's markers are related by a rotation and a translation and the residual
-    after :func:`remove_rigid_motion` is zero (up to noise).  When slip begins at the edge of the contact
-    (incipient slip, Cattaneo-Mindlin), the edge markers lag behind the stuck centre: the field is no
-    longer rigid and the residual grows.  Fit only the contact patch (``weights`` = contact mask); the
-    free gel outside the contact deforms non-rigidly even under full stick.
-
-    ``sqrt(sum_m w_m |r_m|^2 / sum_m w_m)`` over the weighted markers; a float for one pair of fields,
-    an array of the batch shape otherwise.  Taught in notebook 01.
-
-    Validity on the simulated sensor (:mod:`gentlegrasp_min.study.validity`, 3 µm marker noise): the
-    cue measures the slip annulus's *displacement*, which grows with the contact, so at a fixed
-    ``Q / (mu P)`` it grows with the grip: near stick (0.1) it is the noise of two frames, 7-9 µm, at
-    2 N and 20-30 µm at the top of the valid grip range; at 0.9 it is at least 3.3 times its 0.1
-    value at the same grip (25-360 µm).  A fixed threshold therefore fires at a smaller
-    ``Q / (mu P)`` on a firmer grasp.
+    Under full stick the contact patch moves rigidly and the cue is noise; incipient slip at the edge
+    (Cattaneo-Mindlin) makes the field non-rigid.  Weight only the contact patch.  A float for one pair,
+    an array of the batch shape otherwise.
     """
     p, q, w, _ = _prepare(reference, deformed, weights)
-    rot, t = _kabsch(p, q, w)
-    res = q - (np.einsum("...ij,...mj->...mi", rot, p) + t[..., None, :])
+    res = _residual(p, q, w)
     value = np.sqrt(np.einsum("...m,...m->...", w, np.einsum("...mi,...mi->...m", res, res)) / w.sum(axis=-1))
     return float(value) if value.ndim == 0 else value

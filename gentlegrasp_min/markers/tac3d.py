@@ -1,33 +1,6 @@
-"""Real Tac3D recordings: read the vendor SDK's recorder folders into the package's frames, and measure
-the sensor on them.
-
-The vendor's Python SDK (``pytac3d`` on PyPI, 3.3.0.9) ships three real recordings in its wheel, in the
-layout its ``DataRecorder`` writes: one folder per sensor serial number holding one ``.npy`` per field,
-
-``3D_Positions``, ``3D_Displacements``, ``3D_Forces``, ``3D_Normals`` (optional)
-    ``(T, rows*cols, 3)`` float arrays, lengths in mm, forces in N;
-``3D_ResultantForce``, ``3D_ResultantMoment``
-    ``(T, 1, 3)``, N and N mm;
-``index``, ``sendTimestamp``, ``recvTimestamp`` (optional)
-    ``(T,)`` frame numbers and times in s.
-
-The SDK lists its markers row by row with the column index fastest, both running towards *decreasing*
-x and y; :func:`gentlegrasp_min.markers.sdk_to_grid` turns that into the package's order
-(``(..., rows, cols, 3)``, rows along +y, columns along +x) in the SDK's own coordinate frame, and
-:func:`gentlegrasp_min.markers.grid_to_sdk` is its inverse.
-
-:func:`load_recording` reads such a folder into a :class:`Recording` in SI units (m, N, N m) and the
-package's marker order, validated.  :func:`fetch_examples` gets the SDK's example recordings: it runs
-``python -m pip download --no-deps pytac3d==3.3.0.9`` into the package's cache (the same package index
-the project installs from), checks the wheel's SHA-256 and extracts only the example ``.npy`` files; the
-SDK itself (and its vtk / opencv / vedo dependencies) is never installed or imported.  Nothing is
-downloaded unless asked: ``python -m gentlegrasp_min tac3d --fetch``.
-
-The measurements (:func:`noise_statistics`, :func:`grid_geometry`, :func:`frame_timing`,
-:func:`force_model_fit`, :func:`resultant_mismatch`, :func:`contact_readings`) are what the realistic
-sensor profile is built on;
-``python -m gentlegrasp_min tac3d`` prints them for the three recordings.
-"""
+"""Real Tac3D recordings: read the vendor SDK's recorder folders (mm, N, N mm, SDK marker order) into
+:class:`Recording` s in SI units and the package's order, fetch the SDK's example recordings, and
+measure the sensor on them (noise, grid geometry, timing, resultant mismatch)."""
 
 from __future__ import annotations
 
@@ -60,7 +33,7 @@ EXAMPLES: dict[str, str] = {
     "HDL1-GWH0022": "example_2/HDL1-GWH0022",
 }
 #: The SDK's contact threshold on the per-marker force norm, N, by sensor series
-#: (``PyTac3D/Presets.py`` of pytac3d 3.3.0.9: ``contact_F``).  The package's own mask is 5.7 mN.
+#: (``PyTac3D/Presets.py`` of pytac3d 3.3.0.9: ``contact_F``).
 SDK_CONTACT_THRESHOLD = {"A": 0.030, "DL": 0.030, "DM": 0.020, "DS": 0.025, "other": 0.025}
 #: N: the range of resultant normal load counted as "at the preload" by :func:`contact_readings`,
 #: around the paper's 0.4 N preload.
@@ -71,9 +44,9 @@ SDK_MODEL_SERIES = {"A1": "A", "AD2": "A", "HDL1": "DL", "DL1": "DL", "DM1": "DM
 
 
 def sdk_contact_threshold(serial: str) -> float:
-    """The SDK's contact threshold (N, on the per-marker force norm) for a sensor's serial number, looked
-    up as the SDK does (``Presets.getModelName``: the part before the first ``-``, a leading ``Y``
-    dropped; an unknown model takes the ``"other"`` preset)."""
+    """The SDK's contact threshold (N, on the per-marker force norm) for a serial number, looked up as
+    ``Presets.getModelName`` does (the part before the first ``-``, a leading ``Y`` dropped; else ``"other"``).
+    """
     if not isinstance(serial, str):
         raise TypeError(f"serial must be a string such as 'AD2-0065L', got {type(serial).__name__}")
     model = serial.split("-")[0]
@@ -106,24 +79,11 @@ _MAX_FIELD_BYTES = 2 * 1024**3
 class Recording:
     """One sensor's recording in SI units and the package's marker order.
 
-    Attributes
-    ----------
-    serial : str
-        The sensor's serial number (the folder's name).
-    source : str
-        The folder it was read from.
-    index : (T,) int array
-        The SDK's frame numbers (gaps mean dropped frames).
-    time : (T,) float array
-        ``sendTimestamp`` minus its first value, s.
-    positions, displacements, forces : (T, rows, cols, 3) arrays
-        Marker positions and displacements in m, nodal forces in N, in the SDK's coordinate frame.
-    normals : (T, rows, cols, 3) array or None
-        The SDK's surface normals, when recorded.
-    resultant_force : (T, 3) array
-        The SDK's ``3D_ResultantForce``, N (not the sum of ``forces``: see :func:`resultant_mismatch`).
-    resultant_moment : (T, 3) array
-        The SDK's ``3D_ResultantMoment`` converted from N mm to N m.
+    ``serial`` (the folder's name), ``source`` (the folder); ``index`` (T,) the SDK's frame numbers (gaps
+    are dropped frames); ``time`` (T,) s from the first frame; ``positions``, ``displacements`` (m) and
+    ``forces`` (N) as (T, rows, cols, 3) in the SDK's coordinate frame; ``normals`` or None;
+    ``resultant_force`` (T, 3) N as the SDK gives it (not the sum of ``forces``); ``resultant_moment``
+    (T, 3) N m.
     """
 
     serial: str
@@ -155,8 +115,8 @@ class Recording:
 
     @property
     def in_contact(self) -> np.ndarray:
-        """(T,) bool: frames in which the SDK reports any displacement.  The SDK sets displacements and
-        forces to exactly zero when it sees no contact, so ``~in_contact`` are the idle frames."""
+        """(T,) bool: frames in which the SDK reports any displacement (it zeroes displacements and
+        forces without contact)."""
         return np.abs(self.displacements).max(axis=(1, 2, 3)) > 0.0
 
     def frame(self, t: int) -> Frame:
@@ -189,12 +149,12 @@ def _load_field(path: Path, name: str) -> np.ndarray:
 
 
 def load_recording(folder: str | os.PathLike, *, rows: int = ROWS, cols: int = COLS) -> Recording:
-    """Read one sensor's recorder folder (``<...>/<serial>/3D_Positions.npy`` ...) into a :class:`Recording`.
+    """Read one sensor's recorder folder (``<serial>/3D_Positions.npy`` ...) into a :class:`Recording`.
 
-    Lengths are converted from mm to m and the moment from N mm to N m; markers are put into the
-    package's order (:func:`sdk_to_grid`).  Raises :class:`FileNotFoundError` for a missing folder and
-    :class:`ValueError`, naming the file, for a folder that is not a recording (a required field
-    missing, a wrong shape, frame counts that disagree, non-finite values, times going backwards).
+    Lengths mm -> m, moment N mm -> N m, markers into the package's order (:func:`sdk_to_grid`).
+    ``FileNotFoundError`` for a missing folder; ``ValueError`` naming the file for a folder that is not a
+    recording (a required field missing, a wrong shape, frame counts that disagree, non-finite values,
+    times going backwards).
     """
     rows = _checks.integer("rows", rows, minimum=1)
     cols = _checks.integer("cols", cols, minimum=1)
@@ -243,9 +203,8 @@ def load_recording(folder: str | os.PathLike, *, rows: int = ROWS, cols: int = C
 
 
 def save_recording(recording: Recording, folder: str | os.PathLike) -> Path:
-    """Write ``recording`` in the SDK's recorder layout (mm, N, N mm, SDK marker order) under
-    ``folder/<serial>/`` and return that path: the inverse of :func:`load_recording`, used to make
-    recordings from simulated frames that SDK-side tools can read.  Refuses to overwrite a folder."""
+    """Write ``recording`` in the SDK's recorder layout (mm, N, N mm, SDK order) under ``folder/<serial>/``
+    and return that path (the inverse of :func:`load_recording`); refuses to overwrite a folder."""
     out = Path(folder) / recording.serial
     if out.exists():
         raise FileExistsError(f"{out} exists; choose another folder (nothing was written)")
@@ -336,10 +295,10 @@ def fetch_examples(cache: str | os.PathLike | None = None, *, download: bool = T
                    timeout: float = 300.0) -> Path:
     """The folder of the SDK's example recordings, downloading the SDK's wheel first if needed.
 
-    With ``download=False`` a missing folder raises :class:`FileNotFoundError` naming the command that
-    fetches it.  The download is ``python -m pip download --no-deps --only-binary=:all:
-    pytac3d==3.3.0.9`` (the package index pip is configured with); a failure raises
-    :class:`RuntimeError` with pip's message.  The wheel is checked and deleted after extraction.
+    The download is ``python -m pip download --no-deps --only-binary=:all: pytac3d==3.3.0.9``; the wheel's
+    SHA-256 is checked, only the example ``.npy`` files are extracted, the SDK is never installed.
+    ``download=False``: a missing folder raises :class:`FileNotFoundError` naming the fetch command; a
+    failed download raises :class:`RuntimeError` with pip's message.
     """
     dest = examples_dir(cache)
     if all((dest / rel / "3D_Positions.npy").is_file() for rel in EXAMPLES.values()):
@@ -375,8 +334,7 @@ def example_recording(serial: str, cache: str | os.PathLike | None = None, *, do
 
 def idle_segments(recording: Recording, *, settle: int = 3, min_length: int = 8) -> list[tuple[int, int]]:
     """Runs ``[start, stop)`` of consecutive idle frames (no contact, consecutive SDK indices), each
-    trimmed by ``settle`` frames after a contact ends (the gel is still relaxing) and at least
-    ``min_length`` frames long."""
+    trimmed by ``settle`` frames after a contact and at least ``min_length`` long."""
     settle = _checks.integer("settle", settle, minimum=0)
     min_length = _checks.integer("min_length", min_length, minimum=2)
     idle = ~recording.in_contact
@@ -396,13 +354,10 @@ def idle_segments(recording: Recording, *, settle: int = 3, min_length: int = 8)
 class NoiseStatistics:
     """Tracking noise of marker positions on idle frames, per axis (x, y, z), in m.
 
-    ``white_std``: the frame-to-frame part, ``std(p[t+1] - p[t]) / sqrt(2)`` (white noise; a slow drift
-    cancels).  ``total_std``: the deviation from each idle run's mean position (white noise plus the
-    slow drift and relaxation within a run).  ``white_neighbour_corr`` / ``total_neighbour_corr``: the
-    correlation of those errors between horizontally and vertically adjacent markers.
-    ``common_mode_std``: the std of the whole pad's mean error per frame (a shift shared by every
-    marker).  ``lag1_corr``: correlation of a marker's total error between consecutive frames.
-    ``frames``: idle frames used; ``run_lengths``: the lengths of the idle runs they came from.
+    ``white_std``: ``std(p[t+1] - p[t]) / sqrt(2)`` (frame to frame); ``total_std``: deviation from each
+    idle run's mean; ``*_neighbour_corr``: their correlation between adjacent markers;
+    ``common_mode_std``: std of the pad's mean error per frame; ``lag1_corr``: a marker's total error
+    between consecutive frames; ``frames`` used and the idle ``run_lengths``.
     """
 
     white_std: tuple[float, float, float]
@@ -433,11 +388,8 @@ def neighbour_correlation(errors: Any) -> float:
 
 
 def noise_statistics(recording: Recording, *, settle: int = 3, min_length: int = 8) -> NoiseStatistics:
-    """Measure the tracking noise on ``recording``'s idle frames (:func:`idle_segments`).
-
-    The SDK zeroes displacements when it sees no contact, so the noise is read from the tracked
-    positions of those frames.  Raises :class:`ValueError` when the recording has no idle run long
-    enough (the two-sensor grasp of the examples is in contact throughout)."""
+    """Measure the tracking noise on the tracked positions of ``recording``'s idle frames
+    (:func:`idle_segments`); ``ValueError`` when no idle run is long enough."""
     runs = idle_segments(recording, settle=settle, min_length=min_length)
     if not runs:
         raise ValueError(f"recording {recording.serial} has no run of {min_length} idle frames to measure noise on")
@@ -459,17 +411,13 @@ def noise_statistics(recording: Recording, *, settle: int = 3, min_length: int =
 
 
 def lag_structure(recording: Recording, *, max_lag: int = 16, settle: int = 3, min_length: int = 8) -> dict[str, Any]:
-    """How the tracking error of the idle frames grows with the time between two frames: the rms of
-    ``positions[k + L] - positions[k]`` per axis for lags ``L = 1 .. max_lag`` (pooled over the idle
-    runs of :func:`idle_segments`, over every marker), and the change of each marker's mean position
-    from one idle run to the next (the runs seconds apart, contacts between them), its rms per axis
-    after removing the change common to all markers.
+    """Growth of the idle tracking error with the lag between frames, per axis.
 
-    A random-walk drift makes the first grow as ``sqrt(L)`` without bound and the second by the
-    walk over the seconds between the runs; a stationary drift makes both level off
-    (:meth:`gentlegrasp_min.sim.tracking.TrackingNoise.fit_lag_structure`).  Returns ``{"lags": (L,),
-    "rms_diff": (L, 3) m, "pairs": (L,) number of frame pairs, "run_change": (runs - 1, 3) m,
-    "run_gap": (runs - 1,) s between the runs' centres, "run_lengths"}``."""
+    ``{"lags": (L,), "rms_diff": (L, 3) m rms of positions[k + L] - positions[k], "pairs": (L,),
+    "run_change": (runs - 1, 3) m rms change of each marker's mean from one idle run to the next (common
+    change removed), "run_gap": (runs - 1,) s between the runs' centres, "run_lengths"}``.  A random walk
+    grows as ``sqrt(L)``; a stationary drift levels off.
+    """
     max_lag = _checks.integer("max_lag", max_lag, minimum=1)
     runs = idle_segments(recording, settle=settle, min_length=min_length)
     if not runs:
@@ -498,12 +446,9 @@ def lag_structure(recording: Recording, *, max_lag: int = 16, settle: int = 3, m
 
 
 def grid_geometry(recording: Recording) -> dict[str, float]:
-    """The undeformed marker surface of ``recording`` (its first frame's reference), in m.
-
-    ``pitch_x`` / ``pitch_y``: mean spacing of adjacent markers (with ``pitch_min`` / ``pitch_max``
-    over both); ``dome_span``: the range of z over the pad; ``dome_radius``: the radius of curvature of
-    a paraboloid ``z = z0 - (x^2 + y^2) / (2 R)`` fitted by least squares (about its own apex);
-    ``dome_rms``: that fit's rms residual."""
+    """The undeformed marker surface (first frame's reference), m: ``pitch_x``, ``pitch_y``, ``pitch_min``,
+    ``pitch_max``; ``dome_span`` (range of z); ``dome_radius`` of a fitted paraboloid
+    ``z = z0 - (x^2 + y^2) / (2 R)`` and its rms residual ``dome_rms``."""
     ref = recording.reference[0]
     dx = np.linalg.norm(np.diff(ref, axis=1), axis=-1)
     dy = np.linalg.norm(np.diff(ref, axis=0), axis=-1)

@@ -26,8 +26,7 @@ def per_pad_load(obj: GraspObject) -> float:
 
 def contact_curvature(obj: GraspObject) -> float:
     """Curvature (1/m) of the grasped surface: ``1 / curvature_radius`` for a sphere or cylinder, 0 for
-    a block (the sensor model treats every block face as flat).
-    """
+    a block (the sensor model treats every block face as flat)."""
     return 0.0 if obj.shape == "block" else 1.0 / obj.curvature_radius
 
 
@@ -128,8 +127,7 @@ class Envelope:
 
     def describe(self, obj: GraspObject) -> str:
         """One line: ``"object 10 (name): load 2.06 N > max 1.96 N (+5 %); ..."`` or ``"...: inside the
-        training envelope"``.
-        """
+        training envelope"``."""
         dev = self.deviations(obj)
         what = "; ".join(how for _, how in dev) if dev else "inside the training envelope"
         return f"object {obj.id} ({obj.name}): {what}"
