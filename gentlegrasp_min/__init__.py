@@ -1,15 +1,8 @@
-"""gentlegrasp_min — learning gentle grasping from human-free force-control demonstrations.
+"""gentlegrasp_min: learning gentle grasping from human-free force-control demonstrations.
 
-A small, tested package behind a JupyterLab course that rebuilds, in simulation and from first
-principles, the method of Li, Zhang, Li and Jiang, "Learning Gentle Grasping from Human-Free Force
-Control Demonstration".  The pipeline, one module per stage (each taught by one notebook):
-
-    markers -> fem -> contact -> control -> sim -> demos -> model -> evaluate
-
-Conventions (``docs/architecture.md``): SI units everywhere; the sensor frame has its origin at the
-centre of the undeformed pad, z along the outward normal; marker fields have shape
-``(..., rows, cols, 3)``; every random draw takes a ``seed``; bad input raises a ValueError/TypeError
-that names the parameter.
+The small tested package behind a JupyterLab course that rebuilds the method of Li, Zhang, Li and
+Jiang, "Learning Gentle Grasping from Human-Free Force Control Demonstration", one folder per stage:
+markers -> fem -> contact -> objects -> controllers -> sim -> demos -> model -> evaluate -> study.
 """
 
 from __future__ import annotations

@@ -1,9 +1,6 @@
-"""Input validation shared by every module.
-
-Each helper raises a ``TypeError`` or ``ValueError`` whose message names the parameter and the allowed
-range, never a bare assert or a silent NaN (``docs/architecture.md``, "Conventions").  They return the validated value,
-converted (floats to ``float``, fields to float64 arrays) so callers can write ``E = positive("E", E)``.
-"""
+"""Input validation shared by every module: each helper returns the value converted (floats to
+``float``, fields to float64 arrays) or raises a ``TypeError``/``ValueError`` naming the parameter and
+the allowed range."""
 
 from __future__ import annotations
 

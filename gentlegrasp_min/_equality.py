@@ -1,13 +1,8 @@
 """Value equality of nested results (dicts, lists, tuples, numpy arrays, floats with NaN).
 
-``==`` on a dataclass holding arrays raises "the truth value of an array ... is ambiguous";
-:func:`deep_equal` is what ``DemoDataset.__eq__`` and ``EvalResult.__eq__`` use instead.
-
 >>> import math, numpy as np
 >>> deep_equal({"a": [1.0, math.nan], "b": np.arange(3)}, {"a": [1.0, float("nan")], "b": np.arange(3)})
 True
->>> deep_equal(np.zeros(2, np.float32), np.zeros(2, np.float64))   # dtypes differ
-False
 """
 
 from __future__ import annotations

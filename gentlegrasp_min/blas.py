@@ -1,10 +1,5 @@
-"""numpy's OpenBLAS held at one thread while the sensor's small float32 products run.
-
-The sensor's products are small (a 1200 x 1200 float32 ``K`` times a bank of noise rows, ``C`` times
-the loaded DOFs); split over every core, OpenBLAS's threads busy-wait between frames and the split
-changes the float32 rounding with the core count.  :data:`ONE_BLAS_THREAD` is the guard
-:mod:`gentlegrasp_min.sim` runs them under; it finds numpy's OpenBLAS library with ``ctypes``.
-"""
+"""numpy's OpenBLAS held at one thread (:data:`ONE_BLAS_THREAD`) while the sensor's small float32
+products run, so their rounding does not change with the core count; the library is found with ctypes."""
 
 from __future__ import annotations
 
@@ -19,18 +14,12 @@ __all__ = ["OneBlasThread", "ONE_BLAS_THREAD"]
 
 
 class OneBlasThread:
-    """Context: numpy's OpenBLAS at one thread while the sensor's products run.
-
-    The sensor's products are small (a 1200 x 1200 float32 ``K`` times a bank of ~32-64 noise rows,
-    ``C`` times ~100-400 loaded DOFs): OpenBLAS splits them over every core and its threads then
-    busy-wait between frames, which doubled the CPU time of an episode on a 2-core machine (and the
-    2-thread reduction order changed the float32 rounding, ~1e-7 relative, with the core count).
-    One thread makes a frame's numbers independent of the core count and of ``OPENBLAS_NUM_THREADS``
-    (they still depend on the CPU's OpenBLAS kernel: README, "Determinism") and halves the CPU cost.
+    """Context: numpy's OpenBLAS at one thread while the sensor's small float32 products run, so a
+    frame's numbers do not depend on the core count or ``OPENBLAS_NUM_THREADS`` (only on the CPU's
+    OpenBLAS kernel) and no BLAS threads busy-wait between frames.
 
     Process-wide and reference-counted under a lock: the first thread to enter sets one BLAS thread,
-    the last one to leave restores the previous count, so concurrent episodes (thread pools) all
-    run their products single-threaded.  A no-op when numpy's OpenBLAS cannot be found.
+    the last to leave restores the previous count.  A no-op when numpy's OpenBLAS cannot be found.
     """
 
     def __init__(self):

@@ -1,16 +1,6 @@
-"""Atomic, validated storage of arrays: ``numpy.savez_compressed`` plus a JSON sidecar.
-
-Every artefact of the pipeline (cached force maps, demonstration datasets, reports) is saved the same
-way (``docs/architecture.md``):
-
-* ``<name>.npz`` holds the arrays; ``<name>.json`` beside it holds the metadata: the artefact
-  ``kind``, the package version, free-form parameters, and for each array its shape, dtype and SHA-256.
-* The pair is one all-or-nothing save (:func:`write_group`): both files are written complete under
-  temporary names, then a commit record, then moved into place; a writer killed at any step leaves the
-  old pair or (completed by the next load) the new one, never a mixture.  Files get the user's umask.
-* :func:`load_arrays` refuses a file whose kind, shapes or checksums do not match, with a
-  :class:`ValueError` that says what is wrong (a truncated download, a file of another kind, …).
-"""
+"""Atomic, validated storage of arrays: ``<name>.npz`` (``numpy.savez_compressed``) plus a JSON
+sidecar (kind, version, parameters, each array's shape, dtype and SHA-256), saved all-or-nothing;
+:func:`load_arrays` refuses a mismatching file with a :class:`ValueError` saying what is wrong."""
 
 from __future__ import annotations
 

@@ -1,24 +1,7 @@
-"""One figure style for the whole course, and an audit that measures whether a figure is legible.
-
-JupyterLab at 1440 x 900 with the file browser open gives a notebook column about 1,008 px wide;
-inline figures are drawn at 100 dpi and a wider figure is shrunk to the column.  The style keeps
-every figure at most :data:`COLUMN_IN` inches wide (1,000 px), so text of 9 pt shows at 12.5 px and
-nothing is shrunk:
-
-* :func:`use` sets the course's rcParams (font sizes, dpi); every notebook calls
-  it in its first cell and every plotting function of the package creates its figure with
-  :func:`subplots`, which calls it;
-* :func:`subplots` is ``plt.subplots`` with the width capped at the column (the height scaled with it);
-* :func:`grid` lays ``n`` panels out in rows of at most ``max_cols`` instead of one wide row;
-* :func:`legend_outside` puts a legend beside or under the axes, where it covers no data;
-* :func:`diverging` gives ``(cmap, norm)`` centred on zero for signed fields (a masked zero is white);
-* :func:`log_ticks` labels a log axis with plain numbers that do not run into each other.
-
-:func:`audit` measures a drawn figure as it is shown: text smaller than :data:`MIN_TEXT_PX` on
-screen, text outside the figure (clipped), text of one axes printed over another's, tick labels of
-one axis that touch each other, and a legend over plotted lines, scatter points, bars or images.  :func:`install_audit` hooks it into an IPython kernel (after every cell, and on every
-animation converted to HTML); ``tests/course/test_notebooks.py`` uses it on every notebook in fast mode.
-"""
+"""One figure style for the whole course (figures at most :data:`COLUMN_IN` inches wide, never shrunk
+in a notebook column), layout helpers (:func:`subplots`, :func:`grid`, :func:`legend_outside`,
+:func:`diverging`, :func:`log_ticks`), and :func:`audit`, which measures whether a drawn figure is
+legible (text size, clipping, overlaps, legends over data)."""
 
 from __future__ import annotations
 

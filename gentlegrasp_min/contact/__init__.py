@@ -1,19 +1,7 @@
-"""Contact stage: the paper's contact measures (eqs. 1-11) and analytic Hertz/Cattaneo-Mindlin contact.
-
-Taught in ``notebooks/03_contact_factor.ipynb``.
-
-* :mod:`.measures` — ``surface_normals`` (eq. 1), ``decompose`` (eqs. 2-3), ``average_normal`` and
-  ``resultant_forces`` (eqs. 5-7), ``mer_forces`` (eqs. 9-10), ``contact_factor`` (eq. 8) and
-  ``grasp_force`` (eq. 11), for one frame ``(rows, cols, 3)`` or batches ``(..., rows, cols, 3)``.
-  The module docstring explains how the paper's inconsistent signs (eqs. 2, 3, 6, 7, 11) are handled:
-  the package works with magnitudes.
-* :mod:`.analytic` — ``analytic_contact(shape, P, Q, mu, ...)`` for a sphere, a cylinder and a block:
-  nodal forces on the marker grid, stick/slip map, stick ratio, macro slip.
-* :mod:`.path` — ``tactile_path(contact, force_map, noise_sigma=..., seed=...)``: tractions → FEM
-  compliance → noisy markers → FEM reconstruction → contact factor.
-
-Conventions: SI units; forces are exerted by the object on the gel (pressing: ``f_z < 0``).
-"""
+"""Stage 3, the contact: the paper's contact measures on a marker field (eqs. 1-11: normals, MER
+forces, contact factor, grasp force), analytic Hertz / Cattaneo-Mindlin contact giving nodal forces,
+the frictionless FEM contact, and the tactile path through the FEM; it takes marker fields and force
+maps and gives forces (N) and measures to the controllers and the simulator."""
 
 from .analytic import (E_GEL, E_OBJECT, NU_GEL, NU_OBJECT, SHAPES, ContactResult, analytic_contact,
                        default_grid, effective_modulus, hertz_cylinder, hertz_sphere,

@@ -1,47 +1,6 @@
-"""Analytic contact on the marker grid: Hertz pressure and Cattaneo-Mindlin partial-slip traction.
-
-Taught in ``notebooks/03_contact_factor.ipynb``; used by the tactile sensor model of the simulator.
-
-A contact of normal load ``P`` (N), tangential load ``Q`` (N) along an in-plane unit ``direction``,
-friction ``mu`` and centre ``center`` (m, anywhere on the pad) is turned into
-
-* a pressure ``p(x, y)`` (Pa): Hertz for a ``"sphere"`` (circular contact of radius ``a``) and a
-  ``"cylinder"`` (line contact of half-width ``b`` and length ``L``), a smooth-edged flat pressure for a
-  ``"block"``;
-* a tangential traction ``q(x, y) = mu [p(x, y) - p*(x, y)] · direction`` (Pa), the Ciavarella-Jäger
-  form of the Cattaneo-Mindlin partial-slip solution: ``p*`` is the pressure the same shape would have
-  under the smaller load whose contact zone is the stick zone.  In the slip zone ``p* = 0`` and
-  ``|q| = mu p`` (every element at its friction limit); in the stick zone ``|q| < mu p``.
-
-Per shape:
-
-* sphere (Mindlin): ``a = (3PR/(4E*))^(1/3)``, ``p = p0 sqrt(1 - r²/a²)``, ``p0 = 3P/(2πa²)``; stick
-  radius ``c/a = (1 - Q/(mu P))^(1/3)``, ``p* = p0 (c/a) sqrt(1 - r²/c²)``;
-* cylinder (Cattaneo line contact, axis along the object's local y): ``P' = P/L``,
-  ``b = sqrt(4P'R/(πE*))``, ``p = (2P'/(πb)) sqrt(1 - s²/b²)`` for ``|along| <= L/2``; stick half-width
-  ``c/b = sqrt(1 - Q/(mu P))``.  The line law is exact for ``Q`` across the axis; for other directions it
-  is used as the (uncoupled) approximation;
-* block (a law chosen for this course): a flat face of side lengths ``size`` with smooth (C1
-  smoothstep) edges of width ``edge``, ``p = p_c g(x') g(y')``.  The stick zone is the footprint shrunk by
-  ``s = (1 - Q/(mu P))^(1/3)`` about the centre, with ``p* = s p(x'/s, y'/s)`` (the stick-zone pressure
-  scales with its size, as in Hertz): slip grows inward from the edges as ``Q/(mu P)`` grows, the slip
-  zone carries ``mu p``, the stick zone the rest, and ``∫q = mu P (1 - s³) = Q``.
-
-For ``Q >= mu P`` the contact is in **macro slip**: ``macro_slip`` is True, nothing sticks and the
-traction saturates at ``mu p`` (the tangential nodal forces sum to ``mu P``, not ``Q``).
-
-Hertz needs the effective modulus ``1/E* = (1 - nu_gel²)/E_gel + (1 - nu_object²)/E_object``; the
-defaults are the gel (``E = 0.3 MPa``, ``nu = 0.45``, as ``fem.GelPad``) and a stiff plastic object
-(``E = 3 GPa``, ``nu = 0.35``).  The half-space formulas ignore the gel's finite thickness — a model,
-good to a few ten per cent in contact size, which is what the course needs.
-
-Sign: nodal forces are exerted **by the object on the gel**: ``f_z = -p dA < 0`` (pressing) and the
-tangential part points along ``direction`` (the object drags the gel's surface along the load).  Nodal
-forces integrate the traction over each marker's tributary cell (pitch × pitch, centred on the marker)
-with ``n_sub × n_sub`` sub-samples, so ``Σ f_z = -P`` and ``Σ f_xy = Q · direction`` within about
-0.5 % for the default ``n_sub = 8`` when the contact lies on the pad (traction beyond the pad's edge is
-not sensed and is lost).
-"""
+"""Analytic contact on the marker grid: Hertz pressure (sphere, cylinder; a smooth-edged flat block)
+and Cattaneo-Mindlin partial-slip traction ``q = mu (p - p*)`` (Ciavarella-Jäger), sampled as nodal
+forces by the object on the gel (N, ``f_z = -p dA``) for a load ``P``, ``Q`` (N) and friction ``mu``."""
 
 from __future__ import annotations
 
@@ -173,28 +132,15 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
                      n_sub: int = 8, E_star: float | None = None) -> ContactResult:
     """Nodal forces, stick/slip map and stick ratio of an analytic contact on the marker grid.
 
-    Parameters
-    ----------
-    shape : ``"sphere"``, ``"cylinder"`` or ``"block"`` (see the module docstring for each law).
-    P : normal load, N (> 0).
-    Q : tangential load, N (>= 0), along ``direction``.
-    mu : friction coefficient between object and gel (> 0).
-    grid : ``(rows, cols, 3)`` reference marker positions (a regular grid, m); default 20 x 20 at 1 mm.
-    center : ``(x, y)`` of the contact centre in the sensor frame, m.
-    direction : in-plane ``(x, y)`` direction of the tangential load (normalised here).
-    radius : curvature radius of the object, m (sphere default 0.02, cylinder default 0.015).
-    length : cylinder length in contact, m.
-    size, edge : block side lengths ``(along x', along y')`` and width of the smooth edge, m.
-    orientation : rotation (rad) of the object's footprint about z: the cylinder's axis lies along
-        ``(-sin, cos)`` (the y axis for 0), the block's sides along ``(cos, sin)`` and ``(-sin, cos)``.
-    E_gel, nu_gel, E_object, nu_object : elastic constants for ``E*`` (Pa, -).
-    n_sub : sub-samples per cell and axis for the nodal-force quadrature.
-    E_star : Pa, the Hertz effective modulus itself, instead of the one of the four constants (for
-        example a thin-layer law's :meth:`~gentlegrasp_min.contact.fem_contact.ThinLayerLaw.modulus`).
-
-    Returns
-    -------
-    ContactResult
+    ``shape``: ``"sphere"`` (Mindlin: ``a = (3PR/(4E*))^(1/3)``, ``p = p0 sqrt(1 - r²/a²)``, stick
+    ``c/a = (1 - Q/(mu P))^(1/3)``), ``"cylinder"`` (line contact along its axis: ``b = sqrt(4P'R/(πE*))``,
+    ``P' = P/L``, stick ``c/b = sqrt(1 - Q/(mu P))``) or ``"block"`` (flat face of ``size`` with smooth
+    edges of width ``edge``, stick zone shrunk by ``s = (1 - Q/(mu P))^(1/3)``).  ``P`` > 0 and ``Q`` >= 0
+    (N, along ``direction``); ``mu`` > 0; ``grid`` reference markers (m, default 20 x 20 at 1 mm);
+    ``center`` (x, y) m; ``radius`` m (sphere 0.02, cylinder 0.015); ``length`` m; ``orientation`` rad of
+    the footprint about z (cylinder axis along ``(-sin, cos)``); elastic constants (Pa) for ``E*`` or
+    ``E_star`` itself; ``n_sub`` quadrature samples per cell and axis.  ``Q >= mu P`` is macro slip
+    (traction saturates at ``mu p``).  Returns a :class:`ContactResult`.
     """
     if shape not in SHAPES:
         raise ValueError(f"shape must be one of {SHAPES}, got {shape!r}")
@@ -237,19 +183,10 @@ def analytic_contact(shape: str, P: float, Q: float = 0.0, mu: float = 0.5, *, g
 
 def hertz_sphere_deflection(points_xy, P: float, R: float = 0.02, center=(0.0, 0.0),
                             E_star: float | None = None) -> np.ndarray:
-    """Normal surface displacement ``u_z`` (m, negative = pressed in) of the gel under a Hertz sphere.
-
-    Half-space solution (Johnson, *Contact Mechanics*, §3.4): ``u_z = -(2a² - r²)/(2R)`` inside the
-    contact (the gel takes the sphere's shape) and ``u_z = -[(2a² - r²) asin(a/r) + a sqrt(r² - a²)] /
-    (πR)`` outside.  Used to draw a curved, deformed marker surface without the FEM (notebook 03).
-
-    Parameters
-    ----------
-    points_xy : array ``(..., 2)`` or ``(..., 3)`` of in-plane positions, m (z ignored).
-    P, R : normal load (N) and sphere radius (m); ``E_star`` defaults to :func:`effective_modulus`.
-
-    Returns an array of shape ``points_xy.shape[:-1]``.
-    """
+    """Normal surface displacement ``u_z`` (m, negative = pressed in) under a Hertz sphere of load ``P``
+    (N) and radius ``R`` (m), half-space (Johnson, *Contact Mechanics*, §3.4): ``-(2a² - r²)/(2R)`` inside,
+    ``-[(2a² - r²) asin(a/r) + a sqrt(r² - a²)] / (πR)`` outside.  ``points_xy`` ``(..., 2 or 3)`` m;
+    returns shape ``points_xy.shape[:-1]``."""
     pts = finite_array("points_xy", points_xy)
     if pts.ndim < 1 or pts.shape[-1] not in (2, 3):
         raise ValueError(f"points_xy must have shape (..., 2) or (..., 3), got {pts.shape}")
@@ -265,10 +202,7 @@ def hertz_sphere_deflection(points_xy, P: float, R: float = 0.02, center=(0.0, 0
 
 
 def plot_contact(result: ContactResult, ax=None, *, arrows: bool = True, title: str | None = None):
-    """Draw the marker grid with contact, stick and slip markers and the tangential nodal forces.
-
-    Returns the matplotlib axes.
-    """
+    """Draw the marker grid with contact, stick and slip markers and the tangential nodal forces; returns the axes."""
 
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(4.2, 4.2))

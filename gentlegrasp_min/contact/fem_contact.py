@@ -1,25 +1,6 @@
-"""Frictionless contact of a rigid indenter on the package's own FEM gel pad: the check of Hertz.
-
-Half-space Hertz (:mod:`.analytic`) assumes a gel much thicker than the contact; the Tac3D-like pad is
-2 mm thick while the catalog's contacts are several mm wide.  This module solves the contact on the
-pad itself, with nothing assumed but the FEM:
-
-* the condensed surface compliance ``C = K^-1`` of :func:`gentlegrasp_min.fem.build_force_map` gives
-  the markers' normal displacements under normal nodal loads, ``u_z = -C_zz p`` (``p >= 0`` the
-  load the object presses onto each marker, N; frictionless: no tangential load);
-* a rigid indenter pushed a depth ``delta`` into the pad, with gap ``h(x, y)`` above its lowest point
-  (``(r^2) / (2R)`` for a sphere, ``x^2 / (2R)`` for a cylinder lying along y), may not penetrate the
-  surface: ``w = delta - h - C_zz p >= 0``, and it only pushes: ``p >= 0``, with ``p_i w_i = 0``
-  (Signorini).  Because ``C_zz`` is symmetric positive definite this linear complementarity problem is
-  the minimum of ``1/2 p^T C_zz p - (delta - h)^T p`` over ``p >= 0``, solved exactly as a
-  non-negative least-squares problem (``C_zz = L L^T``: minimise ``|L^T p - L^-1 (delta - h)|``,
-  scipy's NNLS) on the 400 markers;
-* for a given total load ``P`` the depth is found by root finding on ``sum(p(delta)) = P``
-  (monotone in ``delta``).
-
-:func:`compare_with_hertz` reports the contact radius (sphere) or half-width (cylinder), depth and peak
-nodal pressure of the FEM contact against half-space Hertz over radii and loads.
-"""
+"""Frictionless contact of a rigid sphere or cylinder on the package's FEM pad (Signorini conditions
+on the surface compliance, solved exactly as non-negative least squares), its comparison with
+half-space Hertz, and the fitted thin-layer correction of the Hertz contact size."""
 
 from __future__ import annotations
 
@@ -193,13 +174,10 @@ def compare_with_hertz(radii: Iterable[float], loads: Iterable[float], shape: st
 class ThinLayerLaw:
     """Contact size on a thin bonded gel as a correction of half-space Hertz, fitted to the FEM contact.
 
-    With ``x = a_H / h`` (the Hertz contact radius, or half-width for a cylinder, over the gel
-    thickness ``h``) the FEM contact is ``a = a_H (1 + (x / x0)^2)^(-gamma / 2)``: Hertz while the
-    contact is small against the thickness, and a power law ``a ~ a_H x^-gamma`` once it is large
-    (thin-layer theory gives ``gamma = 1/4`` for a compressible layer acting as a Winkler bed and
-    ``1/2`` for an incompressible one; the fit lands between).  Because ``a_H ~ E*^(-1/3)``, the law
-    is applied by giving Hertz the effective modulus ``E*_eff = E* (a_H / a)^3`` (:meth:`modulus`), so
-    pressure shape, total load and Cattaneo-Mindlin traction stay Hertz's over the corrected size.
+    With ``x = a_H / h`` (Hertz radius or half-width over the gel thickness) the FEM contact is
+    ``a = a_H (1 + (x / x0)^2)^(-gamma / 2)``: Hertz for a small contact, ``a ~ a_H x^-gamma`` for a large
+    one.  Applied through the effective modulus ``E*_eff = E* (a_H / a)^3`` (:meth:`modulus`), so the
+    pressure shape, load and Cattaneo-Mindlin traction stay Hertz's over the corrected size.
     """
 
     shape: str
@@ -264,8 +242,7 @@ FIT_LOADS = tuple(float(v) for v in np.geomspace(0.2, 12.0, 6))
 
 def thin_layer_law(shape: str = "sphere", pad: Any = None, *, radii: Iterable[float] = FIT_RADII,
                    loads: Iterable[float] = FIT_LOADS) -> ThinLayerLaw:
-    """:func:`fit_thin_layer` over :func:`compare_with_hertz` on ``pad`` (about 20 s per shape on the
-    default pad; memoised in the process)."""
+    """:func:`fit_thin_layer` over :func:`compare_with_hertz` on ``pad``, memoised in the process."""
     from ..fem import GelPad
 
     pad = pad if pad is not None else GelPad()

@@ -1,20 +1,6 @@
-"""The contact stage's fast path: the kernels behind :func:`~gentlegrasp_min.contact.analytic_contact`
-and :func:`~gentlegrasp_min.contact.mer_forces`, without input validation.
-
-The public functions of :mod:`.analytic` and :mod:`.measures` validate their inputs and call these;
-the simulator's sensor (:mod:`gentlegrasp_min.sim.sensor`), which validates its grid and object
-constants once and builds its fields itself, calls them directly, frame after frame.  They compute
-the same operations on the same numbers as the validated functions (tested bit-equal,
-``tests/sim/test_fastpath.py``); their callers guarantee what they do not check: finite float64 fields of
-matching shapes, positive loads and radii, a grid from :func:`grid_geometry`.
-
-* :func:`grid_geometry`, :func:`default_geometry` — a validated regular marker grid and its pitch;
-* :func:`hertz_sphere_unchecked`, :func:`hertz_cylinder_unchecked` — Hertz contact size and peak
-  pressure;
-* :func:`contact_model`, :func:`contact_fields` — the local Hertz / Cattaneo-Mindlin pressure model
-  of a contact and its nodal forces (and marker maps) by midpoint quadrature;
-* :func:`mer_forces_unchecked` (with :func:`normals_and_norm`, :func:`mer_sums`) — eqs. 1 and 9-10.
-"""
+"""The contact stage's unvalidated fast path: the kernels behind ``analytic_contact`` and ``mer_forces``
+(eqs. 1, 9-10), bit-equal to them; the callers guarantee finite float64 fields of matching shapes,
+positive loads and radii and a grid from :func:`grid_geometry`."""
 
 from __future__ import annotations
 

@@ -1,34 +1,8 @@
-"""Contact measures of the paper's section II-B, eqs. 1-11, on a marker field.
+"""Contact measures of the paper's Sec. II-B, eqs. 1-11, on nodal-force fields ``(..., rows, cols, 3)``.
 
-Taught in ``notebooks/03_contact_factor.ipynb``.
-
-The paper writes integrals over the contact surface S; here the forces are *nodal* forces (N) at the
-markers, each already the integral of the traction over the marker's cell, so every ``∫_S … dA``
-becomes a sum over markers.
-
-Sign conventions
-----------------
-The package's forces are exerted **by the object on the gel** (a pressing contact has ``f_z < 0``) and
-the unit normals point out of the gel (``+z`` on the flat pad).  The paper's signs are not mutually
-consistent:
-
-* eqs. 2-3 put a minus sign on both components, ``f_n = -(f·n)n`` and ``f_t = -f + (f·n)n``, so that
-  ``f_n + f_t = -f`` (the reaction on the object), while eqs. 9-10 use the same components without it;
-* eqs. 6-7 carry the same minus sign, so ``F_n + F_t = -∫ f dA``, but eq. 11 states
-  ``∫ (f·z) dA = (F_n + F_t)·z`` — with eqs. 6-7 as printed the two sides of eq. 11 have opposite
-  signs;
-* with the forces on the gel, ``∫ (f·z) dA`` of eq. 11 is negative for a pressing grasp, whereas a
-  grasp force is a positive number.
-
-Everything the method uses — eq. 4, eqs. 8-10, eq. 12 and eq. 15 — depends only on **magnitudes**, so
-the package drops the minus signs and works with magnitudes:
-
-* :func:`decompose` returns the orthogonal split ``f = f_n + f_t`` of the given force;
-* :func:`resultant_forces` (eqs. 6-7) returns ``F_n + F_t = Σ f``;
-* :func:`grasp_force` (eq. 11) returns ``-Σ f_z``, positive when the object presses on the gel.
-
-Shapes: a field is ``(..., rows, cols, 3)``; batch dimensions in front broadcast between ``forces`` and
-``points``; per-frame results have the batch shape (a Python float for a single frame).
+Integrals over S are sums over markers; forces are by the object on the gel (pressing: ``f_z < 0``),
+normals point out of the gel.  The paper's signs (eqs. 2, 3, 6, 7, 11) are inconsistent, so the
+package works with magnitudes (docs/design/sensor-and-fem.md).  One frame gives floats.
 """
 
 from __future__ import annotations
@@ -54,24 +28,12 @@ def _broadcast_fields(forces: np.ndarray, points: np.ndarray) -> None:
 
 
 def surface_normals(points) -> np.ndarray:
-    """Unit outward normals of a (deformed) marker surface, eq. 1.
+    """Unit outward normals ``(..., rows, cols, 3)`` of a marker surface ``points`` (m), eq. 1.
 
-    Parameters
-    ----------
-    points : array ``(..., rows, cols, 3)``, m
-        Marker positions (reference grid plus displacement), rows along y, cols along x;
-        ``rows, cols >= 2``.
-
-    Returns
-    -------
-    array ``(..., rows, cols, 3)``
-        Unit normals ``n = t_x × t_y / |t_x × t_y|`` where ``t_x = ∂p/∂col`` and ``t_y = ∂p/∂row`` are
-        the tangents along the grid (central differences inside, one-sided at the borders).  For a
-        surface ``z = h(x, y)`` this is eq. 1's ``∇S/|∇S|`` with ``S = z - h``, i.e. ``(-h_x, -h_y, 1)``
-        normalised; on the flat undeformed pad it is ``+z``.
-
-    Raises ValueError for a field of the wrong shape, non-finite values, or a degenerate surface
-    (coincident neighbouring markers).
+    ``n = t_x × t_y / |t_x × t_y|`` with the grid tangents ``t_x = ∂p/∂col``, ``t_y = ∂p/∂row`` (central
+    differences inside, one-sided at the borders): eq. 1's ``∇S/|∇S|`` for ``S = z - h(x, y)``; ``+z`` on
+    the flat pad.  ``rows, cols >= 2``.  ``ValueError`` for a wrong shape, non-finite values or a
+    degenerate surface (coincident neighbouring markers).
     """
     p = field("points", points)
     if p.shape[-3] < 2 or p.shape[-2] < 2:
@@ -84,21 +46,11 @@ def surface_normals(points) -> np.ndarray:
 
 
 def decompose(forces, normals) -> tuple[np.ndarray, np.ndarray]:
-    """Split each marker's force into its normal and tangential vectors, eqs. 2-3.
+    """Each marker's force split into normal and tangential vectors, eqs. 2-3: ``f_n = (f·n) n``,
+    ``f_t = f - (f·n) n`` (N), without the paper's minus signs (the norms are the same).
 
-    ``f_n = (f·n) n`` and ``f_t = f - (f·n) n``, so ``f_n + f_t = f``.  The paper's eqs. 2-3 carry an
-    extra minus sign on both (the reaction on the object); the norms, which are all that eqs. 4 and
-    9-10 use, are the same (see the module docstring).
-
-    Parameters
-    ----------
-    forces : array ``(..., rows, cols, 3)``, N — nodal forces by the object on the gel.
-    normals : array ``(..., rows, cols, 3)`` — unit normals (e.g. :func:`surface_normals`); batch
-        dimensions broadcast against ``forces``.
-
-    Returns
-    -------
-    (f_n, f_t) : two arrays of the broadcast shape, N.
+    ``forces`` ``(..., rows, cols, 3)`` N; ``normals`` unit vectors of the same grid, batch dimensions
+    broadcasting.  Returns ``(f_n, f_t)`` of the broadcast shape.
     """
     f = field("forces", forces)
     n = field("normals", normals)
@@ -111,31 +63,11 @@ def decompose(forces, normals) -> tuple[np.ndarray, np.ndarray]:
 
 
 def mer_forces(forces, points):
-    """Micro-element resultant forces ``(F_MER,n, F_MER,t)``, eqs. 9-10.
+    """Micro-element resultant forces ``(F_MER,n, F_MER,t)`` (N), eqs. 9-10.
 
-    ``F_MER,n = Σ_i |f_n^i|`` and ``F_MER,t = Σ_i |f_t^i|``: sums of per-marker *norms*, with the
-    per-marker normals of the deformed surface (eq. 1).  Unlike the vector resultants of eqs. 6-7
-    (:func:`resultant_forces`) they are not physical forces: tangential forces pointing in different
-    directions, or normal forces on a curved surface, add up instead of cancelling.
-
-    Parameters
-    ----------
-    forces : array ``(..., rows, cols, 3)``, N.
-    points : array ``(..., rows, cols, 3)``, m — marker positions of the deformed surface.
-
-    Returns
-    -------
-    (F_mer_n, F_mer_t) : floats for one frame, arrays of the batch shape otherwise, N.
-
-    Validity on the simulated sensor (:mod:`gentlegrasp_min.study.validity`, measured by
-    ``benchmarks/bench_validity.py``): within the grip range where the contact stays on the pad
-    (:func:`~gentlegrasp_min.study.validity.valid_grip_range`: from 2 N up to 5-13 N for the catalog's
-    curved objects, 4 N for a flat face), ``F_MER,n`` is within 4.2 % of the pad's normal force ``P``
-    and ``F_MER,t`` within 0.055 P of its tangential load ``Q``.  Beyond it, the per-marker norms
-    against the strongly tilted normals of the deformed surface count part of the normal pressure as
-    tangential: ``F_MER,t`` reads above ``Q`` (3.8 N for 2.9 N at a 20 N grip of a 33 mm bottle; up to
-    0.3 P on a flat face at 20 N); below 2 N the contact mask cuts the low-pressure edge (``F_MER,n``
-    5-18 % low at 0.5 N).
+    ``F_MER,n = Σ_i |f_n^i|``, ``F_MER,t = Σ_i |f_t^i|`` with the normals of the deformed surface
+    ``points`` (m, eq. 1); ``forces`` ``(..., rows, cols, 3)`` N.  Sums of norms, not physical forces.
+    Floats for one frame, arrays of the batch shape otherwise.
     """
     f = field("forces", forces)
     n = surface_normals(points)
@@ -181,16 +113,7 @@ def contact_factor(forces, points, mu, *, empty=None):
 def grasp_force(forces):
     """Grasp force, eq. 11, as a magnitude: ``F_g = -Σ_i f_z^i`` (N), positive when pressing.
 
-    Eq. 11 integrates ``f·z`` over S; with the package's forces on the gel that integral is negative
-    for a pressing grasp, hence the sign (see the module docstring).
-
-    Parameters
-    ----------
-    forces : array ``(..., rows, cols, 3)``, N.
-
-    Returns
-    -------
-    float for one frame, array of the batch shape otherwise.
+    ``forces`` ``(..., rows, cols, 3)`` N; a float for one frame, an array of the batch shape otherwise.
     """
     f = field("forces", forces)
     return scalar_or_array(-f[..., 2].sum(axis=(-2, -1)))
@@ -208,19 +131,10 @@ def _mask(mask, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def average_normal(points, mask=None) -> np.ndarray:
-    """Normalised average normal ``n_avg`` of the contact surface, eq. 5.
+    """Normalised average normal ``n_avg = Σ_{i∈S} n^i / |Σ_{i∈S} n^i|`` of the contact surface, eq. 5.
 
-    ``n_avg = Σ_{i∈S} n^i / |Σ_{i∈S} n^i|`` (each marker stands for one cell of equal reference area).
-
-    Parameters
-    ----------
-    points : array ``(..., rows, cols, 3)``, m.
-    mask : bool array ``(..., rows, cols)`` or None — the markers that form S (e.g. those in contact);
-        None takes every marker.
-
-    Returns
-    -------
-    array ``(..., 3)``, a unit vector per frame.
+    ``points`` ``(..., rows, cols, 3)`` m; ``mask`` bool ``(..., rows, cols)`` selects S (None: every
+    marker).  Returns a unit vector ``(..., 3)`` per frame; ``ValueError`` when ``mask`` selects nothing.
     """
     n = surface_normals(points)
     m = _mask(mask, n.shape)
@@ -232,16 +146,8 @@ def average_normal(points, mask=None) -> np.ndarray:
 
 
 def resultant_forces(forces, points, mask=None) -> tuple[np.ndarray, np.ndarray]:
-    """Vector resultants ``(F_n, F_t)`` on the equivalent contact plane, eqs. 5-7.
-
-    ``F_n = (Σ f · n_avg) n_avg`` and ``F_t = Σ f - F_n`` with ``n_avg`` from :func:`average_normal`
-    over ``mask``; the forces are summed over every marker.  Without the paper's minus signs
-    (module docstring) ``F_n + F_t`` is the resultant ``Σ f`` of the forces on the gel.
-
-    Returns
-    -------
-    (F_n, F_t) : arrays ``(..., 3)``, N.
-    """
+    """Vector resultants ``(F_n, F_t)`` (N, ``(..., 3)``) on the equivalent contact plane, eqs. 5-7:
+    ``F_n = (Σ f · n_avg) n_avg``, ``F_t = Σ f - F_n`` with ``n_avg`` over ``mask``; ``F_n + F_t = Σ f``."""
     f = field("forces", forces)
     n_avg = average_normal(points, mask)
     total = f.sum(axis=(-3, -2))
@@ -250,11 +156,8 @@ def resultant_forces(forces, points, mask=None) -> tuple[np.ndarray, np.ndarray]
 
 
 def local_friction_ratio(forces, points) -> np.ndarray:
-    """Per-marker ratio ``|f_t| / |f_n|`` of eq. 4 (``inf`` where ``f_n = 0`` and ``f_t != 0``, 0 where
-    both vanish); a marker sticks while the ratio is below mu.
-
-    Returns an array ``(..., rows, cols)``.
-    """
+    """Per-marker ratio ``|f_t| / |f_n|`` of eq. 4, ``(..., rows, cols)`` (``inf`` where only ``f_n``
+    vanishes, 0 where both do); a marker sticks while it is below mu."""
     f = field("forces", forces)
     fn, ft = decompose(f, surface_normals(points))
     a = np.linalg.norm(fn, axis=-1)

@@ -1,9 +1,5 @@
-"""The tactile path the simulator uses: tractions → FEM compliance → markers (+ noise) → FEM → cf.
-
-Taught in ``notebooks/03_contact_factor.ipynb`` (and used by the tactile sensor model of notebook 04).
-Works with any force map that has ``.displacements(forces)`` and ``.forces(displacements)`` for marker
-fields (``gentlegrasp_min.fem.build_force_map``); this module does not import the FEM itself.
-"""
+"""The tactile path: tractions -> FEM compliance -> markers (+ noise) -> FEM reconstruction -> contact
+factor, for any force map with ``.displacements(forces)`` and ``.forces(displacements)``."""
 
 from __future__ import annotations
 
@@ -45,20 +41,11 @@ def tactile_path(contact, force_map, *, mu: float | None = None, reference=None,
                  noise_sigma: float = 0.0, seed=0, contact_threshold: float | None = None) -> TactileSample:
     """Run nodal forces through the sensor: ``u = C f``, ``u + noise``, ``f_rec = K (u + noise)``.
 
-    Parameters
-    ----------
-    contact : :class:`~gentlegrasp_min.contact.analytic.ContactResult`, or a force field
-        ``(rows, cols, 3)`` (N) — then ``mu`` and ``reference`` must be given.
-    force_map : object with ``.displacements(forces)`` and ``.forces(displacements)`` (the FEM).
-    mu : friction for the contact factor; defaults to ``contact.mu``.
-    reference : ``(rows, cols, 3)`` reference marker positions (m); defaults to ``contact.grid``.
-    noise_sigma : standard deviation (m) of Gaussian noise on every displacement component.
-    seed : int or numpy Generator for the noise.
-    contact_threshold : N or None.  With noise every marker carries a small reconstructed force whose
-        norm adds to ``F_MER,t``; the paper sums over the contact surface S only.  Given a threshold,
-        markers with ``|f_z| <= contact_threshold`` are left out of eqs. 8-11 (as
-        ``fem.contact_mask``, whose default threshold ``fem.noise.DEFAULT_FORCE_THRESHOLD`` ≈ 5.7e-3 N
-        suits the default pad).
+    ``contact`` a :class:`ContactResult` or a force field ``(rows, cols, 3)`` N (then ``mu`` and
+    ``reference`` are needed); ``force_map`` has ``.displacements`` and ``.forces``; ``mu`` defaults to
+    ``contact.mu``, ``reference`` (m) to ``contact.grid``; ``noise_sigma`` m per displacement component,
+    ``seed`` an int or Generator.  ``contact_threshold`` (N or None): markers with ``|f_z|`` at most it are
+    left out of eqs. 8-11, so the noise's small forces do not add to ``F_MER,t`` (the paper sums over S).
     """
     if isinstance(contact, ContactResult):
         f = contact.forces

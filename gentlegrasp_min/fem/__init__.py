@@ -1,17 +1,8 @@
-"""``gentlegrasp_min.fem`` — the linear elastic FEM force map of the gel pad (notebook 02).
+"""Stage 2, the FEM: the linear elastic finite-element force map of the gel pad (paper, Sec. II-A).
 
-Tac3D maps the measured 3D marker displacements to 3D nodal forces with a finite-element model of the
-gel (paper, Section II-A, ref. [28]).  This sub-package builds that map from first principles:
-
-* :mod:`.bar` — 1D bar elements (warm-up), :mod:`.plane` — 2D plane-strain quad4,
-* :mod:`.hex8` — 3D trilinear hex8 elements, 2 x 2 x 2 Gauss points (optional mean-dilatation
-  B-bar variant against locking),
-* :mod:`.assembly` — sparse assembly, constrained solves, static condensation,
-* :mod:`.forcemap` — :class:`GelPad`, its mesh, :func:`build_force_map` → :class:`ForceMap` (cached),
-* :mod:`.noise` — noise amplification and the paper's contact-region mask,
-* :mod:`.validation` — patch tests, bonded-layer analytic answers, convergence.
-
-``python -m gentlegrasp_min.fem`` (or :func:`main`) builds the default map and prints a summary.
+It takes a :class:`GelPad` and gives a :class:`ForceMap` ``f = K u`` between marker displacements (m)
+and nodal forces (N), built from bar, quad4 and hex8 elements, assembly and static condensation, with
+its noise and contact-mask tools and its validation.  ``python -m gentlegrasp_min forcemap`` prints it.
 """
 
 from __future__ import annotations

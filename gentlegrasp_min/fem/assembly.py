@@ -1,23 +1,6 @@
-"""Global assembly, boundary conditions and static condensation (notebook 02).
-
-* :func:`assemble` scatters element matrices into a global ``scipy.sparse`` matrix (COO -> CSR, so
-  the contributions of elements sharing a node are *added*).  Global DOF ``dofs_per_node * node + axis``.
-* :func:`solve_linear` solves ``K u = f`` with some DOFs fixed to zero and returns ``u`` and the
-  reactions ``r = K u - f`` (non-zero only on the fixed DOFs).
-* :func:`condense` is static condensation (the Schur complement)
-
-      K_c = K_kk - K_ki K_ii^{-1} K_ik
-
-  onto the *kept* DOFs k: the other free DOFs i (interior nodes, traction-free surface nodes) carry no
-  external load, so ``K_ii u_i + K_ik u_k = 0`` eliminates them exactly for a linear model.  Fixed DOFs
-  (the bonded base) are simply removed.  ``K_ii^{-1}`` is never formed: one sparse LU factorisation
-  (``scipy.sparse.linalg.splu``) is applied to ``K_ik`` in column blocks.
-* :func:`condense_planes` does the same for a mesh made of planes of nodes that couple only to the
-  neighbouring planes (a block-tridiagonal K, like the layered gel pad): it eliminates the planes one
-  at a time from the bottom up, ``D_k = K_kk - K_k,k+1 D_k+1^{-1} K_k+1,k``, with dense Cholesky
-  factors of the plane-sized blocks.  Same result, but BLAS-3 speed: this is how the default force
-  map is built within its time budget.
-"""
+"""Global assembly (``scipy.sparse``), constrained solves and static condensation
+``K_c = K_kk - K_ki K_ii^{-1} K_ik`` onto kept DOFs (sparse LU, or plane by plane with dense Cholesky
+blocks for a layered mesh); global DOF ``dofs_per_node * node + axis``."""
 
 from __future__ import annotations
 

@@ -1,13 +1,6 @@
-"""1D bar elements: the warm-up of notebook 02.
-
-A bar of Young's modulus ``E`` (Pa), cross-section ``A`` (m^2) and length ``L`` (m) carries only axial
-force.  With linear shape functions ``N1 = 1 - x/L``, ``N2 = x/L`` the element stiffness is
-
-    k_e = (E A / L) [[1, -1], [-1, 1]]   (N/m)
-
-and a bar fixed at one end with a tip load ``P`` has the exact tip displacement ``u = P L / (E A)``
-(linear elements reproduce it exactly because the exact field is linear).  Taught in notebook 02.
-"""
+"""1D bar elements, the warm-up of notebook 02: ``k_e = (E A / L) [[1, -1], [-1, 1]]`` (N/m) for
+Young's modulus ``E`` (Pa), section ``A`` (m^2), length ``L`` (m); a bar fixed at one end with tip load
+``P`` has the exact tip displacement ``u = P L / (E A)``, which linear elements reproduce."""
 
 from __future__ import annotations
 

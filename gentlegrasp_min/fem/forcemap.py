@@ -1,19 +1,6 @@
-"""The gel pad, its hex8 mesh and the FEM force map ``K: u -> f`` (notebook 02).
-
-Tac3D (paper, Section II-A and ref. [28]) reconstructs the distributed force from the measured marker
-displacements with a linear elastic finite-element model of the gel: the marker displacements ``u``
-(m) and the nodal forces ``f`` (N) that the object exerts on the gel at the markers are related by a
-constant matrix, ``f = K u``.  This module builds that matrix from first principles:
-
-1. :class:`GelPad` describes the pad; :func:`pad_mesh` makes a structured hex8 mesh whose top-surface
-   nodes (z = 0) include the markers and whose bottom (z = -thickness) is bonded to the rigid sensor
-   body (all DOFs fixed); the lateral sides are free.
-2. :func:`pad_stiffness` assembles the global stiffness (scipy.sparse).
-3. :func:`build_force_map` condenses it onto the marker DOFs (:func:`~.assembly.condense`): every other
-   node, inside the gel or on the free surface between markers, is unloaded, so the condensation is
-   exact for the linear model.  The result is the 3M x 3M stiffness ``K`` (marker-major, index
-   ``3 m + axis``), wrapped in a :class:`ForceMap`, and cached on disk keyed by every parameter.
-"""
+"""The gel pad (:class:`GelPad`), its structured hex8 mesh (bottom bonded, sides free) and the force map
+``f = K u`` (:class:`ForceMap`): the hex8 stiffness condensed onto the 3M marker DOFs (marker-major,
+index ``3 m + axis``), in N/m, cached on disk keyed by every parameter."""
 
 from __future__ import annotations
 
@@ -29,6 +16,7 @@ import numpy as np
 import scipy.linalg
 
 from .. import io
+from ..markers import marker_grid
 from .. import _checks, plotstyle
 from .._checks import field, finite_array, in_range, integer, positive
 from .assembly import assemble, condense, condense_planes, solve_linear
@@ -40,37 +28,20 @@ FEM_MODEL_VERSION = "fem-hex8-1"
 CACHE_KIND = "gentlegrasp_min.fem.ForceMap"
 #: Element types: full 2 x 2 x 2 integration (default) or the mean-dilatation B-bar hex8.
 ELEMENTS = ("hex8", "hex8_bbar")
-#: bytes per hex8 element that a pad's mesh and its assembled sparse stiffness take at their peak
-#: (measured with tracemalloc: 19.4-19.7 kB for pads of 1,444-11,552 elements)
+#: bytes per hex8 element that a pad's mesh and its assembled sparse stiffness take at most (peak)
 MESH_BYTES_PER_ELEMENT = 20_000
-#: (n, n) float64 blocks that the dense condensation onto the n top-surface DOFs holds at its peak
-#: (measured: 5.2-5.8)
+#: (n, n) float64 blocks that the dense condensation onto the n top-surface DOFs holds at most (peak)
 CONDENSATION_BLOCKS = 6
 
 
 @dataclass(frozen=True)
 class GelPad:
-    """The elastomer pad of a Tac3D-like sensor, validated on construction.
+    """The elastomer pad of a Tac3D-like sensor (SI units), validated on construction.
 
-    Parameters (SI units) and where the defaults come from:
-
-    * ``rows``, ``cols`` = 20 x 20 markers: the Tac3D marker pattern (paper, Section II-A).
-    * ``pitch`` = 1.0 mm marker spacing: an *assumption* giving a ~19 mm x 19 mm sensing area, the
-      order of Tac3D's fingertip; the paper does not state it.
-    * ``thickness`` = 2.0 mm gel thickness: an *assumption*, typical for marker-based sensors
-      (a few mm of elastomer on a rigid transparent backing).
-    * ``layers`` = 4 element layers through the thickness (0.5 mm each); ``refine`` subdivides every
-      element of this base mesh into ``refine**3`` elements (mesh refinement with the markers still on
-      nodes, used for convergence studies).
-    * ``E`` = 0.3 MPa, ``nu`` = 0.45: soft silicone elastomers used in vision-based tactile sensors have
-      E of order 0.1-1 MPa and nu of 0.45-0.5 (nearly incompressible).  The paper only says that the
-      force estimate depends on them; both values are *assumptions* within that range.  nu is kept
-      below 0.5 on purpose: notebook 02 shows how full-integration hex8 elements lock as nu -> 0.5.
-    * ``element`` = "hex8" (trilinear, 2 x 2 x 2 Gauss points) or "hex8_bbar" (mean-dilatation
-      B-bar, locking-free).
-
-    The pad's in-plane extent equals the marker span ``(cols - 1) * pitch`` by ``(rows - 1) * pitch``:
-    the outer markers sit on the free lateral edges.
+    ``rows`` x ``cols`` markers (20 x 20, paper Sec. II-A) at ``pitch`` (1 mm, assumed); ``thickness`` (2 mm,
+    assumed) in ``layers`` element layers, each element split into ``refine**3``; ``E`` (0.3 MPa) and ``nu``
+    (0.45), assumed within the range of soft silicone; ``element`` ``"hex8"`` or ``"hex8_bbar"``.  The pad
+    spans the markers, so the outer markers sit on its free edges (docs/design/sensor-and-fem.md).
     """
 
     rows: int = 20
@@ -116,10 +87,7 @@ class GelPad:
 
     def marker_positions(self) -> np.ndarray:
         """Undeformed marker positions (rows, cols, 3) in m: z = 0, centred, x along cols, y along rows."""
-        x = (np.arange(self.cols) - (self.cols - 1) / 2.0) * self.pitch
-        y = (np.arange(self.rows) - (self.rows - 1) / 2.0) * self.pitch
-        X, Y = np.meshgrid(x, y)
-        return np.stack([X, Y, np.zeros_like(X)], axis=-1)
+        return marker_grid(self.rows, self.cols, self.pitch)
 
     def params(self) -> dict[str, Any]:
         """All parameters as a JSON-friendly dict."""
@@ -297,12 +265,11 @@ def surface_loads(pad: GelPad, traction) -> np.ndarray:
 
 
 class ForceMap:
-    """The linear map between marker displacements and marker forces of a :class:`GelPad`.
+    """The linear map between marker displacements (m) and marker forces (N) of a :class:`GelPad`.
 
     ``stiffness`` (3M, 3M) N/m, marker-major (index ``3 m + axis``), symmetric positive definite;
     ``compliance`` its inverse (m/N).  :meth:`forces` and :meth:`displacements` take fields
-    ``(..., rows, cols, 3)`` of any leading batch shape and return the same shape.  Built by
-    :func:`build_force_map`; taught in notebook 02.
+    ``(..., rows, cols, 3)`` of any batch shape.  Built by :func:`build_force_map`.
     """
 
     def __init__(self, pad: GelPad, stiffness: np.ndarray, *, build_time: float = float("nan"),

@@ -1,20 +1,9 @@
-"""3D trilinear hex8 elements with 2 x 2 x 2 Gauss quadrature (notebook 02).
+"""3D trilinear hex8 elements, 2 x 2 x 2 Gauss quadrature, isotropic linear elasticity (Pa, m, N/m).
 
-Isotropic linear elasticity in Voigt notation ``[xx, yy, zz, yz, xz, xy]`` with engineering shear
-strains: ``sigma = D eps`` with ``D = lambda m m^T + mu diag(2, 2, 2, 1, 1, 1)``, ``m = [1,1,1,0,0,0]``,
-``lambda = E nu / ((1 + nu)(1 - 2 nu))``, ``mu = G = E / (2 (1 + nu))``.
-
-The hex8 element has nodes at the natural coordinates (+-1, +-1, +-1) in the order: the face
-zeta = -1 counter-clockwise (-1,-1), (1,-1), (1,1), (-1,1), then the face zeta = +1 in the same order.
-Shape functions ``N_a = (1 + xi xi_a)(1 + eta eta_a)(1 + zeta zeta_a) / 8``.  The element stiffness is
-``K_e = sum_g B_g^T D B_g det J_g`` over 2 x 2 x 2 Gauss points (full integration, the default).
-
-Near nu = 0.5 the full-integrated element *locks* (the volumetric term ``kappa = E / (3 (1 - 2 nu))``
-enforces near-incompressibility at 8 points per element, too many constraints).  ``bbar=True``
-gives the mean-dilatation B-bar element (Hughes 1980): the deviatoric part is integrated at the
-2 x 2 x 2 points, the volumetric part uses the element-mean volumetric strain (one constraint per
-element).  It does not lock and, unlike evaluating the volumetric term at the centre point only, it
-passes the patch test on distorted elements.  DOF order is node-major ``[u_x0, u_y0, u_z0, u_x1, ...]``.
+Voigt order ``[xx, yy, zz, yz, xz, xy]`` (engineering shear); ``D = lambda m m^T + mu diag(2, 2, 2, 1, 1,
+1)``.  Nodes at (+-1, +-1, +-1): face zeta = -1 counter-clockwise, then zeta = +1; ``N_a = (1 + xi xi_a)
+(1 + eta eta_a)(1 + zeta zeta_a) / 8``; ``K_e = sum_g B_g^T D B_g det J_g``.  ``bbar=True``: the
+mean-dilatation B-bar element (Hughes 1980) against locking near nu = 0.5.  DOFs node-major.
 """
 
 from __future__ import annotations

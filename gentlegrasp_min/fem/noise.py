@@ -1,23 +1,6 @@
-"""Noise amplification from displacement to force, and the contact-region mask (notebook 02).
-
-The force map ``f = K u`` is a *stiffness*: it amplifies short-wavelength patterns most (its largest
-eigenvalues belong to fields that alternate from marker to marker).  Independent Gaussian measurement
-noise of std ``sigma`` (m) on every displacement component gives force noise with covariance
-``sigma^2 K K^T``, so the force std at DOF i is ``sigma * ||K_i,:||`` — far larger, relative to the
-signal, than the displacement noise, while the *resultant* force (a sum, which cancels alternating
-patterns) stays small.
-
-The paper (Section III-B) therefore keeps only the **contact region**, "where the normal force exceeds
-the threshold value (set to 0.01 mm)", and suppresses the force outside it.  A force threshold cannot
-be in mm; we read the paper's number as a normal *displacement* of 0.01 mm = 1e-5 m and convert it to
-the normal nodal force of one marker of a uniformly indented, laterally confined pad:
-
-    f_threshold = M * (1e-5 m / h) * pitch^2,   M = E (1 - nu) / ((1 + nu)(1 - 2 nu)),
-
-about 5.7e-3 N for the default :class:`~.forcemap.GelPad`.  :func:`contact_mask` thresholds
-``|f_z|`` (the pad normal) against it; :func:`mask_forces` zeroes the forces outside.  This is our
-documented interpretation, not the paper's code.
-"""
+"""Noise amplification from displacement (m) to force (N) through the force map (force covariance
+``sigma^2 K K^T``), and the contact-region mask of the paper's Sec. III-B (its threshold read as a
+normal displacement of 0.01 mm, :func:`normal_force_threshold`)."""
 
 from __future__ import annotations
 
@@ -31,10 +14,8 @@ from .forcemap import ForceMap, GelPad
 
 #: The paper's contact threshold read as a normal displacement (m).
 PAPER_THRESHOLD_DISPLACEMENT = 1.0e-5
-#: The paper's contact threshold read as a normal force (N): "the region where the normal force
-#: exceeds the threshold value (set to 0.01 mm)" thresholds a force, so "mm" is read as a misprint
-#: for N.  The ``tac3d`` profile (:data:`gentlegrasp_min.sim.profiles.TAC3D`) masks at it; why, measured on the vendor's
-#: recordings, is in that profile's docstring (:func:`gentlegrasp_min.study.tac3d.contact_readings`).
+#: The paper's contact threshold read as a normal force (N): "0.01 mm" read as a misprint for N; the
+#: ``tac3d`` sensor profile masks at it.
 PAPER_THRESHOLD_NEWTON = 0.010
 
 

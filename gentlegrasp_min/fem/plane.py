@@ -1,14 +1,8 @@
-"""2D plane-strain quad4 elements: the second step of notebook 02.
+"""2D plane-strain quad4 elements, notebook 02's second step (Pa, m, N/m per thickness).
 
-A long gel strip that cannot deform along its length (z) is in *plane strain*: eps_zz = 0, and the
-stress-strain law in Voigt notation ``[xx, yy, xy]`` (engineering shear strain) is
-
-    D = E / ((1 + nu)(1 - 2 nu)) [[1 - nu, nu, 0], [nu, 1 - nu, 0], [0, 0, (1 - 2 nu) / 2]].
-
-The bilinear quad4 element has nodes at natural coordinates (-1,-1), (1,-1), (1,1), (-1,1) (counter-
-clockwise), shape functions ``N_a = (1 + xi xi_a)(1 + eta eta_a) / 4`` and is integrated with 2 x 2
-Gauss points:  ``K_e = t sum_g B_g^T D B_g det J_g`` (N/m, per thickness ``t`` in m).  DOF order is
-node-major ``[u_x0, u_y0, u_x1, ...]``.  Taught in notebook 02.
+``D = E / ((1 + nu)(1 - 2 nu)) [[1 - nu, nu, 0], [nu, 1 - nu, 0], [0, 0, (1 - 2 nu) / 2]]`` in Voigt
+order ``[xx, yy, xy]``; nodes (-1,-1), (1,-1), (1,1), (-1,1); ``N_a = (1 + xi xi_a)(1 + eta eta_a) / 4``;
+``K_e = t sum_g B_g^T D B_g det J_g`` over 2 x 2 Gauss points; DOFs node-major.
 """
 
 from __future__ import annotations

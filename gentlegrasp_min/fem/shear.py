@@ -1,24 +1,6 @@
-"""The gel's own tangential (shear) stiffness under a contact patch, from the FEM force map.
-
-When a gripper lifts an object, the load force reaches the object through the gel: the contact patch
-sticks to the object and the gel under it shears.  This module measures that stiffness on the
-package's own FEM (:mod:`gentlegrasp_min.fem.forcemap`) and gives the closed forms it must agree
-with (issue 15 section 4; used by :class:`gentlegrasp_min.sim.GraspWorld`).
-
-* :func:`patch_shear_stiffness` (exact, FEM): the markers of the patch are displaced together by
-  ``delta`` along one in-plane axis (the other two components held: the patch sticks to a rigid
-  object), every other marker is force-free.  With ``C`` the condensed marker compliance of the force
-  map (``u = C f``), the patch forces are ``f_p = C_pp^{-1} u_p`` and the stiffness is
-  ``k = d^T C_pp^{-1} d`` with ``d`` the unit displacement pattern.
-* :func:`bonded_layer_shear_stiffness` (closed form): a layer of thickness ``h`` bonded to a rigid base,
-  sheared under a patch of area ``A``: ``k = G A / h`` (``G = E / (2 (1 + nu))``).  It ignores the gel
-  outside the patch, which also shears and carries load: the FEM stiffness is larger by an edge term.
-* :class:`ShearStiffnessLaw`: ``k = (G / h) (A + c h s)`` with ``s`` the patch's perimeter: the
-  closed form plus the edge term, its one coefficient ``c`` fitted to the FEM on disc-shaped patches
-  (:func:`shear_stiffness_law`).  ``c -> 0`` is the closed form; tests/sim/test_load_phase.py checks
-  the FEM against both (the edge term's share falls as ``h s / A``, i.e. the FEM tends to ``G A / h``
-  for a patch much wider than the gel is thick).
-"""
+"""The gel's tangential (shear) stiffness under a stuck contact patch, N/m: exact from the FEM force
+map (``k = d^T C_pp^{-1} d``), the bonded-layer closed form ``G A / h``, and the law
+``k = (G / h)(A + c h s)`` (perimeter ``s``) with ``c`` fitted to the FEM; used by the simulator's world."""
 
 from __future__ import annotations
 
@@ -119,10 +101,8 @@ class ShearStiffnessLaw:
 
 
 def _disc_rows(fm: ForceMap, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(area, perimeter, FEM stiffness) of disc patches: the area is the markers' (count x pitch^2),
-    the perimeter that of the disc of that area.  Computed on one BLAS thread from the stiffness
-    (the compliance is inverted here too), so the law, which every world uses, is the same number
-    whatever the process's thread count (README, "Determinism")."""
+    """(area, perimeter, FEM stiffness) of disc patches (area = markers x pitch^2, perimeter of the
+    disc of that area), computed on one BLAS thread so the law is the same whatever the thread count."""
     from ..blas import ONE_BLAS_THREAD
 
     pad = fm.pad
@@ -160,9 +140,8 @@ def _law(pad: GelPad, radii: tuple) -> ShearStiffnessLaw:
 
 
 def shear_stiffness_law(pad: GelPad | None = None, *, radii=FIT_RADII) -> ShearStiffnessLaw:
-    """The :class:`ShearStiffnessLaw` of ``pad`` (default the default pad), fitted to the FEM
-    (:func:`patch_shear_stiffness`) on centred disc patches of ``radii`` (m; each must hold a marker
-    and stay on the pad).  Cached per pad and radii (about 0.1 s for the default pad)."""
+    """The :class:`ShearStiffnessLaw` of ``pad`` (default pad) fitted to the FEM on centred disc patches
+    of ``radii`` (m; each must hold a marker and stay on the pad), cached per pad and radii."""
     pad = GelPad() if pad is None else pad
     if not isinstance(pad, GelPad):
         raise TypeError(f"pad must be a GelPad, got {type(pad).__name__}")

@@ -1,16 +1,6 @@
-"""Validation of the FEM model: patch tests, analytic bonded-layer answers, convergence (notebook 02).
-
-* The **patch test**: a patch of *distorted* elements whose boundary nodes get the displacements of a
-  linear field ``u = A x + b`` must reproduce that field exactly at the interior nodes, with the
-  constant stress ``D eps(A)`` at every Gauss point.  An element that passes converges.
-* The **bonded thin layer**: with the bottom bonded and lateral rollers, a uniform pressure ``p`` gives
-  the oedometric (laterally confined) deflection ``u_z = p h (1 + nu)(1 - 2 nu) / (E (1 - nu))`` and a
-  uniform shear ``tau`` the simple-shear displacement ``u_x = tau h / G``.  Both fields are linear in
-  z, so hex8 elements reproduce them exactly.
-* **Convergence**: the load-weighted deflection ``delta = f . u / P`` under a smooth pressure bump
-  increases monotonically towards its limit as the mesh is refined (a conforming displacement model
-  is too stiff and its energy converges from below).
-"""
+"""Validation of the FEM: patch tests (a distorted patch reproduces a linear field exactly), the bonded
+thin layer under uniform pressure (oedometric deflection) and shear (``tau h / G``), and convergence of
+the load-weighted deflection under mesh refinement."""
 
 from __future__ import annotations
 
