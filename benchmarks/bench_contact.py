@@ -1,4 +1,4 @@
-"""Timings of the contact and control stages (prints figures; budgets are in README, not asserted).
+"""Timings of the contact and control stages (printed; budgets in benchmarks/README.md, not asserted).
 
     python benchmarks/bench_contact.py
 

@@ -1,4 +1,4 @@
-"""Benchmark of the FEM force map (budgets in README; printed, never asserted).
+"""Benchmark of the FEM force map (budgets in benchmarks/README.md; printed, never asserted).
 
     python benchmarks/bench_fem.py            # default pad + a refined smaller pad
     python benchmarks/bench_fem.py --full     # also the default pad at refine = 2 (slow: minutes)

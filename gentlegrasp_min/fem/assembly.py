@@ -66,15 +66,21 @@ def _csr(K) -> sp.csr_matrix:
     return sp.csr_matrix(K)
 
 
+def _square(K) -> tuple[sp.csr_matrix, int]:
+    """``K`` as CSR and its size; ``ValueError`` unless square."""
+    K = _csr(K)
+    n = K.shape[0]
+    if K.shape != (n, n):
+        raise ValueError(f"K must be square, got {K.shape}")
+    return K, n
+
+
 def solve_linear(K, f: np.ndarray, fixed_dofs=()) -> tuple[np.ndarray, np.ndarray]:
     """Solve ``K u = f`` with ``u = 0`` on ``fixed_dofs``; returns ``(u, reactions)`` (n,), (n,).
 
     ``reactions = K u - f`` are the forces the supports exert (zero on free DOFs up to round-off).
     """
-    K = _csr(K)
-    n = K.shape[0]
-    if K.shape != (n, n):
-        raise ValueError(f"K must be square, got {K.shape}")
+    K, n = _square(K)
     f = finite_array("f", f).ravel()
     if f.size != n:
         raise ValueError(f"f must have {n} entries (one per DOF), got {f.size}")
@@ -95,10 +101,7 @@ def condense(K, keep_dofs, fixed_dofs=(), *, block: int = 256) -> np.ndarray:
     (unloaded).  Uses one sparse LU of ``K_ii``, never a dense inverse.  The result is symmetrised.
     Notebook 02, exercise ``02.condense``.
     """
-    K = _csr(K)
-    n = K.shape[0]
-    if K.shape != (n, n):
-        raise ValueError(f"K must be square, got {K.shape}")
+    K, n = _square(K)
     keep = _dof_index("keep_dofs", keep_dofs, n)
     fixed = _dof_index("fixed_dofs", fixed_dofs, n)
     if keep.size == 0:

@@ -28,6 +28,14 @@ def _hertz_profile(r: np.ndarray, a: float) -> np.ndarray:
     return np.where(inside, 0.5 * np.pi * (2 * a * a - r**2), outside)
 
 
+def _in_plane(name: str, value: Any) -> np.ndarray:
+    """A validated in-plane displacement ``(dx, dy)`` in m."""
+    v = _checks.finite_array(name, value)
+    if v.shape != (2,):
+        raise ValueError(f"{name} must be an in-plane (dx, dy) pair in m, got shape {v.shape}")
+    return v
+
+
 def hertz_contact_radius(depth: float, radius: float) -> float:
     """Hertz contact radius ``a = sqrt(R d)`` (m) of a sphere of radius ``R`` pressed ``d`` into a half-space."""
     depth = _checks.non_negative("depth", depth)
@@ -75,9 +83,7 @@ def shear_field(grid: Any, displacement: Sequence[float], contact_radius: float,
     ``r <= c`` moves with the object, ``u = d [B(r; a) - B(r; c)] / (pi (a^2 - c^2))`` with Hertz's ``B``.
     """
     grid = _checks.field("grid", grid)
-    disp = _checks.finite_array("displacement", displacement)
-    if disp.shape != (2,):
-        raise ValueError(f"displacement must be an in-plane (dx, dy) pair in m, got shape {disp.shape}")
+    disp = _in_plane("displacement", displacement)
     a = _checks.positive("contact_radius", contact_radius)
     s = _checks.in_range("stick_ratio", stick_ratio, 0.0, 1.0)
     _, r = _polar(grid, _center(center))
@@ -124,9 +130,7 @@ def combined_field(grid: Any, *, depth: float = 0.0, radius: float = 10e-3,
     grid = _checks.field("grid", grid)
     depth = _checks.non_negative("depth", depth)
     radius = _checks.positive("radius", radius)
-    shear_v = _checks.finite_array("shear", shear)
-    if shear_v.shape != (2,):
-        raise ValueError(f"shear must be an in-plane (dx, dy) pair in m, got shape {shear_v.shape}")
+    shear_v = _in_plane("shear", shear)
     twist = _checks.real("twist", twist)
     if contact_radius is None:
         contact_radius = math.sqrt(radius * depth)

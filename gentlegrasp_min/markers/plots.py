@@ -18,16 +18,22 @@ def _one_field(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+def _field_and_reference(field: Any, reference: Any) -> tuple[np.ndarray, np.ndarray]:
+    """One validated field and its reference grid (default :func:`marker_grid` of its size)."""
+    u = _one_field("field", field)
+    ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _one_field("reference", reference)
+    if ref.shape != u.shape:
+        raise ValueError(f"reference must have the shape of field {u.shape}, got {ref.shape}")
+    return u, ref
+
+
 def plot_quiver(field: Any, reference: Any = None, ax: Any = None, scale: float | None = None,
                 title: str | None = None, colorbar: bool = True):
     """Draw a displacement field ``(rows, cols, 3)`` (m): in-plane arrows at the reference markers,
     coloured by ``u_z`` (mm); axes in mm.  ``scale`` magnifies the arrows (default: the longest is 1.5
     pitches; shown in the title).  Returns the axes."""
 
-    u = _one_field("field", field)
-    ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _one_field("reference", reference)
-    if ref.shape != u.shape:
-        raise ValueError(f"reference must have the shape of field {u.shape}, got {ref.shape}")
+    u, ref = _field_and_reference(field, reference)
     if ax is None:
         _, ax = plotstyle.subplots(figsize=(5, 4.5))
     x, y = ref[..., 0] * 1e3, ref[..., 1] * 1e3
@@ -85,10 +91,7 @@ def plot_deformation(field: Any, reference: Any = None, *, scale: float | None =
     overlap.  Returns the figure."""
     import matplotlib.pyplot as plt
 
-    u = _one_field("field", field)
-    ref = marker_grid(u.shape[0], u.shape[1]) if reference is None else _one_field("reference", reference)
-    if ref.shape != u.shape:
-        raise ValueError(f"reference must have the shape of field {u.shape}, got {ref.shape}")
+    u, ref = _field_and_reference(field, reference)
     if heat not in ("norm", "uz"):
         raise ValueError(f"heat must be 'norm' or 'uz', got {heat!r}")
     plotstyle.use()

@@ -1,18 +1,6 @@
-"""The two numbers that define a gentle grasp: the slip threshold and the safety boundary.
-
-A two-finger parallel gripper holds an object of mass ``m`` between two pads.  Each pad can transmit a
-tangential (load) force of at most ``mu`` times its normal (grasp) force before the contact slips
-(Coulomb).  Lifting needs the two tangential forces to carry the weight, ``2 mu F_g >= m g``, so the
-minimum grasp force is
-
-    F_min = m g / (2 mu).
-
-The paper calls a grasp *gentle* when the force stays above the *stability boundary* (``F_t / mu`` at
-the current load force ``F_t`` per pad, which reaches ``F_min`` once the object hangs free) and below
-the *safety boundary* ``1.6 F_min`` (Fig. 7, after Hadjiosif and Smith: humans exceed the minimum by no
-more than about 60 %).
-
-Taught in notebook 00; used by the simulator, the demonstrations and the evaluation.
+"""The two numbers of a gentle grasp (N): the slip threshold ``F_min = m g / (2 mu)`` of a two-finger
+grasp (Coulomb on both pads), and the paper's gentle band (Fig. 7) between the stability boundary
+``F_t / mu`` and the safety boundary ``1.6 F_min``.
 """
 
 from __future__ import annotations
