@@ -394,11 +394,10 @@ def noise_statistics(recording: Recording, *, settle: int = 3, min_length: int =
     if not runs:
         raise ValueError(f"recording {recording.serial} has no run of {min_length} idle frames to measure noise on")
     white = np.concatenate([np.diff(recording.positions[a:b], axis=0) / np.sqrt(2.0) for a, b in runs])
-    total = np.concatenate([recording.positions[a:b] - recording.positions[a:b].mean(axis=0) for a, b in runs])
-    lag = [np.corrcoef(np.concatenate([(recording.positions[a:b] - recording.positions[a:b].mean(0))[:-1, ..., k].ravel()
-                                       for a, b in runs]),
-                       np.concatenate([(recording.positions[a:b] - recording.positions[a:b].mean(0))[1:, ..., k].ravel()
-                                       for a, b in runs]))[0, 1] for k in range(3)]
+    dev = [recording.positions[a:b] - recording.positions[a:b].mean(axis=0) for a, b in runs]
+    total = np.concatenate(dev)
+    lag = [np.corrcoef(np.concatenate([d[:-1, ..., k].ravel() for d in dev]),
+                       np.concatenate([d[1:, ..., k].ravel() for d in dev]))[0, 1] for k in range(3)]
     axes = range(3)
     return NoiseStatistics(
         white_std=tuple(float(white[..., k].std()) for k in axes),
