@@ -69,19 +69,12 @@ def mindlin_stick_ratio(P: float, Q: float, mu: float, shape: str = "sphere") ->
 
 @dataclass(frozen=True)
 class ContactResult:
-    """An analytic contact sampled on the marker grid (see :func:`analytic_contact`).
+    """An analytic contact sampled on the marker grid (:func:`analytic_contact`).
 
-    Attributes
-    ----------
-    forces : ``(rows, cols, 3)`` nodal forces by the object on the gel, N.
-    pressure : ``(rows, cols)`` pressure at the markers, Pa.
-    traction : ``(rows, cols, 2)`` tangential traction (x, y) at the markers, Pa.
-    contact, stick : ``(rows, cols)`` bool — marker inside the contact zone / inside the stick zone.
-    stick_ratio : stick area / contact area of the analytic zones (``(c/a)²`` sphere, ``c/b``
-        cylinder, ``s²`` block; 0 in macro slip).
-    contact_radius : ``a`` (sphere), ``b`` (cylinder half-width), half the smaller side (block), m.
-    stick_radius : ``c``, the same measure of the stick zone, m.
-    macro_slip : True when ``Q >= mu P``.
+    ``forces`` ``(rows, cols, 3)`` N by the object on the gel; ``pressure`` ``(rows, cols)`` Pa; ``traction``
+    ``(rows, cols, 2)`` Pa; ``contact``, ``stick`` bool maps; ``stick_ratio`` stick over contact area of the
+    analytic zones (``(c/a)²`` sphere, ``c/b`` cylinder, ``s²`` block; 0 in macro slip); ``contact_radius``
+    (``a``, half-width ``b``, or half the smaller block side) and ``stick_radius`` in m; ``macro_slip``.
     """
 
     shape: str
