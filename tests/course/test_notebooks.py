@@ -11,29 +11,20 @@ import nbformat
 import pytest
 
 from gentlegrasp_min.course import notebooks as nbt
-from gentlegrasp_min.course.notebooks import notebook_dir, run_notebook
-from gentlegrasp_min.plotstyle import AUDIT_ENV
+from gentlegrasp_min.course.notebooks import notebook_dir
 
 pytestmark = pytest.mark.notebook
 
-_STARTUP = "from gentlegrasp_min.plotstyle import _install_from_environment\n_install_from_environment()\n"
-
 
 @pytest.fixture
-def run(request, tmp_path, monkeypatch):
+def run(notebook_runs):
     """Run a notebook with the figure audit installed in its kernel (an IPython startup file), then
-    fail on any illegible figure."""
-    full = request.config.getoption("--full")
-    startup = tmp_path / "ipython" / "profile_default" / "startup"
-    startup.mkdir(parents=True)
-    (startup / "00-figure-audit.py").write_text(_STARTUP)
-    report = tmp_path / "figures.jsonl"
-    monkeypatch.setenv("IPYTHONDIR", str(tmp_path / "ipython"))
-    monkeypatch.setenv(AUDIT_ENV, str(report))
+    fail on any illegible figure.  The runs come from the session's pool (tests/course/notebook_pool.py),
+    fast mode unless --full."""
 
     def go(name):
-        nb = run_notebook(notebook_dir() / name, fast=not full)
-        problems = figure_problems(nb, report)
+        nb = notebook_runs.result("master", name)
+        problems = figure_problems(nb, notebook_runs.report(name))
         assert not problems, f"{name}: {len(problems)} figure problem(s):\n" + "\n".join(problems)
         return nb
 

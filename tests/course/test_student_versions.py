@@ -52,9 +52,10 @@ def test_student_version_is_deterministic(path, tmp_path):
 
 @pytest.mark.notebook
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
-def test_student_version_runs_with_only_not_implemented(path):
-    student = nbt.make_student_version(nbt.read(path), name=path.name)
-    nb = nbt.run_notebook(student, fast=True, allow_errors=True, cwd=path.parent)
+def test_student_version_runs_with_only_not_implemented(path, notebook_runs):
+    # run by the session's pool (tests/course/notebook_pool.py): make_student_version, then run_notebook
+    # with fast=True, allow_errors=True, cwd=path.parent
+    nb = notebook_runs.result("student", path.name)
     unexpected = [e for e in nbt.cell_errors(nb) if e.ename != "NotImplementedError"]
     assert unexpected == [], "\n".join(f"cell {e.cell_index}: {e.ename}: {e.evalue}" for e in unexpected)
     # every check cell reported the exercise as not attempted rather than crashing
