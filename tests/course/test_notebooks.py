@@ -19,7 +19,7 @@ pytestmark = pytest.mark.notebook
 @pytest.fixture
 def run(notebook_runs):
     """Run a notebook with the figure audit installed in its kernel (an IPython startup file), then
-    fail on any illegible figure.  The runs come from the session's pool (tests/course/notebook_pool.py),
+    fail on any illegible figure.  The runs come from the session's pool (tests/notebook_pool.py),
     fast mode unless --full."""
 
     def go(name):

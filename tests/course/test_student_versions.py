@@ -53,7 +53,7 @@ def test_student_version_is_deterministic(path, tmp_path):
 @pytest.mark.notebook
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
 def test_student_version_runs_with_only_not_implemented(path, notebook_runs):
-    # run by the session's pool (tests/course/notebook_pool.py): make_student_version, then run_notebook
+    # run by the session's pool (tests/notebook_pool.py): make_student_version, then run_notebook
     # with fast=True, allow_errors=True, cwd=path.parent
     nb = notebook_runs.result("student", path.name)
     unexpected = [e for e in nbt.cell_errors(nb) if e.ename != "NotImplementedError"]

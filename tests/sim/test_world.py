@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 
@@ -332,6 +333,7 @@ def test_episode_is_deterministic():
 # ----------------------------------------------------------------------------- robustness
 
 
+@functools.lru_cache(maxsize=None)   # test_random_episodes_1000 repeats the 100 seeds of test_random_episodes_100
 def random_episode(seed: int, frames_load: int = 20, frames_lift: int = 15) -> dict:
     """One short episode with random object, gripper, arm, pad and force schedule (20 % cut the
     force during the lift, so objects drop).  Returns the worst values seen; raises on NaN."""
