@@ -25,9 +25,67 @@ def pytest_addoption(parser):
                      help="run notebooks at full size instead of fast mode")
 
 
+#: tests of more than about 1 s on a quiet 2-core machine (``--durations``), marked ``slow`` here so
+#: that ``-m "not slow and not notebook"`` stays a quick tier; by file and function (all parameters)
+SLOW = {
+    "test_blas_kernels.py": ["test_determinism_under_blas_kernel_and_thread_count"],
+    "test_course.py": ["test_cli_check_grades_a_notebook", "test_cli_lists_its_commands",
+                       "test_cli_prepare_builds_the_force_map_and_the_student_notebooks"],
+    "test_demos.py": ["test_cli_generate", "test_measured_friction_within_5_percent_for_the_catalog",
+                      "test_generate_is_identical_whatever_runs_it", "test_measure_friction_paper_defaults_and_staircase",
+                      "test_friction_from_contact_forces_is_within_the_bisection_tolerance"],
+    "test_faults.py": ["test_cli_bad_arguments_are_one_clean_error_line",
+                       "test_an_interrupted_evaluation_ends_its_workers_and_keeps_the_finished_trials",
+                       "test_an_interrupted_generation_ends_its_workers_and_says_it_discarded_the_data",
+                       "test_out_replaces_its_own_result", "test_out_never_overwrites_a_users_file_silently",
+                       "test_a_model_save_killed_at_every_step_keeps_a_consistent_model_and_check_batch",
+                       "test_reproduce_refuses_a_users_file_before_the_run",
+                       "test_a_first_save_killed_leaves_nothing_or_the_complete_file",
+                       "test_save_arrays_killed_at_every_step_keeps_old_or_new",
+                       "test_reproduce_and_table1_cli_refuse_before_the_run",
+                       "test_generate_cli_worker_death_is_one_error_line",
+                       "test_evaluate_a_dying_worker_fails_its_trial_and_loses_no_other",
+                       "test_a_time_limit_off_the_main_thread_is_checked_at_every_frame",
+                       "test_a_listed_save_killed_at_every_step_keeps_the_old_group_or_the_new"],
+    "test_fem_contact.py": ["test_on_a_thick_pad_the_depth_is_hertz", "test_the_thin_layer_law_fits_the_fem_and_beats_hertz"],
+    "test_fem_forcemap.py": ["test_default_map_sane"],
+    "test_figures.py": ["test_notebook_01_deformation_figure_is_legible_at_every_depth",
+                        "test_notebook_03_loop_figure_is_legible_at_every_beta_max",
+                        "test_network_input_channels_are_centred_on_zero",
+                        "test_confusion_matrices_share_one_colour_bar_and_do_not_collide"],
+    "test_fork_after_threads.py": ["test_a_pool_forked_after_a_threaded_torch_op_finishes"],
+    "test_history_study.py": ["test_both_networks_are_trained_on_the_same_frames_and_run_in_the_loop"],
+    "test_honest_evaluation.py": ["test_a_dask_local_cluster_gives_the_results_of_one_worker"],
+    "test_plotstyle.py": ["test_a_title_running_under_a_colour_bar_is_reported",
+                          "test_log_ticks_keeps_decades_over_a_wide_range_and_leaves_linear_axes",
+                          "test_a_legend_below_clears_the_x_label_at_any_axes_height",
+                          "test_wrap_breaks_long_titles_at_spaces_to_the_axes_width"],
+    "test_profiles.py": ["test_the_per_marker_reconstruction_error_is_the_forward_element"],
+    "test_readings.py": ["test_cli_writes_the_result_with_its_command_and_never_a_users_file"],
+    "test_reproduce.py": ["test_report_json_has_the_fields_the_issue_names",
+                          "test_train_sensor_generates_under_the_profile_and_records_it",
+                          "test_the_default_profile_is_tac3d_and_a_dataset_is_reused",
+                          "test_the_ratio_at_fast_sizes_draws_whole_grasps_per_seed"],
+    "test_table1.py": ["test_ctrl_c_ends_a_parallel_study", "test_parallel_equals_serial", "test_points_schema",
+                       "test_interruption_keeps_points"],
+    "test_tac3d.py": ["test_real_forces_against_our_force_map", "test_measured_gel_profile_is_the_recordings_gel",
+                      "test_command_prints_the_measurements",
+                      "test_simulated_frames_through_the_real_data_pipeline_match_the_controller"],
+    "test_virtual.py": ["test_schema_of_points_and_file", "test_points_in_parallel_processes_match_the_serial_ones",
+                        "test_cli_never_overwrites_a_table_it_did_not_write",
+                        "test_resume_does_not_recompute_and_adds_new_points"],
+}
+
+
+@pytest.hookimpl(tryfirst=True)   # before -m deselects
 def pytest_collection_modifyitems(session, config, items):
-    """The notebook tests last: first those that wait for a run of notebook_pool.py (started beside the
-    rest of the suite), then the ones that start kernels of their own (grading, the lab, the browser)."""
+    """Mark the SLOW tests; the notebook tests last: first those that wait for a run of notebook_pool.py
+    (started beside the rest of the suite), then the ones that start kernels of their own (grading, the
+    lab, the browser)."""
+    for item in items:
+        if getattr(item, "originalname", item.name) in SLOW.get(item.path.name, ()):
+            item.add_marker(pytest.mark.slow)
+
     def rank(item):
         if item.get_closest_marker("notebook") is None:
             return 0
