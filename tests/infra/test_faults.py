@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import os
+import select
 import subprocess
 import sys
 import textwrap
@@ -432,10 +433,73 @@ def test_a_huge_load_time_is_refused_up_front_with_the_memory_it_needs():
         run_episode(get_object(8), make_controller("constant"), max_load_time=1e6)
 
 
+#: ``python -m gentlegrasp_min`` without importing the package each time: a child that imports it once
+#: (no torch operation runs, so no thread pool exists to fork), then for each job read from stdin forks a
+#: process that runs the package's ``__main__`` in the job's folder and environment, its output in files,
+#: and answers "rc=<exit status>" (an uncaught exception: its traceback and status 1, as the interpreter).
+_CLI_SERVER = textwrap.dedent("""
+    import atexit, json, os, runpy, sys, traceback
+    import gentlegrasp_min.cli
+    for line in sys.stdin:
+        job = json.loads(line)
+        pid = os.fork()
+        if pid == 0:
+            code = 1
+            try:
+                os.chdir(job["cwd"])
+                os.environ.clear()
+                os.environ.update(job["env"])
+                for fd, name in ((1, job["out"]), (2, job["err"])):
+                    os.dup2(os.open(name, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), fd)
+                sys.argv = ["-m"] + job["argv"]
+                try:
+                    runpy.run_module("gentlegrasp_min", run_name="__main__", alter_sys=True)
+                    code = 0
+                except SystemExit as exc:
+                    code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+                    if not isinstance(exc.code, (int, type(None))):
+                        print(exc.code, file=sys.stderr)
+                except BaseException:
+                    traceback.print_exc()
+                atexit._run_exitfuncs()
+                sys.stdout.flush()
+                sys.stderr.flush()
+            finally:
+                os._exit(code)
+        _, status = os.waitpid(pid, 0)
+        print(f"rc={os.waitstatus_to_exitcode(status)}", flush=True)
+""")
+_server: list = []
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _cli_server():
+    yield
+    for child in _server:
+        child.stdin.close()
+        child.wait(timeout=60)
+    _server.clear()
+
+
 def _cli(tmp_path, *argv):
+    """``python -m gentlegrasp_min ARGV`` in ``tmp_path``: its exit status, stdout and stderr."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "TQDM_DISABLE": "1"}
-    return subprocess.run([sys.executable, "-m", "gentlegrasp_min", *argv], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=300)
+    if not _server:
+        _server.append(subprocess.Popen([sys.executable, "-c", _CLI_SERVER], env=env, stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True))
+    child = _server[0]
+    out, err = tmp_path.parent / f"{tmp_path.name}-cli.out", tmp_path.parent / f"{tmp_path.name}-cli.err"
+    child.stdin.write(json.dumps({"cwd": str(tmp_path), "env": env, "argv": list(argv), "out": str(out),
+                                  "err": str(err)}) + "\n")
+    child.stdin.flush()
+    if not select.select([child.stdout], [], [], 300)[0]:
+        child.kill()
+        _server.clear()
+        raise AssertionError(f"python -m gentlegrasp_min {' '.join(argv)} did not end within 300 s")
+    line = child.stdout.readline()
+    assert line.startswith("rc="), f"the CLI server ended: {line!r}"
+    return subprocess.CompletedProcess(["python", "-m", "gentlegrasp_min", *argv], int(line[3:]),
+                                       out.read_text(), err.read_text())
 
 
 @pytest.mark.parametrize("argv, match", [
