@@ -1,8 +1,8 @@
 """Determinism checks run in a fresh process (by tests/sim/test_blas_kernels.py, under a chosen OpenBLAS
 kernel and thread count: ``OPENBLAS_CORETYPE``, ``OPENBLAS_NUM_THREADS`` set for this process only).
 
-Usage: ``python tests/determinism_probe.py OUT.npz``.  Checks inside the process what README's
-"Determinism" promises bit for bit (same seed, code path and machine): noise banks of any size, an
+Usage: ``python tests/determinism_probe.py OUT.npz``.  Checks inside the process what
+docs/determinism.md promises bit for bit (same seed, code path and machine): noise banks of any size, an
 episode run twice.  Saves what another kernel may only match within the float32 bound: the noise
 (m) and noise force (N) of the first frames, and an episode's measured forces.  Prints one JSON line.
 """

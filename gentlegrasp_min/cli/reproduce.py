@@ -28,7 +28,7 @@ def add_cli(subparsers) -> None:
         description="Generate the demonstrations, train, evaluate, and write DIR/report.md, "
                     "DIR/report.json and the figures, every stage under one sensor profile (--sensor). "
                     "--fast: every stage smaller (budget 3 min on 2 cores per profile); the full run's budget "
-                    "is 10 min per profile (README, Budgets, has the measured times).")
+                    "is 10 min per profile (benchmarks/README.md has the measured times).")
     p.add_argument("--fast", action="store_true", help="every stage smaller (a few minutes)")
     p.add_argument("--sensor", choices=SENSORS, default=DEFAULT_SENSOR,
                    help=f"sensor profile of every stage (default {DEFAULT_SENSOR}, the realistic sensor; ideal: "

@@ -9,10 +9,11 @@ import time
 from pathlib import Path
 
 from ..io import atomic_write_bytes, refuse_overwrite, result_written_by
+from ..study.virtual import DEFAULT_PATH as VIRTUAL_PATH, STUDY_KIND as VIRTUAL_KIND, run_virtual_study
 
 from .args import resolve_workers, workers_arg
 
-__all__ = ["add_cli", "add_load_phase"]
+__all__ = ["add_cli", "add_load_phase", "add_virtual"]
 
 
 def _command(args) -> str:
@@ -152,8 +153,6 @@ def add_cli(subparsers) -> None:
                    help="processes for the simulations and the trainings (default 0: one per core)")
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(func=_cmd_table1, clean_errors=True)
-    from ..study.virtual import add_cli as add_virtual
-
     add_virtual(sub)
     r = sub.add_parser("readings", help="the teacher under both readings of eq. 13, both profiles, three load "
                                         "protocols, with seeds",
@@ -198,3 +197,64 @@ def add_load_phase(subparsers) -> None:
     p = subparsers.add_parser("load-phase", help="the F_MER,t noise and the load-phase length of objects 1-16 "
                                                  "under both sensor profiles, and what moves it")
     p.set_defaults(func=_cmd_load_phase)
+
+
+def add_virtual(subparsers) -> None:
+    """Register ``study virtual`` (:func:`~gentlegrasp_min.study.virtual.run_virtual_study`) on ``subparsers``."""
+    p = subparsers.add_parser("virtual", help="Dual-CNN trained on N sampled objects, evaluated in "
+                                              "closed loop on objects 8-14 and 15-16")
+    p.add_argument("--ns", type=int, nargs="+", default=None, help="numbers of sampled objects (default 7 30 100)")
+    p.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default 0 1 2)")
+    p.add_argument("--sensor", dest="profiles", choices=("ideal", "tac3d"), nargs="+", default=["tac3d"],
+                   help="sensor profiles (default tac3d; 'ideal tac3d' for both, twice the time)")
+    hold = p.add_mutually_exclusive_group()
+    hold.add_argument("--total-grasps", type=int, default=None, help="demonstration grasps in total (default 700)")
+    hold.add_argument("--grasps-per-object", type=int, default=None, help="hold the grasps per object fixed instead")
+    p.add_argument("--epochs", type=int, default=None)
+    p.add_argument("--trials", type=int, default=None, help="closed-loop trials per evaluation object (default 30)")
+    p.add_argument("--no-baseline", dest="baseline", action="store_false",
+                   help="skip the catalog objects 1-7 (the 7-object model)")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--fast", action="store_true", help="tiny sizes (a couple of minutes)")
+    p.add_argument("--out", default=str(VIRTUAL_PATH),
+                   help="result JSON (resumable; default data/virtual_study.json; the table goes beside it as .md)")
+    p.add_argument("--force", action="store_true",
+                   help="replace a .md beside --out that this command did not write")
+    p.add_argument("--restart", action="store_true",
+                   help="start the study in --out over instead of resuming it (needed when its points were "
+                        "made by another simulator)")
+    p.set_defaults(func=_cmd_virtual, clean_errors=True)
+
+
+def _virtual_command(args) -> str:
+    """The command line that reproduces ``args`` (recorded in the result)."""
+    parts = ["python -m gentlegrasp_min study virtual"]
+    for opt, value in (("--ns", args.ns), ("--seeds", args.seeds), ("--sensor", args.profiles),
+                       ("--total-grasps", args.total_grasps), ("--grasps-per-object", args.grasps_per_object),
+                       ("--epochs", args.epochs), ("--trials", args.trials)):
+        if value is not None:
+            parts.append(f"{opt} " + (" ".join(map(str, value)) if isinstance(value, list) else str(value)))
+    parts += ["--no-baseline"] if not args.baseline else []
+    parts += ["--fast"] if args.fast else []
+    parts.append(f"--workers {args.workers}")
+    if Path(args.out).resolve() != VIRTUAL_PATH:
+        parts.append(f"--out {args.out}")
+    return " ".join(parts)
+
+
+def _cmd_virtual(args) -> int:
+    md = Path(args.out).with_suffix(".md")
+    if md == Path(args.out):
+        raise ValueError(f"--out {args.out!r} must be a .json file name (the table goes beside it as .md)")
+    # the table beside the result is ours only if the JSON beside it is a study of this kind (a user's
+    # notes.md beside a new notes.json is not): refused before any work, not after it
+    refuse_overwrite(md, force=args.force, ours=result_written_by(VIRTUAL_KIND))
+    study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
+                              grasps_per_object=args.grasps_per_object, epochs=args.epochs,
+                              trials=args.trials, baseline=args.baseline, workers=args.workers,
+                              out=args.out, fast=args.fast, command=_virtual_command(args), restart=args.restart)
+    table = study.to_markdown()
+    atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
+    print(table)
+    print(f"wrote {args.out} and {md}")
+    return 0

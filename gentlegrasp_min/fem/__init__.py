@@ -7,7 +7,6 @@ its noise and contact-mask tools and its validation.  ``python -m gentlegrasp_mi
 
 from __future__ import annotations
 
-import time
 
 from .assembly import assemble, condense, element_dofs, solve_linear
 from .bar import bar_mesh, bar_stiffness, bar_tip_displacement
@@ -45,17 +44,6 @@ def describe(force_map: ForceMap) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None, *, cache: bool = True) -> int:
-    """Build (or load, with ``cache``) the default force map and print :func:`describe`.  Returns 0.
-
-    ``python -m gentlegrasp_min forcemap [--no-cache]`` calls this."""
-    t0 = time.perf_counter()
-    fm = build_force_map(GelPad(), cache=cache)
-    print(describe(fm))
-    print(f"  total time: {time.perf_counter() - t0:.2f} s")
-    return 0
-
-
 __all__ = [
     "GelPad", "PadMesh", "PadSolution", "ForceMap", "build_force_map", "cache_key", "cache_path", "clear_memo",
     "pad_mesh", "pad_stiffness", "element_matrix", "solve", "surface_loads", "plot_section",
@@ -71,5 +59,5 @@ __all__ = [
     "plot_force_field",
     "patch_test_hex8", "patch_test_quad4", "oedometric_deflection", "shear_deflection", "bump_pressure",
     "load_weighted_deflection", "convergence_rate",
-    "describe", "main",
+    "describe",
 ]

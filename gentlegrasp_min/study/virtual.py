@@ -15,13 +15,13 @@ from typing import Any, Mapping, Sequence
 
 from .. import DATA_DIR
 from .. import __version__, _checks
-from ..io import atomic_write_bytes, jsonable, refuse_overwrite, result_written_by
+from ..io import jsonable
 from .fingerprint import simulator_fingerprint
 from .virtual_result import (EVAL_GROUPS, STUDY_KIND, TRAININGS, VirtualStudy, _key_of, _order,  # noqa: F401
                              _point_key, paired_gain)
 
 __all__ = ["run_virtual_study", "VirtualStudy", "paired_gain", "VirtualSizes", "FULL", "FAST", "EVAL_GROUPS",
-           "TRAININGS", "STUDY_KIND", "DEFAULT_PATH", "add_cli", "run_point", "training_objects"]
+           "TRAININGS", "STUDY_KIND", "DEFAULT_PATH", "run_point", "training_objects"]
 
 #: where the committed study lives (``python -m gentlegrasp_min study virtual`` writes it)
 DEFAULT_PATH = DATA_DIR / "virtual_study.json"
@@ -341,65 +341,3 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         finally:
             stop_executor(executor, owned, interrupted, futs)
     return study
-
-
-def add_cli(subparsers) -> None:
-    """Register ``study virtual`` style options on ``subparsers`` as the ``virtual`` command (the
-    lead wires it under ``study``)."""
-    p = subparsers.add_parser("virtual", help="Dual-CNN trained on N sampled objects, evaluated in "
-                                              "closed loop on objects 8-14 and 15-16")
-    p.add_argument("--ns", type=int, nargs="+", default=None, help="numbers of sampled objects (default 7 30 100)")
-    p.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default 0 1 2)")
-    p.add_argument("--sensor", dest="profiles", choices=("ideal", "tac3d"), nargs="+", default=["tac3d"],
-                   help="sensor profiles (default tac3d; 'ideal tac3d' for both, twice the time)")
-    hold = p.add_mutually_exclusive_group()
-    hold.add_argument("--total-grasps", type=int, default=None, help="demonstration grasps in total (default 700)")
-    hold.add_argument("--grasps-per-object", type=int, default=None, help="hold the grasps per object fixed instead")
-    p.add_argument("--epochs", type=int, default=None)
-    p.add_argument("--trials", type=int, default=None, help="closed-loop trials per evaluation object (default 30)")
-    p.add_argument("--no-baseline", dest="baseline", action="store_false",
-                   help="skip the catalog objects 1-7 (the 7-object model)")
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--fast", action="store_true", help="tiny sizes (a couple of minutes)")
-    p.add_argument("--out", default=str(DEFAULT_PATH),
-                   help="result JSON (resumable; default data/virtual_study.json; the table goes beside it as .md)")
-    p.add_argument("--force", action="store_true",
-                   help="replace a .md beside --out that this command did not write")
-    p.add_argument("--restart", action="store_true",
-                   help="start the study in --out over instead of resuming it (needed when its points were "
-                        "made by another simulator)")
-    p.set_defaults(func=_cli_main, clean_errors=True)
-
-
-def _command_of(args) -> str:
-    """The command line that reproduces ``args`` (recorded in the result)."""
-    parts = ["python -m gentlegrasp_min study virtual"]
-    for opt, value in (("--ns", args.ns), ("--seeds", args.seeds), ("--sensor", args.profiles),
-                       ("--total-grasps", args.total_grasps), ("--grasps-per-object", args.grasps_per_object),
-                       ("--epochs", args.epochs), ("--trials", args.trials)):
-        if value is not None:
-            parts.append(f"{opt} " + (" ".join(map(str, value)) if isinstance(value, list) else str(value)))
-    parts += ["--no-baseline"] if not args.baseline else []
-    parts += ["--fast"] if args.fast else []
-    parts.append(f"--workers {args.workers}")
-    if Path(args.out).resolve() != DEFAULT_PATH:
-        parts.append(f"--out {args.out}")
-    return " ".join(parts)
-
-
-def _cli_main(args) -> int:
-    md = Path(args.out).with_suffix(".md")
-    if md == Path(args.out):
-        raise ValueError(f"--out {args.out!r} must be a .json file name (the table goes beside it as .md)")
-    # the table beside the result is ours only if the JSON beside it is a study of this kind (a user's
-    # notes.md beside a new notes.json is not): refused before any work, not after it
-    refuse_overwrite(md, force=args.force, ours=result_written_by(STUDY_KIND))
-    study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
-                              grasps_per_object=args.grasps_per_object, epochs=args.epochs,
-                              trials=args.trials, baseline=args.baseline, workers=args.workers,
-                              out=args.out, fast=args.fast, command=_command_of(args), restart=args.restart)
-    table = study.to_markdown()
-    atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
-    print(table)
-    print(f"wrote {args.out} and {md}")
-    return 0

@@ -158,7 +158,7 @@ class VirtualStudy(JsonResult):
         return "\n".join(lines) + "\n\n" + note + "\n"
 
     def summary_markdown(self) -> str:
-        """The short table README quotes: per (profile, training, N) only the success and gentle rates
+        """The short table docs/results.md quotes: per (profile, training, N) only the success and gentle rates
         of the two evaluation groups, mean ± std over the seeds, as in :meth:`to_markdown` (whose
         other columns, the counts and the envelope, it leaves out)."""
         lines = ["| sensor | training | 8-14 success | 8-14 gentle | 15-16 success | 15-16 gentle |",

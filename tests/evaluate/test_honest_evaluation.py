@@ -19,7 +19,7 @@ from gentlegrasp_min.control import ConstantForce, Controller, DemoController
 from gentlegrasp_min.demos import generate_demos, measure_friction
 from gentlegrasp_min.evaluate import EvalResult, evaluate_controller, make_controller, ranking
 from gentlegrasp_min.evaluate.result import is_gentle
-from gentlegrasp_min.objects import GraspObject, get_object, objects_in, register, unregister
+from gentlegrasp_min.objects import get_object, objects_in, register, unregister
 from gentlegrasp_min.course.playground import check_controller
 from gentlegrasp_min.sim import run_episode
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gentlegrasp_min.fem import (DEFAULT_FORCE_THRESHOLD, GelPad, build_force_map, contact_mask,
-                                 describe, main, mask_forces, noise_amplification, normal_force_threshold,
+                                 describe, mask_forces, noise_amplification, normal_force_threshold,
                                  plot_force_field, plot_section, solve, stiffness_spectrum)
 
 PAD = GelPad(rows=6, cols=6, layers=2)
@@ -111,15 +111,16 @@ def test_plots():
     plt.close("all")
 
 
-def test_describe_and_main(capsys, monkeypatch):
+def test_describe_and_the_forcemap_command(capsys, monkeypatch):
     import gentlegrasp_min.fem as fem
+    from gentlegrasp_min.cli.sensor import forcemap
 
     text = describe(FM)
     assert "condition number" in text and "patch test" in text and "not cached" in text
     small = GelPad(rows=4, cols=4, layers=1)
     monkeypatch.setattr(fem, "GelPad", lambda: small)  # keep the demo fast in tests
-    assert main() == 0
+    assert forcemap() == 0
     out = capsys.readouterr().out
     assert "built" in out and "cache file" in out
-    assert main() == 0
+    assert forcemap() == 0
     assert "memory" in capsys.readouterr().out

@@ -612,7 +612,7 @@ def test_pretrained_model_reproduces_its_stored_predictions():
     size = M.PRETRAINED_PATH.with_suffix(".pt").stat().st_size
     assert size < 5e6, f"the shipped weights are {size / 1e6:.1f} MB"
     check = M.PRETRAINED_PATH.with_name("dual_cnn_check.npz")
-    # float32 convolutions round differently on other CPUs (README, "Determinism"; torch's DEFAULT and
+    # float32 convolutions round differently on other CPUs (docs/determinism.md; torch's DEFAULT and
     # AVX2/AVX512 capabilities differ by ~2e-6 N here): 1e-4 N is far below the model's error
     assert M.verify_check_batch(net, check) < 1e-4
     # trained: its test MSE explains at least 90 % of the targets' variance (measured for the tac3d model,

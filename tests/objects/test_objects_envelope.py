@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import doctest
-import math
 
 import pytest
 from hypothesis import given, settings

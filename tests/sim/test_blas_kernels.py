@@ -1,4 +1,4 @@
-"""The determinism checks under several OpenBLAS kernels and thread counts (README, "Determinism").
+"""The determinism checks under several OpenBLAS kernels and thread counts (docs/determinism.md).
 
 Each case runs ``tests/determinism_probe.py`` in a fresh process with ``OPENBLAS_CORETYPE`` and
 ``OPENBLAS_NUM_THREADS`` set in that process's environment only (the test run's own environment,

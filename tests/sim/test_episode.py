@@ -13,7 +13,7 @@ from gentlegrasp_min.control import ConstantForce, Controller, DemoController, O
 from gentlegrasp_min.course.exercises import get_exercise, run_checks
 from gentlegrasp_min.markers import Frame
 from gentlegrasp_min.objects import get_object
-from gentlegrasp_min.sim import (Episode, EpisodeError, TactileSensor, lowest_holding_force, run_episode,
+from gentlegrasp_min.sim import (EpisodeError, TactileSensor, lowest_holding_force, run_episode,
                                  stability_violations)
 from gentlegrasp_min.sim.sensor import TactileReading
 

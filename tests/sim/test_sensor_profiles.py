@@ -9,7 +9,7 @@ import pytest
 
 from gentlegrasp_min.markers import marker_grid
 from gentlegrasp_min.objects import get_object
-from gentlegrasp_min.sim.profiles import IDEAL, TAC3D, TAC3D_2MM, THIN_LAYER_LAWS
+from gentlegrasp_min.sim.profiles import TAC3D, TAC3D_2MM, THIN_LAYER_LAWS
 from gentlegrasp_min.sim.sensor import TactileSensor
 from gentlegrasp_min.sim.tracking import TrackingNoise
 

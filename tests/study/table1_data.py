@@ -7,7 +7,6 @@ import types
 import numpy as np
 from gentlegrasp_min.markers import marker_grid
 from gentlegrasp_min.model import ArchConfig
-from gentlegrasp_min.study import StudyScale
 
 #: networks small enough for trainings of a fraction of a second
 TINY = {"coord_cnn": ArchConfig(branches=("coords",), channels=(4, 8), hidden=16),

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gentlegrasp_min.study import StudyScale, Table1Study, load_table1_study, plot_table1_study, run_table1_study
+from gentlegrasp_min.study import StudyScale, load_table1_study, plot_table1_study, run_table1_study
 from gentlegrasp_min.study import table1 as T
 
 from table1_data import TINY, synthetic

@@ -248,8 +248,10 @@ def test_points_in_parallel_processes_match_the_serial_ones(tiny, tmp_path):
 def _parser():
     import argparse
 
+    from gentlegrasp_min.cli.study import add_virtual
+
     parser = argparse.ArgumentParser(prog="python -m gentlegrasp_min study")
-    V.add_cli(parser.add_subparsers(dest="command", required=True))
+    add_virtual(parser.add_subparsers(dest="command", required=True))
     return parser
 
 
