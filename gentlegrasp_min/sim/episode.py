@@ -94,7 +94,7 @@ def check_episode_args(obj: GraspObject, *, preload: float = 0.4, grasp_offset: 
                        lift_time: float = 1.0, success_height: float = 5e-3, sense_lift: bool = True,
                        steady_tol: float | None = None, record_frames: bool = True, strict: bool = False,
                        stop_on_drop: bool = True, record_raw: bool = False, observe_mer: bool = True,
-                       **world_kwargs) -> None:
+                       require_lift_off: bool = False, **world_kwargs) -> None:
     """Raise the TypeError/ValueError that ``run_episode(obj, ..., **kwargs)`` would raise for a bad
     argument, without running a grasp: ``preload`` in (0, ``max_force``], the protocol's times, the
     world's parameters (it builds the protocol and the world once, a few ms).  Sweeps that run many
@@ -104,7 +104,8 @@ def check_episode_args(obj: GraspObject, *, preload: float = 0.4, grasp_offset: 
         raise TypeError(f"obj must be a GraspObject, got {type(obj).__name__}")
     preload, *_ = _checked_scalars(preload, grasp_offset, sensor, noise_sigma, success_height, sense_lift,
                                    default_sensor=False, profile=profile)
-    LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol)
+    LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol,
+                     require_lift_off=require_lift_off)
     prof = sensor.profile if sensor is not None else requested_profile(profile)
     GraspWorld(obj, preload=preload, **world_kwargs_for(world_kwargs, prof, sensor.pad if sensor is not None else None))
 
@@ -151,7 +152,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                 max_load_time: float = 4.0, lift_time: float = 1.0, strict: bool = False,
                 stop_on_drop: bool = True, record_raw: bool = False, success_height: float = 5e-3,
                 observe_mer: bool = True, sense_lift: bool = True,
-                steady_tol: float | None = None, **world_kwargs) -> Episode:
+                steady_tol: float | None = None, require_lift_off: bool = False, **world_kwargs) -> Episode:
     """Run one grasp of ``obj`` under ``controller`` with simulated Tac3D frames; returns an :class:`Episode`.
 
     Parameters
@@ -177,6 +178,8 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     max_load_time, lift_time, steady_tol : s, s and N: the protocol's load limit, lift and steadiness
         tolerance over 0.2 s of the measured ``F_MER,t`` (None:
         :func:`~gentlegrasp_min.sim.protocol.steady_tolerance` of the profile).
+    require_lift_off : the load phase ends on a steady force only once the object is off the ground (the
+        paper's transition; :class:`~gentlegrasp_min.sim.protocol.LoadLiftProtocol`); default False.
     strict : raise :class:`EpisodeError` when the controller fails, instead of ending the episode with
         ``success=False`` and the reason in ``stop_reason``.
     stop_on_drop : end the episode at the frame the object is dropped.
@@ -205,7 +208,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
     world_gen, noise_gen = gen.spawn(2)
 
     protocol = LoadLiftProtocol(max_load_time=max_load_time, lift_time=lift_time, steady_tol=steady_tol,
-                                profile=sensor.profile)
+                                profile=sensor.profile, require_lift_off=require_lift_off)
     world = GraspWorld(obj, preload=preload, seed=world_gen, **world_kwargs_for(world_kwargs, sensor.profile, sensor.pad))
     n_max = protocol.max_load_frames + protocol.lift_frames + 1
     _check_episode_memory(n_max, sensor.pad.rows * sensor.pad.cols, record_raw)
@@ -247,7 +250,7 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
             state = world.step_frame(last)
             state_load = state.load_force
             # the robot ends the load on what it measured: the newest frame it has, row k's F_MER,t
-            phase = protocol.update(measured_load(rd) if in_load else math.nan)
+            phase = protocol.update(measured_load(rd) if in_load else math.nan, bool(state.lifted))
     world.phase = "done"
     rec.measure_unobserved(k, obj.mu)
 
@@ -279,7 +282,8 @@ def run_episode(obj, controller, *, preload: float = 0.4, seed=0, grasp_offset: 
                     sensor_profile=sensor.profile.name, sensor_latency=sensor.latency,
                     sensor_frame_rate=sensor.profile.frame_rate,
                     contact_threshold=sensor.contact_threshold, max_load_time=max_load_time,
-                    lift_time=lift_time, steady_tol=steady_tol, success_height=success_height,
+                    lift_time=lift_time, steady_tol=steady_tol, require_lift_off=require_lift_off,
+                    success_height=success_height,
                     controller=repr(controller), world_kwargs=dict(world_kwargs), sense_lift=sense_lift,
                     max_force=world.gripper.max_force),
     )

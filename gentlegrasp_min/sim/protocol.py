@@ -112,13 +112,18 @@ class LoadLiftProtocol:
         measurement (NaN: no contact) is never steady: the window must hold measured values only.
     profile : str or SensorProfile
         The sensor whose noise sets the default ``steady_tol`` (default ``"ideal"``).
+    require_lift_off : bool
+        Count a window as steady only once the object is off the ground (the ``off_ground`` of
+        :meth:`update`): the paper's transition, "the object is already off the ground" (Section
+        III-B).  Default False, the earlier protocol: steady on the force alone.
     lift_time : float
         Duration of the lift phase (s); 1 s at 10 mm/s lifts 10 mm.
     load_speed, lift_speed : float
         Arm speeds (m/s) of the two phases (paper: 1 mm/s and 10 mm/s).
 
     Use: ``phase = protocol.reset()``; every frame, set the arm to ``protocol.arm_speed``, step the
-    world, then ``phase = protocol.update(load_force)`` with the measured load force (N) of that frame.
+    world, then ``phase = protocol.update(load_force, off_ground)`` with the measured load force (N) of
+    that frame.  ``load_end_reason``: ``"steady"``, ``"steady off the ground"`` or ``"timeout"``.
 
     >>> p = LoadLiftProtocol(max_load_time=0.1, lift_time=0.1)
     >>> p.reset()
@@ -129,7 +134,11 @@ class LoadLiftProtocol:
 
     def __init__(self, *, preload_time: float = 0.0, max_load_time: float = 4.0,
                  steady_window: float = 0.2, steady_tol: float | None = None, lift_time: float = 1.0,
-                 load_speed: float = LOAD_SPEED, lift_speed: float = LIFT_SPEED, profile="ideal"):
+                 load_speed: float = LOAD_SPEED, lift_speed: float = LIFT_SPEED, profile="ideal",
+                 require_lift_off: bool = False):
+        if not isinstance(require_lift_off, (bool, np.bool_)):
+            raise TypeError(f"require_lift_off must be True or False, got {type(require_lift_off).__name__}")
+        self.require_lift_off = bool(require_lift_off)
         self.preload_frames = self._frames("preload_time", preload_time, 0)
         self.max_load_frames = self._frames("max_load_time", max_load_time, 1)
         self.window_frames = self._frames("steady_window", steady_window, 1)
@@ -172,11 +181,16 @@ class LoadLiftProtocol:
             return False
         return max(h) - min(h) <= self.steady_tol
 
-    def update(self, load_force: float) -> str:
+    def update(self, load_force: float, off_ground: bool | None = None) -> str:
         """Record one finished frame with its load force (N; NaN: no measurement, e.g. a tactile frame
-        without contact); return the phase of the next frame."""
+        without contact) and whether the object is off the ground at its end (needed, True or False, with
+        ``require_lift_off``); return the phase of the next frame."""
         if isinstance(load_force, (bool, np.bool_)) or not isinstance(load_force, (int, float, np.number)):
             raise TypeError(f"load_force must be a real number, got {type(load_force).__name__}")
+        if off_ground is not None and not isinstance(off_ground, (bool, np.bool_)):
+            raise TypeError(f"off_ground must be True, False or None, got {type(off_ground).__name__}")
+        if self.require_lift_off and off_ground is None and self.phase == "load":
+            raise ValueError("off_ground is needed (True or False) when require_lift_off is set")
         load_force = float(load_force)
         if math.isinf(load_force):
             raise ValueError(f"load_force must be finite or NaN (no measurement), got {load_force}")
@@ -187,8 +201,8 @@ class LoadLiftProtocol:
                 self._enter("load")
         elif self.phase == "load":
             self._history.append(load_force)
-            if self.steady():
-                self._end_load("steady")
+            if self.steady() and (not self.require_lift_off or off_ground):
+                self._end_load("steady off the ground" if self.require_lift_off else "steady")
             elif self.phase_frame >= self.max_load_frames:
                 self._end_load("timeout")
         elif self.phase == "lift":

@@ -237,6 +237,60 @@ def test_nan_frames_are_never_steady():
         p.update("1")
 
 
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 5.0), st.booleans()), min_size=1, max_size=80))
+def test_with_require_lift_off_the_load_never_ends_steady_on_the_ground(frames):
+    """Whatever the load force and the ground contact do, a steady end happens only on a frame whose
+    object is off the ground, and the phase sequence is the plain protocol's whenever the object is off
+    the ground from the first frame."""
+    p = LoadLiftProtocol(steady_tol=0.05, max_load_time=2.0, require_lift_off=True)
+    p.reset()
+    for k, (force, off) in enumerate(frames):
+        p.update(force, off)
+        if p.load_end_frame is not None:
+            assert p.load_end_reason in ("steady off the ground", "timeout")
+            if p.load_end_reason != "timeout":
+                assert frames[p.load_end_frame - 1][1]
+            break
+    plain, lifted = LoadLiftProtocol(steady_tol=0.05, max_load_time=2.0), \
+        LoadLiftProtocol(steady_tol=0.05, max_load_time=2.0, require_lift_off=True)
+    plain.reset(), lifted.reset()
+    assert [plain.update(f) for f, _ in frames] == [lifted.update(f, True) for f, _ in frames]
+
+
+def test_require_lift_off_waits_for_the_object_then_ends_on_the_first_steady_window():
+    p = LoadLiftProtocol(steady_tol=0.1, max_load_time=1.0, require_lift_off=True)
+    p.reset()
+    phases = [p.update(1.0, k >= 12) for k in range(20)]
+    assert phases[:12] == ["load"] * 12 and phases[12] == "lift"     # steady since frame 7, lifted at 13
+    assert (p.load_end_frame, p.load_end_reason) == (13, "steady off the ground")
+    p.reset()
+    assert [p.update(1.0, False) for _ in range(30)][-1] == "lift" and p.load_end_reason == "timeout"
+    p.reset()
+    with pytest.raises(ValueError, match="off_ground is needed"):
+        p.update(1.0)
+    with pytest.raises(TypeError, match="off_ground"):
+        p.update(1.0, "yes")
+    with pytest.raises(TypeError, match="require_lift_off"):
+        LoadLiftProtocol(require_lift_off=1)
+
+
+@pytest.mark.parametrize("oid", [8, 9])
+def test_an_episode_with_require_lift_off_lifts_before_its_load_phase_ends(oid):
+    """Objects 8 and 9 (tac3d, teacher, seed 1) end the default load phase on the ground; with
+    ``require_lift_off`` the row where it ends has the object above the world's lift detection."""
+    from gentlegrasp_min.evaluate import make_controller
+
+    runs = {rl: run_episode(oid, make_controller("oracle"), profile="tac3d", seed=1, record_frames=False,
+                            sense_lift=False, require_lift_off=rl) for rl in (False, True)}
+    lift_detect = GraspWorld(get_object(oid)).lift_detect
+    old, new = runs[False], runs[True]
+    assert old.load_end_reason == "steady" and old.height[old.load_end_frame] < lift_detect
+    assert new.load_end_reason == "steady off the ground" and new.params["require_lift_off"]
+    assert new.height[new.load_end_frame] > lift_detect
+    assert not old.params["require_lift_off"]
+
 # ----------------------------------------------------------------------------- load-phase length
 @pytest.mark.parametrize("oid", [2, 8, 10])
 def test_load_time_of_a_firm_constant_grip_is_the_closed_form(oid):
