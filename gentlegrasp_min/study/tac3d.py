@@ -315,4 +315,54 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
     return out
 
 
-__all__ = list(_READER_ALL) + ['force_model_fit', 'FIT_THICKNESSES', 'fit_gel', 'contact_readings', 'LOAD_BINS', 'REGION_THRESHOLDS', 'contact_region_by_load', 'recording_contact_fields', 'simulated_contact_fields', 'describe', 'training_grid', 'through_pipeline']
+def contact_runs(valid: Any, index: Any, *, min_length: int = 8) -> list[tuple[int, int]]:
+    """Runs ``[start, stop)`` of frames that are ``valid`` with consecutive SDK ``index`` (no dropped
+    frame inside), at least ``min_length`` long."""
+    valid = np.asarray(valid, dtype=bool)
+    index = np.asarray(index)
+    if valid.ndim != 1 or index.shape != valid.shape:
+        raise ValueError(f"valid and index must be 1-D of the same length, got {valid.shape} and {index.shape}")
+    min_length = _checks.integer("min_length", min_length, minimum=3)
+    if len(valid) == 0:
+        return []
+    breaks = np.flatnonzero(~valid[1:] | ~valid[:-1] | (np.diff(index) != 1)) + 1
+    return [(int(lo), int(hi)) for lo, hi in zip(np.r_[0, breaks], np.r_[breaks, len(valid)])
+            if valid[lo] and hi - lo >= min_length]
+
+
+def signal_noise(x: Any, runs: list[tuple[int, int]]) -> dict[str, float]:
+    """White-noise sigma of a signal ``x`` on its ``runs``: ``first`` = std(diff x) / sqrt(2) (a linear
+    trend drops out), ``second`` = std(diff^2 x) / sqrt(6) (a quadratic one too); ``frames`` used."""
+    x = np.asarray(x, dtype=np.float64)
+    if not runs:
+        raise ValueError("runs must hold at least one run of frames")
+    d1 = np.concatenate([np.diff(x[a:b]) for a, b in runs])
+    d2 = np.concatenate([np.diff(x[a:b], 2) for a, b in runs])
+    if not (np.isfinite(d1).all() and np.isfinite(d2).all()):
+        raise ValueError("x must be finite on the runs")
+    return {"first": float(d1.std() / np.sqrt(2.0)), "second": float(d2.std() / np.sqrt(6.0)),
+            "frames": int(sum(b - a for a, b in runs)), "runs": len(runs)}
+
+
+def in_contact_mer_t_noise(recording: Recording, *, threshold: float | None = None,
+                           min_length: int = 8) -> dict[str, Any]:
+    """The noise (N) of the measured ``F_MER,t`` (eqs. 9-10 on the SDK's forces, masked at ``threshold``
+    N of ``|f_z|``, default the ``tac3d`` profile's) in contact: on the runs of consecutive frames
+    with non-zero displacements and a contact region (:func:`contact_runs`), never on the SDK's
+    all-zero frames.  :func:`signal_noise` of those runs plus ``serial`` and ``threshold``."""
+    from ..contact import mer_forces
+    from ..sim.profiles import get_profile
+
+    threshold = get_profile("tac3d").mask_threshold() if threshold is None else _checks.non_negative("threshold", threshold)
+    f = recording.forces
+    mask = np.abs(f[..., 2]) > threshold
+    valid = recording.in_contact & mask.any(axis=(1, 2))
+    runs = contact_runs(valid, recording.index, min_length=min_length)
+    if not runs:
+        raise ValueError(f"recording {recording.serial} has no run of {min_length} consecutive contact frames")
+    f_mer_t = np.full(len(recording), np.nan)
+    idx = np.flatnonzero(valid)
+    f_mer_t[idx] = mer_forces((f * mask[..., None])[idx], recording.positions[idx])[1]
+    return {"serial": recording.serial, "threshold": float(threshold), **signal_noise(f_mer_t, runs)}
+
+__all__ = list(_READER_ALL) + ['force_model_fit', 'FIT_THICKNESSES', 'fit_gel', 'contact_readings', 'LOAD_BINS', 'REGION_THRESHOLDS', 'contact_region_by_load', 'recording_contact_fields', 'simulated_contact_fields', 'describe', 'training_grid', 'through_pipeline', 'contact_runs', 'signal_noise', 'in_contact_mer_t_noise']

@@ -461,3 +461,16 @@ def test_training_grid_is_the_surface_of_the_models_sensor():
     np.testing.assert_array_equal(dome[..., :2], flat[..., :2])
     np.testing.assert_allclose(dome[..., 2], dome_height(flat[..., 0], flat[..., 1], TAC3D.dome_radius))
     assert dome[..., 2].min() < -1e-3                       # the corners lie over a millimetre below the apex
+
+
+def test_the_grasp_recordings_in_contact_f_mer_t_noise_is_below_the_simulated_tac3d_one(examples):
+    """On the HDL1 grasps (consecutive contact frames, SDK forces) the measured F_MER,t noise is well
+    under the simulated tac3d sensor's, which sets today's steadiness tolerance."""
+    from gentlegrasp_min.sim.protocol import MER_T_NOISE
+    from gentlegrasp_min.study.tac3d import in_contact_mer_t_noise
+
+    for serial in ("HDL1-GWH0021", "HDL1-GWH0022"):
+        rec = tac3d.load_recording(examples / tac3d.EXAMPLES[serial])
+        est = in_contact_mer_t_noise(rec)
+        assert 0 < est["frames"] <= int(rec.in_contact.sum())
+        assert 0 < est["second"] < MER_T_NOISE["tac3d"] / 2 and est["first"] < MER_T_NOISE["tac3d"]
