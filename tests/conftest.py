@@ -29,6 +29,8 @@ def pytest_addoption(parser):
 #: that ``-m "not slow and not notebook"`` stays a quick tier; by file and function (all parameters)
 SLOW = {
     "test_blas_kernels.py": ["test_determinism_under_blas_kernel_and_thread_count"],
+    "test_closed_loop.py": ["test_counts_are_those_of_the_same_evaluation",
+                            "test_rates_are_per_seed_means_and_every_controller_is_in_the_markdown"],
     "test_course.py": ["test_cli_check_grades_a_notebook", "test_cli_lists_its_commands",
                        "test_cli_prepare_builds_the_force_map_and_the_student_notebooks"],
     "test_demos.py": ["test_cli_generate", "test_measured_friction_within_5_percent_for_the_catalog",

@@ -117,6 +117,25 @@ def _cmd_history(args) -> int:
     return 0
 
 
+def _cmd_closed_loop(args) -> int:
+    from ..study.closed_loop import ClosedLoopTable, closed_loop_table
+
+    ClosedLoopTable.refuse_overwrite(args.out, args.force)   # before the work, not after it
+    if args.trials < 1:
+        raise ValueError(f"--trials must be at least 1, got {args.trials}")
+    profiles = ("ideal", "tac3d") if args.sensor == "both" else (args.sensor,)
+    kw = {"require_lift_off": True} if args.require_lift_off else {}
+    table = closed_loop_table(profiles=profiles, seeds=tuple(args.seeds), trials=args.trials,
+                              workers=resolve_workers(args.workers), progress=not args.no_progress, **kw)
+    table.params["command"] = " ".join(["python -m gentlegrasp_min study closed-loop", f"--trials {args.trials}",
+                                        f"--sensor {args.sensor}", "--seeds " + " ".join(map(str, args.seeds))]
+                                       + (["--require-lift-off"] if args.require_lift_off else [])
+                                       + [f"--out {args.out}"])
+    md, js = table.save(args.out, force=args.force)
+    print(table.to_markdown())
+    print(f"wrote {md} and {js}")
+    return 0
+
 def _result_options(p, stem: str, func) -> None:
     """The options every one-shot study command shares: seeds, workers, the output stem, --force."""
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (default 0 1 2)")
@@ -173,6 +192,17 @@ def add_cli(subparsers) -> None:
     h.add_argument("--epochs", type=int, default=8, help="epochs per training (default 8)")
     h.add_argument("--trials", type=int, default=10, help="closed-loop trials per object and seed (default 10)")
     _result_options(h, "history_study", _cmd_history)
+    c = sub.add_parser("closed-loop", help="every controller (teacher, Dual-CNN, baselines, constant grip) on "
+                                          "objects 8-12 and 13-14 under both sensors, with seeds",
+                       description="Run the teacher under both readings of eq. 13, the shipped Dual-CNN, online "
+                       "friction, slip detection and the constant 3 N grip on objects 8-12 and 13-14 under the "
+                       "ideal and tac3d sensors; write <out>.json and <out>.md (success and gentle rates, mean "
+                       "and std over the seeds).")
+    c.add_argument("--trials", type=int, default=10, help="trials per object and seed (default 10)")
+    c.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both", help="sensor profile(s) (default both)")
+    c.add_argument("--require-lift-off", action="store_true",
+                   help="end the load phase on a steady force only once the object is off the ground")
+    _result_options(c, "closed_loop", _cmd_closed_loop)
 
 
 def _cmd_load_phase(args) -> int:

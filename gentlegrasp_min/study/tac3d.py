@@ -219,6 +219,13 @@ def describe(cache: str | os.PathLike | None = None) -> str:
                          f"lag-1 corr {cc(ns.lag1_corr)}")
         except ValueError as exc:
             lines.append(f"  noise: {exc}")
+        try:
+            cn = in_contact_mer_t_noise(rec)
+            lines.append(f"  in-contact F_MER,t noise (SDK forces, {cn['runs']} runs of consecutive contact frames, "
+                         f"{cn['frames']} frames): {cn['first'] * 1e3:.1f} mN by first differences, "
+                         f"{cn['second'] * 1e3:.1f} mN by second differences")
+        except ValueError as exc:
+            lines.append(f"  in-contact noise: {exc}")
         rm = resultant_mismatch(rec)
         lines.append(f"  resultant vs sum of marker forces: up to {rm['max_abs_difference_n']:.2f} N apart, "
                      f"sum/resultant (z) median {rm['median_sum_over_resultant_z']:.3f}")
