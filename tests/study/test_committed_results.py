@@ -56,3 +56,16 @@ def test_one_shot_studies_record_their_command_and_time(stem, kind):
     assert f"--out data/{stem}" in d["command"]
     assert (DATA / f"{stem}.md").read_text().rstrip().endswith(
         f"Made by `{d['command']}` in {d['elapsed_s']:.0f} s.")
+
+
+@pytest.mark.parametrize("stem", ["closed_loop_default", "closed_loop_lift_off"])
+def test_closed_loop_tables_are_their_json_with_every_controller_and_docs_quote_them(stem):
+    from gentlegrasp_min.study.closed_loop import CONTROLLERS, ClosedLoopTable
+
+    table = ClosedLoopTable.load(DATA / stem)
+    assert table.params["controllers"] == list(CONTROLLERS)
+    assert table.params["profiles"] == ["ideal", "tac3d"] and table.params["seeds"] == [0, 1, 2]
+    assert f"--out data/{stem}" in table.params["command"]
+    assert (DATA / f"{stem}.md").read_text().rstrip() == table.to_markdown().rstrip()
+    results = (DATA.parent / "docs" / "results.md").read_text()
+    assert table.to_markdown().split("\n\n")[0] in results        # the summary table, as the file has it
