@@ -13,7 +13,7 @@ from ..contact.fem_contact import ThinLayerLaw
 from .state import FRAME_RATE
 
 __all__ = ["THIN_LAYER_LAWS", "TEXTURE_WAVELENGTH", "TEXTURE_MAX", "texture_strength", "apply_texture",
-           "torsion_forces", "dome_height", "dome_frames", "relative_radius", "dome_contact_length",
+           "torsion_forces", "texture_at", "TEXTURE_PERIOD", "dome_height", "dome_frames", "relative_radius", "dome_contact_length",
            "FrameClock"]
 
 #: The thin-layer laws of the default 2 mm pad (nu 0.45, hex8), fitted by
@@ -47,6 +47,23 @@ def texture_strength(roughness: float, E_star: float, mean_pressure: float) -> f
     slope = 2.0 * np.pi * np.sqrt(2.0) * roughness / TEXTURE_WAVELENGTH
     return float(min(TEXTURE_MAX, E_star * slope / (2.0 * mean_pressure)))
 
+
+#: rows of the periodic texture strip that travels with a sliding object (:func:`texture_at`)
+TEXTURE_PERIOD = 64
+
+
+def texture_at(strip: np.ndarray, rows: int, shift: float) -> np.ndarray:
+    """The object's texture under a pad of ``rows`` marker rows after the object slid ``shift`` marker
+    pitches along +y (rows): ``strip`` (period, cols) of iid standard normals, periodic, read at row
+    ``i - shift`` and blended between its two neighbouring rows by ``cos`` / ``sin`` of ``pi f / 2``
+    (``f`` the fraction), so that every value stays a unit-variance normal and a whole shift is an exact
+    row of the strip."""
+    period = strip.shape[0]
+    u = np.arange(rows) - shift
+    base = np.floor(u)
+    frac = (u - base)[:, None]
+    i0 = base.astype(np.int64) % period
+    return np.cos(0.5 * np.pi * frac) * strip[i0] + np.sin(0.5 * np.pi * frac) * strip[(i0 + 1) % period]
 
 def apply_texture(f: np.ndarray, texture: np.ndarray, strength: float) -> None:
     """Scale each marker's nodal force by ``max(0, 1 + strength * texture)`` in place, then restore the

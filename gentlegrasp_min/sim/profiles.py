@@ -38,6 +38,8 @@ class SensorProfile:
         Hertz.
     ``texture`` : whether an object's ``roughness`` textures its contact forces (:func:`texture_strength`).
     ``torsion`` : whether the object's rotation relative to the pad twists the gel (:func:`torsion_forces`).
+    ``texture_travels`` : whether the texture moves with the object's surface when it slides on the pad
+        (``False``: fixed under the pad, the earlier model; :func:`~gentlegrasp_min.sim.physics.texture_at`).
     ``frame_rate`` : Hz, the camera's frame rate, in [1, 1000] (``docs/design/simulator.md``, "Timing").
     ``latency`` : s, from a frame's exposure to the controller, in [0, 0.1]; added to the gripper's
         ``command_delay`` by :func:`world_delays`.
@@ -61,6 +63,7 @@ class SensorProfile:
     thin_layer: bool = False
     texture: bool = False
     torsion: bool = False
+    texture_travels: bool = False
     frame_rate: float = FRAME_RATE
     latency: float = 0.0
     drop_fraction: float = 0.0

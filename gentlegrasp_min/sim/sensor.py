@@ -23,8 +23,8 @@ from ..markers import Frame, marker_grid
 from ..objects import GraspObject
 from .geometry import DEFAULT_PATCH, _cylinder_length, _E_star, contact_geometry_unchecked, mer_on_contact
 from .geometry import contact_geometry  # noqa: F401  (re-exported)
-from .physics import (THIN_LAYER_LAWS, FrameClock, apply_texture, dome_frames, dome_height, relative_radius,
-                      texture_strength, torsion_forces)
+from .physics import (TEXTURE_PERIOD, THIN_LAYER_LAWS, FrameClock, apply_texture, dome_frames, dome_height,
+                      relative_radius, texture_at, texture_strength, torsion_forces)
 from .physics import dome_contact_length  # noqa: F401  (re-exported)
 from .profiles import get_profile
 from .state import LEFT, RIGHT, WorldState
@@ -277,7 +277,8 @@ class TactileSensor:
             # the grasped surface's texture under the pad, for this episode (profile.texture), and
             # which frames reach the controller (profile.frame_rate, drop_fraction)
             tex_gen, clock_gen = self._gen.spawn(2)
-            self._texture = tex_gen.standard_normal((self.pad.rows, self.pad.cols))
+            rows = TEXTURE_PERIOD if self.profile.texture_travels else self.pad.rows
+            self._texture = tex_gen.standard_normal((rows, self.pad.cols))
             if not self.profile.ideal_timing:
                 self._clock = FrameClock(self.profile.frame_rate, self.profile.drop_fraction, clock_gen)
         self._delivered = None
@@ -335,11 +336,14 @@ class TactileSensor:
 
     # ------------------------------------------------------------------ sensing
     def contact(self, obj: GraspObject, P: float, Q: float, *, offset: float = 0.0,
-                grasp_offset: float = 0.0, slipping: bool = False, twist: float = 0.0) -> ContactResult | None:
+                grasp_offset: float = 0.0, slipping: bool = False, twist: float = 0.0,
+                slide: float = 0.0) -> ContactResult | None:
         """The analytic contact of ``obj`` pressed with ``P`` (N) and loaded with the world's signed
         ``Q`` (N, > 0: the pad pushes the object up, so the gel is dragged along -y); None below
         ``min_contact_force``.  ``slipping``: gross slip (``Q = mu P``).  ``twist`` (rad): the object's
-        rotation about the pad normal since the contact began (used by a profile with ``torsion``)."""
+        rotation about the pad normal since the contact began (used by a profile with ``torsion``).
+        ``slide`` (m): the object's slip along the pad's +y since the contact began (moves the texture
+        of a profile with ``texture_travels``)."""
         P = _checks.real("P", P)
         Q = _checks.real("Q", Q)
         if P <= self.min_contact_force:
@@ -354,18 +358,22 @@ class TactileSensor:
         f = res.forces.copy()
         if _rescale(f, P, q, obj.mu, direction[1]):
             if self._real:
-                self._surface(f, obj, P, res.center, res.params["E_star"], float(twist))
+                self._surface(f, obj, P, res.center, res.params["E_star"], float(twist), float(slide))
             res = dataclasses.replace(res, forces=f)
         return res
 
-    def _surface(self, f: np.ndarray, obj: GraspObject, P: float, center, E_star: float, twist: float) -> None:
+    def _surface(self, f: np.ndarray, obj: GraspObject, P: float, center, E_star: float, twist: float,
+                 slide: float = 0.0) -> None:
         """The profile's surface effects on the nodal forces ``f`` (in place): the rough object's
-        texture, then the twist's torsional traction (:mod:`gentlegrasp_min.sim.profiles`).  The mean
-        pressure is ``P`` over the cells of the markers that carry normal force."""
+        texture (moved by ``slide`` m with ``texture_travels``), then the twist's torsional traction
+        (:mod:`gentlegrasp_min.sim.profiles`).  The mean pressure is ``P`` over the cells of the markers
+        that carry normal force."""
         prof = self.profile
         if prof.texture and obj.roughness > 0:
             area = np.count_nonzero(f[..., 2]) * self._geom[1] * self._geom[2]
-            apply_texture(f, self._texture, texture_strength(obj.roughness, E_star, P / max(area, 1e-12)))
+            texture = (texture_at(self._texture, self.pad.rows, slide / self.pad.pitch) if prof.texture_travels
+                       else self._texture)
+            apply_texture(f, texture, texture_strength(obj.roughness, E_star, P / max(area, 1e-12)))
         if prof.torsion and twist != 0.0:
             pad = self.pad
             torsion_forces(f, self._geom[0], center, twist, obj.mu, pad.E / (2.0 * (1.0 + pad.nu)),
@@ -382,7 +390,7 @@ class TactileSensor:
                 ff[on] *= P / sz
 
     def _contact_forces(self, obj: GraspObject, P: float, Q: float, offset: float, grasp_offset: float,
-                        slipping: bool, twist: float = 0.0):
+                        slipping: bool, twist: float = 0.0, slide: float = 0.0):
         """The per-frame path of :meth:`contact` on validated inputs: ``(forces, stick_ratio,
         macro_slip, center)`` of the same contact (the same numbers, without the marker maps of a
         :class:`ContactResult`), or None below ``min_contact_force``."""
@@ -399,7 +407,7 @@ class TactileSensor:
         g, dx, dy = self._geom
         f = contact_fields(model, g, dx, dy, center, direction, mu, macro, 0.0, self.n_sub, maps=False)[0]
         if _rescale(f, P, q, mu, direction[1]) and self._real:
-            self._surface(f, obj, P, center, E_star if E_star is not None else _E_star(obj.E, obj.nu), twist)
+            self._surface(f, obj, P, center, E_star if E_star is not None else _E_star(obj.E, obj.nu), twist, slide)
         return f, float(scal[0]), bool(macro), np.array(center, dtype=float)
 
     def _contact_modulus(self, obj: GraspObject, P: float) -> float | None:
@@ -438,8 +446,9 @@ class TactileSensor:
             if self._angle0 is None:
                 self._angle0 = float(state.angle)
             twist = float(state.angle) - self._angle0
+        slide = float(state.slip_displacement[pad]) if touching and self.profile.texture_travels else 0.0
         c = self._contact_forces(obj, P, Q, _checks.real("offset", state.contact_offset[pad]),
-                                 _checks.real("grasp_offset", grasp_offset), bool(state.slipping[pad]), twist)
+                                 _checks.real("grasp_offset", grasp_offset), bool(state.slipping[pad]), twist, slide)
         return self._read(c, obj.mu, state.t if t is None else t, state.frame if index is None else index,
                           noise, P, Q, scalars)
 
