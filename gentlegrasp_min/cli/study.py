@@ -126,10 +126,12 @@ def _cmd_closed_loop(args) -> int:
     profiles = ("ideal", "tac3d") if args.sensor == "both" else (args.sensor,)
     kw = {"require_lift_off": True} if args.require_lift_off else {}
     table = closed_loop_table(profiles=profiles, seeds=tuple(args.seeds), trials=args.trials,
-                              workers=resolve_workers(args.workers), progress=not args.no_progress, **kw)
+                              workers=resolve_workers(args.workers), progress=not args.no_progress,
+                              texture_travels=args.texture_travels, **kw)
     table.params["command"] = " ".join(["python -m gentlegrasp_min study closed-loop", f"--trials {args.trials}",
                                         f"--sensor {args.sensor}", "--seeds " + " ".join(map(str, args.seeds))]
                                        + (["--require-lift-off"] if args.require_lift_off else [])
+                                       + (["--texture-travels"] if args.texture_travels else [])
                                        + [f"--out {args.out}"])
     md, js = table.save(args.out, force=args.force)
     print(table.to_markdown())
@@ -202,6 +204,8 @@ def add_cli(subparsers) -> None:
     c.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both", help="sensor profile(s) (default both)")
     c.add_argument("--require-lift-off", action="store_true",
                    help="end the load phase on a steady force only once the object is off the ground")
+    c.add_argument("--texture-travels", action="store_true",
+                   help="tac3d with the object's texture moving with it when it slides on the pad")
     _result_options(c, "closed_loop", _cmd_closed_loop)
 
 

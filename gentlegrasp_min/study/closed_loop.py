@@ -18,6 +18,7 @@ from ..evaluate.result import is_gentle
 from ..model import PRETRAINED_PATH, trained_profile
 from ..objects import get_object
 from ..results import PairedResult
+from ..sim.profiles import TAC3D
 
 __all__ = ["CONTROLLERS", "GROUPS", "CLOSED_LOOP_KIND", "ClosedLoopTable", "closed_loop_table"]
 
@@ -109,18 +110,25 @@ class ClosedLoopTable(PairedResult):
         note = (f"{p['trials']} trials per object and seed, seeds {', '.join(map(str, p['seeds']))}; mean ± std "
                 f"over the seeds, pooled counts in brackets. success: lifted and held; gentle: held with the "
                 f"final applied grip in [1, 1.6] F_min, over all trials. Episode keywords: "
-                f"{p['episode_kwargs'] or 'the defaults'}. The shipped Dual-CNN was trained on "
+                f"{p['episode_kwargs'] or 'the defaults'}"
+                + ("; tac3d with its texture travelling with a sliding object" if p.get("texture_travels") else "")
+                + f". The shipped Dual-CNN was trained on "
                 f"{p['model_profile']} frames (it runs as shipped under every profile).")
         made = self._per_object_markdown() + (f"\n\nMade by `{p['command']}`." if p.get("command") else "")
         return "\n".join(lines) + "\n\n" + note + made
 
 
 def closed_loop_table(controllers=None, *, groups=None, profiles=("ideal", "tac3d"), seeds=(0, 1, 2),
-                      trials: int = 10, workers=1, progress: bool = False, **episode_kwargs) -> ClosedLoopTable:
+                      trials: int = 10, workers=1, progress: bool = False, texture_travels: bool = False,
+                      **episode_kwargs) -> ClosedLoopTable:
     """Run every controller of ``controllers`` (labels of :data:`CONTROLLERS`, default all) on every object
     group (``{label: ids}``, default :data:`GROUPS`) under each profile and seed, ``trials`` grasps per
     object and seed (seed ``s`` is the evaluation's master seed: the same grasps for every controller).
-    ``episode_kwargs`` go to every episode (e.g. ``require_lift_off=True``)."""
+    ``texture_travels``: run the tac3d profile with its texture moving with a sliding object
+    (:class:`~gentlegrasp_min.sim.profiles.SensorProfile`).  ``episode_kwargs`` go to every episode
+    (e.g. ``require_lift_off=True``)."""
+    if not isinstance(texture_travels, bool):
+        raise TypeError(f"texture_travels must be True or False, got {type(texture_travels).__name__}")
     labels = list(CONTROLLERS) if controllers is None else list(controllers)
     for c in labels:
         if c not in CONTROLLERS:
@@ -140,7 +148,8 @@ def closed_loop_table(controllers=None, *, groups=None, profiles=("ideal", "tac3
                 for s in seeds:
                     res = evaluate_controller(make_controller(name, **kw), list(ids), trials, seed=s,
                                               workers=workers, progress=progress, keep_traces=False,
-                                              profile=pr, name=c, **episode_kwargs)
+                                              profile=TAC3D.with_(texture_travels=True) if texture_travels
+                                              and pr == "tac3d" else pr, name=c, **episode_kwargs)
                     fails: dict = {}
                     per_object = {str(i): [0, 0, 0] for i in ids}
                     for r in res.records:
@@ -157,6 +166,7 @@ def closed_loop_table(controllers=None, *, groups=None, profiles=("ideal", "tac3
                                  "per_object": per_object})
     params = {"controllers": labels, "groups": {g: list(v) for g, v in groups.items()}, "profiles": list(profiles),
               "seeds": list(seeds), "trials": trials, "episode_kwargs": dict(episode_kwargs),
+              "texture_travels": texture_travels,
               "model_profile": trained_profile(PRETRAINED_PATH),
               "f_min": {str(i): get_object(i).minimum_grasp_force for ids in groups.values() for i in ids}}
     return ClosedLoopTable(rows, params)

@@ -58,13 +58,17 @@ def test_one_shot_studies_record_their_command_and_time(stem, kind):
         f"Made by `{d['command']}` in {d['elapsed_s']:.0f} s.")
 
 
-@pytest.mark.parametrize("stem", ["closed_loop_default", "closed_loop_lift_off"])
-def test_closed_loop_tables_are_their_json_with_every_controller_and_docs_quote_them(stem):
+@pytest.mark.parametrize("stem, profiles", [("closed_loop_default", ["ideal", "tac3d"]),
+                                             ("closed_loop_lift_off", ["ideal", "tac3d"]),
+                                             ("closed_loop_texture", ["tac3d"]),
+                                             ("closed_loop_lift_off_texture", ["tac3d"])])
+def test_closed_loop_tables_are_their_json_with_every_controller_and_docs_quote_them(stem, profiles):
     from gentlegrasp_min.study.closed_loop import CONTROLLERS, ClosedLoopTable
 
     table = ClosedLoopTable.load(DATA / stem)
     assert table.params["controllers"] == list(CONTROLLERS)
-    assert table.params["profiles"] == ["ideal", "tac3d"] and table.params["seeds"] == [0, 1, 2]
+    assert table.params["profiles"] == profiles and table.params["seeds"] == [0, 1, 2]
+    assert table.params["texture_travels"] == ("texture" in stem)
     assert f"--out data/{stem}" in table.params["command"]
     assert (DATA / f"{stem}.md").read_text().rstrip() == table.to_markdown().rstrip()
     results = (DATA.parent / "docs" / "results.md").read_text()
