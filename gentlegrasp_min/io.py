@@ -16,7 +16,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import __version__
+from . import __version__, _checks
 
 FORMAT_VERSION = 1
 
@@ -34,12 +34,13 @@ def npz_path(path: str | os.PathLike) -> Path:
 
 
 def array_checksum(arr: np.ndarray) -> str:
-    """SHA-256 of an array's dtype, shape and C-ordered bytes."""
+    """SHA-256 of an array's dtype, shape and C-ordered bytes; a C-contiguous array is hashed in
+    place (through a memoryview of its memory, no copy)."""
     arr = np.ascontiguousarray(arr)
     h = hashlib.sha256()
     h.update(str(arr.dtype).encode())
     h.update(str(arr.shape).encode())
-    h.update(arr.tobytes())
+    h.update(memoryview(arr.reshape(-1).view(np.uint8)) if arr.size else b"")
     return h.hexdigest()
 
 
@@ -118,6 +119,7 @@ def atomic_write_bytes(target: Path, write) -> None:
     target = Path(target)
     _check_target(target)
     target.parent.mkdir(parents=True, exist_ok=True)
+    _clean_stale([target])   # what a killed earlier write left
     tmp = _pending(target, _token())
     _write_new(tmp, write)
     try:
@@ -169,8 +171,8 @@ def write_group(files) -> None:
     Every file is first written complete under a temporary name; renaming the sidecar's temporary file
     to ``.<sidecar>.<token>.commit`` is the commit point; then the data files and last the sidecar
     replace the old ones.  A writer killed before the commit point leaves the old files untouched (and
-    temporary files that the next save or load removes); killed after it, the next load finds the
-    commit record and completes the save (:func:`recover`).  So a reader always sees the old pair or
+    temporary files that the next save or load removes); killed after it, the next load or save finds
+    the commit record and completes the save (:func:`recover`).  So a reader always sees the old pair or
     the new pair, never a mixture.
     """
     files = [(Path(p), w) for p, w in files]
@@ -178,7 +180,9 @@ def write_group(files) -> None:
         _check_target(p)
     folder = files[-1][0].parent
     folder.mkdir(parents=True, exist_ok=True)
-    _clean_stale(p for p, _ in files)
+    # a save killed after its commit point is completed first: its commit record must never be
+    # applied later, over this save
+    recover(files[-1][0], [p for p, _ in files[:-1]])
     token = _token()
     written = []
     try:
@@ -213,7 +217,8 @@ def _roll_forward(side: Path, token: str) -> None:
 def recover(side: Path, others=()) -> bool:
     """Complete a save that was killed after its commit point (see :func:`write_group`) and remove the
     temporary files of killed saves of ``side`` and ``others``; True if a save was completed.  The
-    newest commit record wins; older ones are dropped with their files."""
+    newest commit record wins; older ones, and any older than the sidecar in place (a later save
+    completed), are dropped with their files."""
     try:
         return _complete(side)
     finally:
@@ -224,18 +229,20 @@ def _complete(side: Path) -> bool:
     try:
         commits = sorted(side.parent.glob(f".{glob.escape(side.name)}.*{_COMMIT_SUFFIX}"),
                          key=lambda p: p.stat().st_mtime_ns)
-    except OSError:
-        return False
-    if not commits:
-        return False
-    try:
-        for old in commits[:-1]:
-            tok = old.name[len(side.name) + 2:-len(_COMMIT_SUFFIX)]
-            for tmp in side.parent.glob(f".*.{tok}{_TMP_SUFFIX}"):
-                _unlink(tmp)
-            _unlink(old)
-        newest = commits[-1]
-        _roll_forward(side, newest.name[len(side.name) + 2:-len(_COMMIT_SUFFIX)])
+        if not commits:
+            return False
+        # a record older than the sidecar in place belongs to a save that a later one superseded
+        now = side.stat().st_mtime_ns if side.exists() else -1
+        keep = commits[-1] if commits[-1].stat().st_mtime_ns >= now else None
+        for old in commits:
+            if old is not keep:
+                tok = old.name[len(side.name) + 2:-len(_COMMIT_SUFFIX)]
+                for tmp in side.parent.glob(f".*.{tok}{_TMP_SUFFIX}"):
+                    _unlink(tmp)
+                _unlink(old)
+        if keep is None:
+            return False
+        _roll_forward(side, keep.name[len(side.name) + 2:-len(_COMMIT_SUFFIX)])
     except OSError:
         return False   # a read-only folder: the reader reports what it finds
     return True
@@ -353,8 +360,10 @@ def save_arrays(path: str | os.PathLike, kind: str, arrays: Mapping[str, np.ndar
 
 def written_by_us(path: str | os.PathLike, kind: str) -> bool:
     """Whether ``path`` is a ``.npz`` that :func:`save_arrays` wrote as a ``kind`` and that still
-    agrees with its sidecar (names, shapes and dtypes of its arrays; read from the headers only)."""
+    agrees with its sidecar (names, shapes and dtypes of its arrays; read from the headers only).
+    A save that was killed after its commit point is completed first, as a load would."""
     path = npz_path(path)
+    recover(_sidecar(path), [path])
     try:
         meta = read_json(_sidecar(path), "metadata sidecar")
         if not isinstance(meta, dict) or meta.get("kind") != kind:
@@ -444,6 +453,17 @@ def _read_header(fh, path: Path, name: str) -> tuple[tuple[int, ...], bool, np.d
     return tuple(shape), bool(fortran), dtype
 
 
+#: the largest ratio of data to stored bytes of a zip member, by compression method (deflate: 1032)
+_MAX_RATIO = {zipfile.ZIP_STORED: 1, zipfile.ZIP_DEFLATED: 1033}
+
+
+def _nbytes(shape, dtype: np.dtype) -> int:
+    n = dtype.itemsize
+    for d in shape:
+        n *= int(d)
+    return n
+
+
 def _read_member(zf: zipfile.ZipFile, path: Path, name: str, shape, dtype) -> np.ndarray:
     """Array ``name`` of the archive, its ``.npy`` header compared with the sidecar's shape and dtype
     (and the member's stored size with what they imply) BEFORE the data is decompressed."""
@@ -453,7 +473,11 @@ def _read_member(zf: zipfile.ZipFile, path: Path, name: str, shape, dtype) -> np
         if got_shape != shape or got_dtype != dtype:
             raise ValueError(f"array {name!r} in {path} has shape {tuple(got_shape)} {got_dtype}, "
                              f"sidecar says {shape} {dtype}")
-        nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+        nbytes = _nbytes(shape, dtype)
+        most = info.compress_size * _MAX_RATIO.get(info.compress_type, 1) + 1024
+        if info.compress_type in _MAX_RATIO and fh.tell() + nbytes > most:
+            raise ValueError(f"array {name!r} in {path} declares {shape} {dtype} ({_checks.nbytes_text(nbytes)}), "
+                             f"more than its {info.compress_size} stored bytes can hold: a crafted or corrupt file")
         if info.file_size != fh.tell() + nbytes:
             raise ValueError(f"array {name!r} in {path} is truncated or padded: the archive member holds "
                              f"{info.file_size - fh.tell()} bytes of data, {shape} {dtype} needs {nbytes}")
@@ -495,6 +519,9 @@ def load_arrays(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarra
     if "arrays" not in meta:
         raise ValueError(f"metadata sidecar {side} lacks 'arrays'; the sidecar is incomplete or was edited")
     spec = _array_spec(side, meta["arrays"])
+    need = sum(_nbytes(shape, dtype) for shape, dtype, _ in spec.values())
+    _checks.memory(f"loading {path} (the arrays its sidecar declares)", need,
+                   lambda limit: "refused before decompressing anything")
     try:
         with zipfile.ZipFile(path) as zf:
             members = zf.namelist()
