@@ -264,14 +264,22 @@ def refuse_overwrite(path, *, force: bool, ours, flag: str = "--force") -> None:
 def result_written_by(kind: str):
     """A check for :func:`refuse_overwrite`: whether a result's file (``<stem>.json`` or the
     ``<stem>.md`` beside it) belongs to a result of ``kind``, i.e. the JSON beside it carries that
-    ``kind`` (a table beside a missing or foreign JSON is somebody else's)."""
+    ``kind`` (a table beside a missing or foreign JSON is somebody else's).  A pair written with
+    :func:`write_pair` and killed after its commit point is completed first."""
     def ours(path) -> bool:
+        recover(Path(path).with_suffix(".json"), [path])
         try:
             d = read_json(Path(path).with_suffix(".json"), "study result")
         except (ValueError, OSError):
             return False
         return isinstance(d, dict) and d.get("kind") == kind
     return ours
+
+
+def write_pair(files) -> None:
+    """Write ``files``, a list of ``(path, bytes)`` (the one a reader checks first LAST, e.g. a result's
+    JSON after its markdown), as ONE all-or-nothing save (:func:`write_group`)."""
+    write_group([(Path(p), lambda fh, b=b: fh.write(b)) for p, b in files])
 
 
 def _sha256_file(path: Path) -> str | None:
@@ -404,8 +412,15 @@ def read_kind(side: Path, what: str, kind: str, *, name: Any = None, version: in
     if not isinstance(meta, dict) or meta.get("kind") != kind:
         got = meta.get("kind") if isinstance(meta, dict) else type(meta).__name__
         raise ValueError(f"{name} holds a {got!r}, expected a {kind!r}: not a {what} of that kind")
-    if meta.get("format_version") != version:
-        raise ValueError(f"{name} has format version {meta.get('format_version')}, expected {version}")
+    got = meta.get("format_version")
+    if got != version or type(got) is not type(version):
+        if got is None:
+            raise ValueError(f"{name} has no format_version, expected the integer {version!r}")
+        if type(got) is type(version):
+            said = repr(got)
+        else:
+            said = f"{got!r} ({ {str: 'a string', bool: 'a boolean', float: 'a float'}.get(type(got), type(got).__name__)})"
+        raise ValueError(f"{name} has format version {said}, expected the integer {version!r}")
     return meta
 
 
@@ -507,6 +522,9 @@ def load_arrays(path: str | os.PathLike, kind: str) -> tuple[dict[str, np.ndarra
     if given.is_dir():
         raise ValueError(f"{given} is a folder; give the .npz file written by gentlegrasp_min")
     path = npz_path(path)
+    if path != given and not path.exists() and given.is_file():
+        raise ValueError(f"{given} is not a .npz file written by gentlegrasp_min (its files end in .npz, with "
+                         f"a .json sidecar beside them)")
     side = _sidecar(path)
     recover(side, [path])
     if path.is_dir():

@@ -101,11 +101,17 @@ class JsonResult(Result):
     def save(self, path) -> Path:
         """Write the result as JSON (atomically) and return the path."""
         path = Path(path)
-        text = json.dumps(self.to_dict(), indent=1, sort_keys=False) + "\n"
-        io.atomic_write_bytes(path, lambda fh: fh.write(text.encode("utf-8")))
+        text = self.json_bytes()
+        io.atomic_write_bytes(path, lambda fh: fh.write(text))
         return path
+
+    def json_bytes(self) -> bytes:
+        """The bytes :meth:`save` writes (for a save of the JSON with other files, :func:`io.write_group`)."""
+        return (json.dumps(self.to_dict(), indent=1, sort_keys=False) + "\n").encode("utf-8")
 
     @classmethod
     def load(cls, path):
-        """Read a file of :meth:`save` (ValueError for a file of another kind or format)."""
+        """Read a file of :meth:`save` (ValueError for a file of another kind or format); a save of it
+        with other files that was killed after its commit point is completed first."""
+        io.recover(Path(path))
         return cls.from_dict(io.read_kind(Path(path), cls.WHAT, cls.KIND, version=cls.FORMAT_VERSION))

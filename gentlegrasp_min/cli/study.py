@@ -8,7 +8,7 @@ import json
 import time
 from pathlib import Path
 
-from ..io import atomic_write_bytes, refuse_overwrite, result_written_by
+from ..io import refuse_overwrite, result_written_by, write_pair
 from ..study.virtual import DEFAULT_PATH as VIRTUAL_PATH, STUDY_KIND as VIRTUAL_KIND, run_virtual_study
 
 from .args import resolve_workers, workers_arg
@@ -62,9 +62,8 @@ def _outputs(args, kind: str) -> tuple[Path, Path]:
 
 
 def _write_result(js: Path, md: Path, d: dict, text: str) -> None:
-    """Write the result's JSON and markdown atomically and say so."""
-    atomic_write_bytes(js, lambda f: f.write(json.dumps(d, indent=1, allow_nan=False).encode()))
-    atomic_write_bytes(md, lambda f: f.write(text.encode()))
+    """Write the result's markdown and JSON as one all-or-nothing save and say so."""
+    write_pair([(md, text.encode()), (js, json.dumps(d, indent=1, allow_nan=False).encode())])
     print(text)
     print(f"wrote {md} and {js}")
 
@@ -252,9 +251,10 @@ def _cmd_virtual(args) -> int:
     study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
                               grasps_per_object=args.grasps_per_object, epochs=args.epochs,
                               trials=args.trials, baseline=args.baseline, workers=args.workers,
-                              out=args.out, fast=args.fast, command=_virtual_command(args), restart=args.restart)
+                              out=args.out, fast=args.fast, command=_virtual_command(args), restart=args.restart,
+                              table=md)
     table = study.to_markdown()
-    atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
+    write_pair([(md, table.encode("utf-8")), (Path(args.out), study.json_bytes())])   # the pair as one save
     print(table)
     print(f"wrote {args.out} and {md}")
     return 0

@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 
 from .. import DATA_DIR
 from .. import __version__, _checks
-from ..io import jsonable
+from ..io import jsonable, write_pair
 from .fingerprint import simulator_fingerprint
 from .virtual_result import (EVAL_GROUPS, STUDY_KIND, TRAININGS, VirtualStudy, _key_of, _order,  # noqa: F401
                              _point_key, paired_gain)
@@ -243,7 +243,7 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
                       trials: int | None = None, friction_hold_time: float | None = None,
                       train_minutes: float | None = None, baseline: bool = True, workers: int = 2,
                       out=None, fast: bool = False, progress: bool = True,
-                      command: str | None = None, restart: bool = False) -> VirtualStudy:
+                      command: str | None = None, restart: bool = False, table=None) -> VirtualStudy:
     """Train a Dual-CNN on N sampled objects for each N and seed, evaluate it in closed loop on
     objects 8-14 and 15-16, and return the :class:`VirtualStudy`.
 
@@ -254,7 +254,8 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
     ``baseline`` also runs the catalog's objects 1-7 for every seed.  ``workers``: up to that many
     points at once, one process each (a single point runs its simulations on them).  ``out``: a JSON
     file written after every point and resumed (same sizes, same simulator, else ValueError; a file
-    of another kind is refused); ``restart`` starts it over.  ``command``: recorded in the result.
+    of another kind is refused); ``restart`` starts it over; ``table``: a markdown file written with
+    ``out`` as one save each time (the pair always agrees).  ``command``: recorded in the result.
     Bad arguments raise ValueError/TypeError before any simulation.
     """
     ns = _check_list("ns", (_FAST_NS if fast else (7, 30, 100)) if ns is None else ns, 1)
@@ -288,8 +289,14 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         todo += [(profile, "sampled", n, s) for n in ns for s in seeds]
     done = set(study.keys())
     todo = [k for k in todo if _point_key(*k) not in done]
+    def save() -> None:
+        if table is None:
+            study.save(out)
+        else:
+            write_pair([(Path(table), study.to_markdown().encode("utf-8")), (out, study.json_bytes())])
+
     if not todo and out is not None and study.command != recorded:
-        study.save(out)   # nothing to compute, but the file names the command that now stands for it
+        save()   # nothing to compute, but the file names the command that now stands for it
     from tqdm.auto import tqdm
 
     from ..sim.runner import (RunInterrupted, completed, make_executor, sigterm_interrupts, stop_executor,
@@ -307,7 +314,7 @@ def run_virtual_study(ns: Sequence[int] | None = None, seeds: Sequence[int] | No
         this_run["points"] += 1
         this_run["wall_s"] = time.perf_counter() - t_run
         if out is not None:
-            study.save(out)
+            save()
 
     bar_kwargs = {} if progress else {"disable": True}
     parallel = min(workers, len(todo))
