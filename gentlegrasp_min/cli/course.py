@@ -42,7 +42,14 @@ def _cmd_student(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     """Grade a notebook the way ``grade`` does, print the report; 0 when every exercise check passed."""
-    graded = grade_submission(args.notebook, fast=not args.full, timeout=args.timeout)
+    if not (args.timeout > 0):
+        raise ValueError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
+    path = Path(args.notebook)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path} is a folder; give a notebook file (grade takes a folder)")
+    if not (path.exists() or path.is_symlink()):
+        raise FileNotFoundError(f"no such notebook: {path}")
+    graded = grade_submission(path, fast=not args.full, timeout=args.timeout)
     print(format_report(graded))
     return 0 if graded.passed else 1
 
@@ -113,8 +120,8 @@ def _notebook_command(sub, name: str, help: str, func, *, timeout: bool = False)
     p.add_argument("notebook", type=Path)
     p.add_argument("--full", action="store_true", help="full size instead of fast mode")
     if timeout:
-        p.add_argument("--timeout", type=int, default=600, help="seconds before the notebook is stopped (default 600)")
-    p.set_defaults(func=func)
+        p.add_argument("--timeout", type=float, default=600, help="seconds before the notebook is stopped (default 600)")
+    p.set_defaults(func=func, clean_errors=True)
 
 
 def add_check(sub) -> None:
@@ -151,6 +158,18 @@ def add_playground(sub) -> None:
     p.set_defaults(func=_cmd_playground)
 
 
+def _cmd_grade(args: argparse.Namespace) -> int:
+    """``grade``: its values checked before the work (one ``error:`` line for a bad one)."""
+    if not args.submissions.is_dir():
+        raise FileNotFoundError(f"SUBMISSIONS must be a folder of notebooks, got {args.submissions}"
+                                + ("" if args.submissions.exists() else " (no such folder)"))
+    if not args.jobs >= 1:
+        raise ValueError(f"--jobs must be an integer >= 1, got {args.jobs}")
+    if not args.timeout > 0:
+        raise ValueError(f"--timeout must be a number of seconds > 0, got {args.timeout:g}")
+    return main_grade(args.submissions, args.out, timeout=args.timeout, jobs=args.jobs, force=args.force)
+
+
 def add_grade(subparsers) -> None:
     p = subparsers.add_parser(
         "grade", help="grade a folder of submitted notebooks (one per student) into a CSV and a summary",
@@ -164,7 +183,7 @@ def add_grade(subparsers) -> None:
                    help=f"seconds per notebook before it is stopped (default {DEFAULT_TIMEOUT:g})")
     p.add_argument("--jobs", type=int, default=2, help="notebooks graded at a time (default 2, for 2 cores)")
     p.add_argument("--force", action="store_true", help="replace an existing --out CSV and its summary")
-    p.set_defaults(func=lambda a: main_grade(a.submissions, a.out, timeout=a.timeout, jobs=a.jobs, force=a.force))
+    p.set_defaults(func=_cmd_grade, clean_errors=True)
 
 
 def add_lab(subparsers) -> None:
@@ -181,4 +200,5 @@ def add_lab(subparsers) -> None:
     p.add_argument("--port", type=int, default=None, help=f"port (default: the first free one from {DEFAULT_PORT})")
     p.add_argument("--no-browser", action="store_true",
                    help="do not open a browser (never opened on a machine without a display)")
-    p.set_defaults(func=lambda a: run_lab(a.out, fast=a.fast, ip=a.ip, port=a.port, no_browser=a.no_browser))
+    p.set_defaults(func=lambda a: run_lab(a.out, fast=a.fast, ip=a.ip, port=a.port, no_browser=a.no_browser),
+                   clean_errors=True)

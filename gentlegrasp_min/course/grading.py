@@ -15,6 +15,7 @@ import os
 import re
 import secrets
 import signal
+import stat
 import tempfile
 import time
 from collections import Counter
@@ -24,7 +25,8 @@ from typing import TYPE_CHECKING
 
 from .. import FAST_ENV
 from .exercises import ERROR, FAIL, GRADE_MIME, PASS, TODO
-from .notebooks import BEGIN, cell_errors, course_notebooks, make_student_version, read, write_text_atomic
+from ..io import recover, write_pair
+from .notebooks import BEGIN, cell_errors, course_notebooks, make_student_version, read
 
 if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) is slow to import
     import nbformat
@@ -121,7 +123,9 @@ def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.
     """The notebook the grader runs: the solution's cells, the submission's exercise cells (matched by
     cell id) and added cells, and a grader cell with a fresh nonce in place of each ``check`` cell.
 
-    Returns ``(notebook, {cell index: (exercise id, nonce)}, review notes, exercise cells found)``.
+    Returns ``(notebook, {cell index: (exercise id, nonce)}, review notes, exercise cells found)``.  The
+    first cell notes the identity of the checker's objects before any submitted code runs, the last
+    one reports which changed (the notebook's metadata ``gentlegrasp_min_grader`` names its cell).
     """
     import nbformat
 
@@ -141,6 +145,12 @@ def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.
     graders: dict[int, tuple[str, str]] = {}
     review: list[str] = []
     found = 0
+    # before any submitted code: the checker's objects as they are, and the grader's functions bound
+    tag, last_nonce = secrets.token_hex(4), secrets.token_hex(16)
+    out.cells.append(nbformat.v4.new_code_cell(
+        f"import gentlegrasp_min.course.exercises as _gg_ex_{tag}\n"
+        f"_gg_ids_{tag} = _gg_ex_{tag}.checker_identities()\n"
+        f"_gg_record_{tag}, _gg_report_{tag} = _gg_ex_{tag}.record_check, _gg_ex_{tag}.report_identities"))
 
     def student_cell(cell, label):
         hits = sorted(set(_SUSPECT.findall(cell.source)))
@@ -161,12 +171,13 @@ def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.
                     nonce = secrets.token_hex(16)
                     graders[len(out.cells)] = (ex_id, nonce)
                     out.cells.append(nbformat.v4.new_code_cell(
-                        "from gentlegrasp_min.course.exercises import record_check as _gg_record_check\n"
-                        f"_gg_record_check({ex_id!r}, lambda: ({expr}), {nonce!r});"))
+                        f"_gg_record_{tag}({ex_id!r}, lambda: ({expr}), {nonce!r});"))
             else:
                 out.cells.append(nbformat.v4.new_code_cell(cell.source))
         for extra in added.get(cell.id, []):
             student_cell(extra, f"an added cell after {cell.id}")
+    out.metadata["gentlegrasp_min_grader"] = {"identities": [len(out.cells), last_nonce]}
+    out.cells.append(nbformat.v4.new_code_cell(f"_gg_report_{tag}(_gg_ids_{tag}, {last_nonce!r});"))
     return out, graders, review, found
 
 
@@ -174,10 +185,36 @@ def build_graded_notebook(solution: nbformat.NotebookNode, submission: nbformat.
 # running one submission
 
 
-def _records(cell, nonce: str) -> list[dict]:
-    return [o["data"][GRADE_MIME]["report"] for o in cell.get("outputs", [])
+def _payloads(cell, nonce: str) -> list[dict]:
+    return [o["data"][GRADE_MIME] for o in cell.get("outputs", [])
             if o.get("output_type") == "display_data" and isinstance(o.get("data", {}).get(GRADE_MIME), dict)
-            and o["data"][GRADE_MIME].get("nonce") == nonce and isinstance(o["data"][GRADE_MIME].get("report"), dict)]
+            and o["data"][GRADE_MIME].get("nonce") == nonce]
+
+
+def _records(cell, nonce: str) -> list[dict]:
+    return [p["report"] for p in _payloads(cell, nonce) if isinstance(p.get("report"), dict)]
+
+
+def _identity_review(graded) -> list[str]:
+    """What the graded run's last cell reported: the checker's objects that changed identity."""
+    index, nonce = graded.metadata.get("gentlegrasp_min_grader", {}).get("identities", (None, None))
+    if index is None or index >= len(graded.cells):
+        return []
+    got = [p.get("changed") for p in _payloads(graded.cells[index], nonce)]
+    if len(got) != 1 or not isinstance(got[0], list):
+        return ["the grader's integrity check sent no result (its cell did not run, or the display was replaced)"]
+    if got[0]:
+        names = ", ".join(map(str, got[0][:6])) + (" ..." if len(got[0]) > 6 else "")
+        return [f"the checker's objects were replaced during the run ({names})"]
+    return []
+
+
+def static_review(path: Path, submission) -> list[str]:
+    """What a submission shows for certain before it runs: the solution notebook's markers."""
+    notes = []
+    if any(BEGIN in (c.get("source") or "") for c in submission.cells):
+        notes.append(f"holds the solution notebook's {BEGIN!r} markers (the solution notebook submitted?)")
+    return notes
 
 
 def _missing(ex_id: str, why: str) -> dict:
@@ -187,15 +224,18 @@ def _missing(ex_id: str, why: str) -> dict:
 
 def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOUT, fast: bool = True) -> Graded:
     """Grade one submitted notebook (never raises for a bad submission: the reason is in the result)."""
+    path = Path(path)
+    t0 = time.perf_counter()
+    result = _not_a_notebook(path)   # never followed: a link may point at the solution or a grader's file
+    if result is not None:
+        return result
+    result = Graded(path)
     import nbformat
     from nbclient import NotebookClient
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
 
-    path = Path(path)
-    t0 = time.perf_counter()
-    result = Graded(path)
     try:
-        data = path.read_bytes()
+        data = _read_no_follow(path)
         submission = nbformat.reads(data.decode("utf-8"), as_version=4)
         if not isinstance(submission.get("cells"), list):
             raise ValueError("no list of cells")
@@ -209,6 +249,7 @@ def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOU
     result.notebook = course.name
     solution = read(course)
     graded, graders, result.review, found = build_graded_notebook(solution, submission, name=course.name)
+    result.review[:0] = static_review(path, submission)
     if not found:
         result.reason = (f"none of {course.name}'s exercise cells is in the submission (were the cells "
                          "copied into a new notebook? the cell ids must match); graded as unsolved")
@@ -224,8 +265,10 @@ def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOU
         client = NotebookClient(graded, timeout=int(timeout), kernel_name="python3", allow_errors=True,
                                 timeout_func=lambda cell: max(1, int(deadline - time.monotonic()) + 1),
                                 resources={"metadata": {"path": tmp}})
+        ran = False
         try:
             client.execute(env=env)  # cwd: the temporary folder (resources' path)
+            ran = True
         except CellTimeoutError:
             result.reason = _join(result.reason, f"stopped after the time limit of {timeout:g} s")
         except DeadKernelError:
@@ -236,6 +279,8 @@ def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOU
         records = _records(graded.cells[index], nonce)
         if len(records) == 1 and records[0].get("exercise") == ex_id:
             report = records[0]
+            if any(p.get("is_reference") is True for p in _payloads(graded.cells[index], nonce)):
+                result.review.append(f"{ex_id}: the answer is the package's reference implementation itself")
         elif records:
             report = _missing(ex_id, "the grader's check produced more than one result: review this notebook")
             result.review.append(f"{ex_id}: several results")
@@ -243,10 +288,21 @@ def grade_submission(path: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOU
             report = _missing(ex_id, result.reason or "the grader's check did not run")
         report["status"] = exercise_status(report)
         result.exercises[ex_id] = report
+    if graders and ran:
+        result.review += _identity_review(graded)
     result.errors = [e for e in cell_errors(graded) if e.ename != "NotImplementedError"
                      and e.cell_index not in graders]
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _read_no_follow(path: Path) -> bytes:
+    """The bytes of the regular file ``path``, never through a symbolic link (``O_NOFOLLOW``)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fh.fileno()).st_mode):
+            raise ValueError("not a regular file")
+        return fh.read()
 
 
 def _join(a: str, b: str) -> str:
@@ -257,8 +313,36 @@ def _join(a: str, b: str) -> str:
 # a class
 
 
-def _grade_in_worker(path: str, timeout: float, fast: bool, conn) -> None:
+def _end_with_parent(parent: int) -> None:
+    """In a grading worker: end it, and the kernel it started, when the grader ``parent`` ends however
+    it ends (on Linux the kernel delivers SIGTERM at the parent's death, ``PR_SET_PDEATHSIG``; a thread
+    watching the parent does the same elsewhere and as a second line)."""
+    import threading
+
+    def end(*_):
+        _kill_tree(os.getpid(), include_self=False)
+        os._exit(1)
+
+    signal.signal(signal.SIGTERM, end)
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        end()
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _grade_in_worker(path: str, timeout: float, fast: bool, conn, parent: int | None = None) -> None:
     """Body of a grading worker process: grade one submission, send the result back through ``conn``."""
+    if parent is not None:
+        _end_with_parent(parent)
     try:
         graded = grade_submission(path, timeout=timeout, fast=fast)
     except BaseException as exc:  # a bug of the grader must still give this student a row
@@ -267,25 +351,43 @@ def _grade_in_worker(path: str, timeout: float, fast: bool, conn) -> None:
     conn.close()
 
 
-def _kill_tree(pid: int) -> None:
-    """Kill a worker and everything it started (its kernel runs in a session of its own)."""
+def _kill_tree(pid: int, *, include_self: bool = True) -> None:
+    """Kill a worker and everything it started (its kernel runs in a session of its own: its whole
+    process group goes too)."""
     try:
         import psutil  # a dependency of ipykernel
 
         proc = psutil.Process(pid)
-        family = proc.children(recursive=True) + [proc]
+        family = proc.children(recursive=True) + ([proc] if include_self else [])
     except Exception:
         family = []
     for p in family:
         with contextlib.suppress(Exception):
+            if os.getpgid(p.pid) == p.pid and p.pid != os.getpgrp():
+                os.killpg(p.pid, signal.SIGKILL)
+        with contextlib.suppress(Exception):
             p.kill()
-    with contextlib.suppress(OSError):
-        os.kill(pid, signal.SIGKILL)
+    if include_self:
+        with contextlib.suppress(OSError):
+            os.kill(pid, signal.SIGKILL)
+
+
+def _not_a_notebook(path: Path) -> Graded | None:
+    """The row of an entry that is not a regular notebook file (never followed, never read), or None."""
+    if path.is_symlink():
+        return Graded(path, reason="a symbolic link, not a notebook: not read (submit the notebook file itself)",
+                      review=["the submission is a symbolic link"])
+    if path.is_dir():
+        return Graded(path, reason="a folder named like a notebook, not a notebook: not graded")
+    if path.exists() and not path.is_file():
+        return Graded(path, reason="not a regular file: not read")
+    return None
 
 
 def grade_folder(folder: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOUT, jobs: int = 2,
                  fast: bool = True, progress=print) -> list[Graded]:
-    """Grade every ``*.ipynb`` in ``folder`` (not recursive), ``jobs`` at a time, in name order.
+    """Grade every ``*.ipynb`` in ``folder`` (not recursive), ``jobs`` at a time, in name order; a
+    symbolic link, a folder or another entry that is not a notebook file gets a row saying so, unread.
 
     Each submission is graded in a worker process of its own (a fresh interpreter, started with
     ``spawn``) that starts the submission's kernel; a worker that outlives the time limit by a minute is
@@ -300,18 +402,20 @@ def grade_folder(folder: str | os.PathLike, *, timeout: float = DEFAULT_TIMEOUT,
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
     if not (isinstance(timeout, (int, float)) and timeout > 0 and timeout == timeout):
         raise ValueError(f"timeout must be a number of seconds > 0, got {timeout!r}")
-    paths = sorted(p for p in folder.glob("*.ipynb") if p.is_file())
+    paths = sorted(folder.glob("*.ipynb"))
     if not paths:
         raise FileNotFoundError(f"no *.ipynb submission in {folder}")
+    results = {p: _not_a_notebook(p) for p in paths}
+    results = {p: g for p, g in results.items() if g is not None}   # reported without being read
 
     ctx = multiprocessing.get_context("spawn")
-    pending, running, results = list(paths), {}, {}
+    pending, running = [p for p in paths if p not in results], {}
     try:
         while pending or running:
             while pending and len(running) < jobs:
                 path = pending.pop(0)
                 receive, send = ctx.Pipe(duplex=False)
-                worker = ctx.Process(target=_grade_in_worker, args=(os.fspath(path), timeout, fast, send))
+                worker = ctx.Process(target=_grade_in_worker, args=(os.fspath(path), timeout, fast, send, os.getpid()))
                 worker.start()
                 send.close()
                 running[path] = (worker, receive, time.monotonic())
@@ -352,10 +456,18 @@ def to_csv(grades: list[Graded]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["student", "file", "notebook", *columns, "passed", "exercises", "reason", "review"])
     for g in grades:
-        w.writerow([g.student, g.path.name, g.notebook or "", *(g.exercises[c]["status"] if c in g.exercises else ""
-                                                                for c in columns),
-                    g.n_passed, len(g.exercises), g.reason, "; ".join(g.review)])
+        w.writerow([_cell(v) for v in [g.student, g.path.name, g.notebook or "",
+                                       *(g.exercises[c]["status"] if c in g.exercises else "" for c in columns),
+                                       g.n_passed, len(g.exercises), g.reason, "; ".join(g.review)]])
     return buf.getvalue()
+
+
+def _cell(value):
+    """A CSV cell a spreadsheet shows as text: one that starts like a formula (``= + - @``, a tab or a
+    carriage return) gets a leading ``'``."""
+    if isinstance(value, str) and value[:1] in ("=", "+", "-", "@", "\t", "\r"):
+        return "'" + value
+    return value
 
 
 def summary_markdown(grades: list[Graded], *, timeout: float | None = None) -> str:
@@ -421,21 +533,33 @@ def format_grade(result: dict) -> str:
     return format_report(result["graded"])
 
 
+def write_grades(out, grades: list[Graded], *, timeout: float | None = None) -> tuple[Path, Path]:
+    """Write ``out`` (:func:`to_csv`) and ``out`` with ``.md`` (:func:`summary_markdown`) as one
+    all-or-nothing save (the old pair or the new one, never a mixture); files get the user's umask."""
+    out = Path(out)
+    md = out.with_suffix(".md")
+    write_pair([(out, to_csv(grades).encode("utf-8")), (md, summary_markdown(grades, timeout=timeout).encode("utf-8"))])
+    return out, md
+
+
 def main_grade(folder, out, *, timeout: float = DEFAULT_TIMEOUT, jobs: int = 2, force: bool = False) -> int:
     """``grade``: grade a folder, write ``out`` (CSV) and ``out`` with ``.md`` (the summary)."""
     out = Path(out)
     if out.suffix.lower() != ".csv":
         raise ValueError(f"--out must name a .csv file, got {out}")
     md = out.with_suffix(".md")
+    recover(md, [out])   # a grade killed while moving its pair into place is completed first
     for p in (out, md):
         if p.exists() and not force:
             raise FileExistsError(f"{p} exists; pass --force to replace it (or choose another --out)")
     print(f"grading the notebooks in {folder}, {jobs} at a time, fast mode, {timeout:g} s per notebook. "
           "This runs the students' code.")
+    from ..sim.runner import sigterm_interrupts
+
     t0 = time.perf_counter()
-    grades = grade_folder(folder, timeout=timeout, jobs=jobs)
-    write_text_atomic(out, to_csv(grades))
-    write_text_atomic(md, summary_markdown(grades, timeout=timeout))
+    with sigterm_interrupts():   # SIGTERM ends the workers and kernels as Ctrl-C does
+        grades = grade_folder(folder, timeout=timeout, jobs=jobs)
+    write_grades(out, grades, timeout=timeout)
     print(summary_markdown(grades))
     print(f"{len(grades)} submission(s) graded in {time.perf_counter() - t0:.0f} s; wrote {out} and {md}")
     return 0

@@ -21,6 +21,7 @@ if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) is slow to
     import nbformat
 
 from .. import FAST_ENV, REPO_DIR
+from ..io import atomic_write_bytes
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -58,18 +59,10 @@ def read(path: str | os.PathLike) -> nbformat.NotebookNode:
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
+    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``
+    (:func:`gentlegrasp_min.io.atomic_write_bytes`: the user's umask, a killed write's leftovers removed)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    atomic_write_bytes(path, lambda fh: fh.write(text.encode("utf-8")))
     return path
 
 

@@ -173,17 +173,66 @@ def record_check(exercise_id: str, answer: Callable[[], Any], nonce: str) -> Che
     for this cell).  ``answer`` looks the student's object up; a ``NameError`` becomes an ERROR.
     """
     ex = get_exercise(exercise_id)
+    reference = False
     try:
         obj = answer()
     except NameError as exc:
         report = CheckReport(ex.id, ex.title, [CheckResult(
             "the exercise cell defines the answer", ERROR, f"{exc}: the exercise cell failed or was removed")])
     else:
+        reference = is_reference(ex, obj)
         report = run_checks(ex, obj)
     from IPython.display import display
 
-    display({GRADE_MIME: {"nonce": nonce, "report": report.to_json()}}, raw=True)
+    display({GRADE_MIME: {"nonce": nonce, "report": report.to_json(), "is_reference": reference}}, raw=True)
     return report
+
+
+def is_reference(ex: Exercise, obj: Any) -> bool:
+    """Whether ``obj`` is the package's reference implementation of ``ex`` itself (the same object, or
+    a function running the same code), i.e. imported rather than written."""
+    try:
+        ref = ex.reference_object()
+    except Exception:  # noqa: BLE001 - a reference that cannot be imported is nobody's answer
+        return False
+    if obj is ref:
+        return True
+    code = getattr(obj, "__code__", None)
+    return code is not None and code is getattr(ref, "__code__", None)
+
+
+def checker_identities() -> dict[str, int]:
+    """The ``id`` of every object the grader's checks rely on (this module's functions, the registry,
+    each exercise and its checks), by name: compared before and after a graded run
+    (:func:`changed_identities`), a change means the submission replaced part of the checker."""
+    import sys
+
+    module = sys.modules[__name__]
+    out = {f"exercises.{name}": id(getattr(module, name, None))
+           for name in ("check", "record_check", "run_checks", "get_exercise", "all_exercises", "is_reference",
+                        "CheckReport", "CheckResult", "_REGISTRY", "assert_close", "as_number",
+                        "checker_identities", "changed_identities", "report_identities")}
+    out["sys.modules[exercises]"] = id(module)
+    for ex_id, ex in all_exercises().items():
+        out[f"{ex_id}"] = id(ex)
+        out[f"{ex_id}.checks"] = id(ex.checks)
+        for i, (desc, fn) in enumerate(ex.checks):
+            out[f"{ex_id}.checks[{i}]"] = id(fn)
+    return out
+
+
+def changed_identities(before: dict[str, int], *, _now=checker_identities) -> list[str]:
+    """The names of :func:`checker_identities` whose object is not the one of ``before``."""
+    now = _now()
+    return sorted(k for k in set(before) | set(now) if before.get(k) != now.get(k))
+
+
+def report_identities(before: dict[str, int], nonce: str, *, _changed=changed_identities) -> None:
+    """The grader's last cell: send :func:`changed_identities` tagged with ``nonce`` (the functions
+    it uses are bound when the module is imported, before any submitted code runs)."""
+    from IPython.display import display
+
+    display({GRADE_MIME: {"nonce": nonce, "changed": _changed(before)}}, raw=True)
 
 
 def as_number(value: Any, what: str) -> float:
@@ -213,4 +262,5 @@ def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, a
 
 
 __all__ = ["Exercise", "CheckReport", "CheckResult", "check", "exercise", "get_exercise",
-           "all_exercises", "run_checks", "record_check", "assert_close", "as_number", "GRADE_MIME"]
+           "all_exercises", "run_checks", "record_check", "assert_close", "as_number", "GRADE_MIME",
+           "is_reference", "checker_identities", "changed_identities", "report_identities"]
