@@ -9,6 +9,7 @@ from pathlib import Path
 from ..demos import DATASET_KIND, generate_demos
 from ..io import npz_path, refuse_overwrite, written_by_us
 from ..sim.profiles import PROFILES
+from ..sim.runner import sigterm_interrupts
 from .args import clean_error, objects_arg, out_file_arg, resolve_workers, workers_arg
 
 __all__ = ["add_cli"]
@@ -32,7 +33,8 @@ def _cmd_generate(args) -> int:
     elapsed = time.perf_counter() - t0
     print(ds.summary_text())
     refuse_overwrite(out, force=args.force, ours=_dataset_ours)   # a file that appeared meanwhile
-    path = ds.save(out)
+    with sigterm_interrupts():   # SIGTERM in the save: exit 130 with the old file or the new one
+        path = ds.save(out)
     print(f"generated {len(ds)} frames in {elapsed:.1f} s with {workers} worker(s); saved {path}")
     return 0
 

@@ -17,7 +17,14 @@ from ..model import (VARIANTS, FrameMetrics, TrainResult, build_model, check_bat
 __all__ = ["add_cli", "add_table1"]
 
 
+def _max_minutes(args) -> None:
+    """``--max-minutes`` must be a number (a NaN would pass every comparison)."""
+    if not math.isfinite(args.max_minutes):
+        raise ValueError(f"--max-minutes must be a finite number of minutes (0: no limit), got {args.max_minutes}")
+
+
 def _cmd_train(args) -> int:
+    _max_minutes(args)
     pt, js = model_paths(args.out)
     if Path(args.out).is_dir() or str(args.out).endswith("/"):
         raise ValueError(f"--out must be a file stem, {str(args.out)!r} is a folder")
@@ -88,6 +95,7 @@ def _train_metadata(args, ds, res: TrainResult, ev: FrameMetrics) -> dict:
 
 
 def _cmd_table1(args) -> int:
+    _max_minutes(args)
     refuse_table_overwrite(args.out, args.force)   # before the (long) run
     ds = DemoDataset.load(args.data)
     splits = ("random", "grasp") if args.split == "both" else (args.split,)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 import os
 import struct
 import zipfile
@@ -165,3 +166,23 @@ def test_the_checksum_hashes_the_arrays_memory_without_a_copy():
     h = hashlib.sha256(b"float64" + b"(5000000,)" + arr.tobytes())
     assert want == h.hexdigest()   # the same checksum as before: saved files still verify
     assert io.array_checksum(np.zeros((0, 3))) == io.array_checksum(np.zeros((0, 3)))
+
+
+@pytest.mark.parametrize("value, said", [("1", "'1' (a string)"), (1.0, "1.0 (a float)"), (True, "True (a boolean)"),
+                                         (2, "2,")])
+def test_a_format_version_of_the_wrong_type_says_so(tmp_path, value, said):
+    path = io.save_arrays(tmp_path / "d.npz", "k", _arrays(2))
+    side = path.with_suffix(".json")
+    meta = json.loads(side.read_text())
+    meta["format_version"] = value
+    side.write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=rf"has format version {re.escape(said)} expected the integer 1"
+                       if said.endswith(",") else rf"has format version {re.escape(said)}, expected the integer 1"):
+        io.load_arrays(path, "k")
+
+
+def test_an_existing_file_without_the_npz_suffix_is_named_not_reported_missing(tmp_path):
+    notes = tmp_path / "passwd"
+    notes.write_text("root:x:0:0")
+    with pytest.raises(ValueError, match=r"passwd is not a \.npz file written by gentlegrasp_min"):
+        io.load_arrays(notes, "k")
