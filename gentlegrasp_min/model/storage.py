@@ -40,11 +40,21 @@ def model_paths(path) -> tuple[Path, Path]:
     return p.with_name(p.name + ".pt"), p.with_name(p.name + ".json")
 
 
-def _config_sha256(side: Mapping) -> str:
-    """SHA-256 of what decides a saved model's predictions besides its weights: the architecture, the
-    normaliser and the state-dict layout (not the descriptive metadata)."""
+def _config_sha256(side: Mapping, *, covers_use: bool = True) -> str:
+    """SHA-256 of what decides a saved model's predictions and its use besides its weights: the
+    architecture, the normaliser, the state-dict layout, the sensor profile of its demonstrations
+    (``metadata["profile"]``) and its check batch (not the descriptive metadata).  ``covers_use=False``:
+    the hash of sidecars written before it covered the last two."""
     fields = {k: side.get(k) for k in ("class", "architecture", "normaliser", "state_dict")}
+    if covers_use:
+        fields["profile"] = dict(side.get("metadata") or {}).get("profile")
+        fields["check_batch"] = side.get("check_batch")
     return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()
+
+
+#: models saved before the hash covered the profile and the check batch that still load: the shipped
+#: model, by the hash of its fields as shipped (any edit of them changes it)
+_EARLIER_SIDECARS = frozenset({"5dc1ac313b340676d475822553cbd6fa78c1cd02e72dce4709e6cf0af3451c39"})
 
 
 def _nonfinite(state: Mapping) -> list:
@@ -69,8 +79,9 @@ def save_model(model: TactileCNN, path, *, result: TrainResult | None = None,
     all-or-nothing save (:func:`gentlegrasp_min.io.write_group`); returns the ``.pt`` path.
 
     ``check=(coords, forces)``: a few frames (N, rows, cols, 3) saved with the model's predictions as
-    ``<path>_check.npz`` in the same save; :func:`load_model` then verifies them.  A model with scalar
-    inputs (``config.scalars``) takes ``check=(coords, forces, scalars)`` with ``scalars`` (N, k).
+    ``<path>_check.npz`` in the same save; :func:`load_model` then verifies them (without ``check``, a
+    few frames drawn from the normaliser's ranges, seed 0).  A model with scalar inputs
+    (``config.scalars``) takes ``check=(coords, forces, scalars)`` with ``scalars`` (N, k).
     """
     if not isinstance(model, TactileCNN):
         raise TypeError(f"model must be a TactileCNN, got {type(model).__name__}")
@@ -98,20 +109,32 @@ def save_model(model: TactileCNN, path, *, result: TrainResult | None = None,
         "metadata": dict(metadata or {}),
     }
     side = json.loads(json.dumps(side))   # the sidecar as it will be read back
-    side["config_sha256"] = _config_sha256(side)
     files = [(pt, lambda fh: fh.write(blob))]
-    if check is not None:
-        check = tuple(check)
-        if len(check) != (3 if model.uses_scalars else 2):
-            raise ValueError(f"check must be (coords, forces{', scalars' if model.uses_scalars else ''}) "
-                             f"for this model, got {len(check)} items")
-        npz, (cjs, write_cjs, cjs_bytes) = _check_batch_files(model, *check[:2], check_batch_path(pt),
-                                                              *check[2:])
-        files += [npz, (cjs, write_cjs)]
-        side["check_batch"] = {"file": npz[0].name, "sidecar_sha256": hashlib.sha256(cjs_bytes).hexdigest()}
+    check = _synthetic_frames(model) if check is None else tuple(check)
+    if len(check) != (3 if model.uses_scalars else 2):
+        raise ValueError(f"check must be (coords, forces{', scalars' if model.uses_scalars else ''}) "
+                         f"for this model, got {len(check)} items")
+    npz, (cjs, write_cjs, cjs_bytes) = _check_batch_files(model, *check[:2], check_batch_path(pt), *check[2:])
+    files += [npz, (cjs, write_cjs)]
+    side["check_batch"] = {"file": npz[0].name, "sidecar_sha256": hashlib.sha256(cjs_bytes).hexdigest()}
+    side["config_sha256"] = _config_sha256(side)
     text = json.dumps(side, indent=1, sort_keys=True)
     write_group(files + [(js, lambda fh: fh.write(text.encode()))])
     return pt
+
+
+def _synthetic_frames(model: TactileCNN, n: int = 8) -> tuple:
+    """``n`` frames around the normaliser's mean field (seed 0): a check batch for a model saved
+    without one (its predictions still change with any edit of the architecture or normaliser)."""
+    norm = model.normaliser
+    gen = np.random.default_rng(0)
+    shape = (n, *norm.coord_offset.shape)
+    coords = norm.coord_offset + gen.standard_normal(shape) * norm.coord_scale
+    forces = gen.standard_normal(shape) * norm.force_scale
+    out = (coords.astype(np.float32), forces.astype(np.float32))
+    if model.uses_scalars:
+        out += (norm.scalar_mean + gen.standard_normal((n, norm.scalar_mean.size)) * norm.scalar_scale,)
+    return out
 
 
 def check_frames(model: TactileCNN, data, index) -> tuple:
@@ -167,10 +190,7 @@ def load_model(path, *, config: ArchConfig | None = None) -> TactileCNN:
     if not pt.exists():
         raise FileNotFoundError(f"no such model weights: {pt}")
     side = read_sidecar(pt)
-    if "config_sha256" in side and side["config_sha256"] != _config_sha256(side):
-        raise ValueError(f"{js}: its architecture, normaliser or layout was edited after the model was "
-                         f"saved (config_sha256 does not match); refusing a model whose predictions "
-                         f"would change")
+    _check_config_hash(side, js)
     try:
         cfg = ArchConfig.from_dict(side["architecture"])
     except (TypeError, ValueError, KeyError, AttributeError) as exc:
@@ -209,20 +229,39 @@ def load_model(path, *, config: ArchConfig | None = None) -> TactileCNN:
     return model
 
 
-def _verify_on_load(model: TactileCNN, pt: Path, js: Path, side: Mapping) -> None:
-    """The check batch beside the model (named in the sidecar, or ``<stem>_check.npz`` of a model saved
-    before sidecars named it) predicted again: ValueError if it differs by more than
-    :data:`CHECK_TOLERANCE`, e.g. after an edit of the sidecar's architecture."""
-    named = side.get("check_batch")
-    path = pt.with_name(named["file"]) if isinstance(named, dict) and "file" in named else check_batch_path(pt)
-    if not path.exists():
-        if named is not None:
-            raise ValueError(f"{js} names the check batch {path.name}, which is missing")
+def _check_config_hash(side: Mapping, js: Path) -> None:
+    """ValueError unless the sidecar's ``config_sha256`` covers what it holds (:func:`_config_sha256`)."""
+    if "config_sha256" not in side:
+        raise ValueError(f"{js} lacks 'config_sha256': the sidecar was edited, or written by a version that "
+                         f"did not record it; refusing a model whose predictions or sensor profile nothing "
+                         f"verifies (train it again, or save it again with save_model)")
+    got = side["config_sha256"]
+    if got == _config_sha256(side):
         return
-    if isinstance(named, dict) and "sidecar_sha256" in named:
+    if got == _config_sha256(side, covers_use=False) and _config_sha256(side) in _EARLIER_SIDECARS:
+        return
+    raise ValueError(f"{js}: its architecture, normaliser, layout, sensor profile or check batch was edited "
+                     f"after the model was saved (config_sha256 does not match); refusing a model whose "
+                     f"predictions or use would change")
+
+
+def _verify_on_load(model: TactileCNN, pt: Path, js: Path, side: Mapping) -> None:
+    """The check batch the sidecar names, predicted again: ValueError if it is missing or not named, or
+    differs by more than :data:`CHECK_TOLERANCE`, e.g. after an edit of the sidecar's architecture."""
+    named = side.get("check_batch")
+    if not isinstance(named, dict) or not isinstance(named.get("file"), str) or "sidecar_sha256" not in named:
+        raise ValueError(f"{js} names no check batch: nothing verifies that the weights and the sidecar "
+                         f"give the predictions they were saved with; refusing it")
+    path = pt.with_name(Path(named["file"]).name)
+    if not path.exists():
+        raise ValueError(f"{js} names the check batch {path.name}, which is missing")
+    try:
         got = hashlib.sha256(path.with_suffix(".json").read_bytes()).hexdigest()
-        if got != named["sidecar_sha256"]:
-            raise ValueError(f"{path} belongs to another save of the model (a stale check batch)")
+    except OSError:
+        got = None
+    if got != named["sidecar_sha256"]:
+        raise ValueError(f"{path} belongs to another save of the model (a stale check batch), or its "
+                         f"sidecar is missing")
     try:
         diff = verify_check_batch(model, path)
     except ValueError as exc:
@@ -292,7 +331,9 @@ def verify_check_batch(model: TactileCNN, path) -> float:
 def is_saved_model(path: Path) -> bool:
     """Whether ``path`` (a ``.pt``, ``.json`` or check batch) belongs to a model that save_model wrote
     and that still matches its sidecar."""
-    pt, _ = model_paths(path)
+    pt, js = model_paths(path)
+    check = check_batch_path(pt)
+    recover(js, [pt, check, check.with_suffix(".json")])   # a save killed after its commit point, as a load would
     try:
         side = read_sidecar(pt)
         return pt.exists() and hashlib.sha256(pt.read_bytes()).hexdigest() == side["weights_sha256"]

@@ -103,7 +103,8 @@ REPORT_FILES = ("fig8_seeds.png", "report.json", "report.md", MANIFEST)
 
 def profile_files(profile: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """``(model files, other files)`` that :func:`reproduce` writes for one sensor ``profile``."""
-    model = (f"dual_cnn_{profile}.pt", f"dual_cnn_{profile}.json")
+    model = (f"dual_cnn_{profile}.pt", f"dual_cnn_{profile}.json", f"dual_cnn_{profile}_check.npz",
+             f"dual_cnn_{profile}_check.json")   # the model, its sidecar and its check batch
     return model, (f"table1_{profile}.md", f"table1_{profile}.json", f"fig7_online_{profile}.png",
                    *(f"fig8_object{o}_{profile}.png" for o in COMPARISON_OBJECTS), f"ood_{profile}.png",
                    f"fig6d_confusion_{profile}.png")

@@ -152,12 +152,16 @@ def test_an_edited_model_sidecar_is_refused_by_its_check_batch(tmp_path):
     load_model(pt)   # the copy as shipped loads
     js = pt.with_suffix(".json")
     side = json.loads(js.read_text())
+    shipped_hash = side["config_sha256"]
     side["architecture"]["pool"] = "avg"
-    side.pop("config_sha256", None)
+    from gentlegrasp_min.model.storage import _config_sha256
+
+    side["config_sha256"] = _config_sha256(side)   # the hash recomputed: the check batch still refuses it
     js.write_text(json.dumps(side))
     with pytest.raises(ValueError, match=r"predicts its check batch dual_cnn_check\.npz .* N away"):
         load_model(pt)
     side["architecture"]["pool"] = "max"
+    side["config_sha256"] = shipped_hash
     side["metadata"]["data_file"] = "recorded by checksum"   # descriptive metadata may change
     js.write_text(json.dumps(side))
     load_model(pt)

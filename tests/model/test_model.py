@@ -498,7 +498,13 @@ def test_load_refuses_bad_files(trained, tmp_path):
     js.write_text(json.dumps(side))
     with pytest.raises(ValueError, match="was edited after the model was saved"):
         load_model(pt)
-    del side["config_sha256"]   # as a sidecar written before it had one
+    del side["config_sha256"]   # as a sidecar written before it had one: nothing verifies it
+    js.write_text(json.dumps(side))
+    with pytest.raises(ValueError, match="lacks 'config_sha256'"):
+        load_model(pt)
+    from gentlegrasp_min.model.storage import _config_sha256
+
+    side["config_sha256"] = _config_sha256(side)   # the hash recomputed by hand: the weights do not fit
     js.write_text(json.dumps(side))
     with pytest.raises(ValueError, match="does not match the architecture"):
         load_model(pt)
@@ -507,7 +513,6 @@ def test_load_refuses_bad_files(trained, tmp_path):
     other.set_normaliser(res.normaliser)
     opt = save_model(other, tmp_path / "other")
     side = json.loads(good)
-    del side["config_sha256"]
     side["weights_sha256"] = json.loads((tmp_path / "other.json").read_text())["weights_sha256"]
     pt.write_bytes(opt.read_bytes())
     js.write_text(json.dumps(side))
