@@ -186,3 +186,24 @@ def test_an_existing_file_without_the_npz_suffix_is_named_not_reported_missing(t
     notes.write_text("root:x:0:0")
     with pytest.raises(ValueError, match=r"passwd is not a \.npz file written by gentlegrasp_min"):
         io.load_arrays(notes, "k")
+
+
+@pytest.mark.slow
+def test_a_writer_killed_at_every_step_then_rerun_leaves_the_reruns_result(tmp_path):
+    """kill -9 at every step of a save, then the same save run again (no load between): the re-run's
+    result loads, and nothing of the killed save is applied over it later."""
+    from test_faults import _crash_at_each_step
+
+    path = tmp_path / "d.npz"
+    io.save_arrays(path, "k", _arrays(3), {"n": 3})
+
+    def check(step, finished):
+        io.save_arrays(path, "k", _arrays(7), {"n": 7})   # the re-run
+        _loads_as(path, 7)
+        _loads_as(path, 7)
+        assert not _leftovers(tmp_path), f"step {step}: left {_leftovers(tmp_path)}"
+        io.save_arrays(path, "k", _arrays(3), {"n": 3})
+
+    steps = _crash_at_each_step(tmp_path, "", 'io.save_arrays("d.npz", "k", {"a": np.arange(5.0), '
+                                '"b": np.full(5, 5, dtype=np.int32)}, {"n": 5})', check)
+    assert steps > 5
