@@ -55,6 +55,7 @@ SLOW = {
                         "test_notebook_03_loop_figure_is_legible_at_every_beta_max",
                         "test_network_input_channels_are_centred_on_zero",
                         "test_confusion_matrices_share_one_colour_bar_and_do_not_collide"],
+    "test_fingerprint.py": ["test_twelve_hex_digits_stable_across_calls_and_recomputation"],
     "test_fork_after_threads.py": ["test_a_pool_forked_after_a_threaded_torch_op_finishes"],
     "test_history_study.py": ["test_both_networks_are_trained_on_the_same_frames_and_run_in_the_loop"],
     "test_honest_evaluation.py": ["test_a_dask_local_cluster_gives_the_results_of_one_worker"],
