@@ -124,12 +124,24 @@ def _cmd_closed_loop(args) -> int:
         raise ValueError(f"--trials must be at least 1, got {args.trials}")
     profiles = ("ideal", "tac3d") if args.sensor == "both" else (args.sensor,)
     kw = {"require_lift_off": True} if args.require_lift_off else {}
+    if args.steady_tol == "recorded":
+        from ..study.tac3d import recorded_steady_tolerance
+
+        kw["steady_tol"] = recorded_steady_tolerance()["tolerance"]
+    elif args.steady_tol is not None:
+        try:
+            kw["steady_tol"] = float(args.steady_tol)
+        except ValueError:
+            raise ValueError(f"--steady-tol must be a number of N (>= 0) or 'recorded', got {args.steady_tol!r}") from None
+        if not kw["steady_tol"] >= 0 or kw["steady_tol"] == float("inf"):
+            raise ValueError(f"--steady-tol must be a finite number of N >= 0 or 'recorded', got {args.steady_tol!r}")
     table = closed_loop_table(profiles=profiles, seeds=tuple(args.seeds), trials=args.trials,
                               workers=resolve_workers(args.workers), progress=not args.no_progress,
                               texture_travels=args.texture_travels, **kw)
     table.params["command"] = " ".join(["python -m gentlegrasp_min study closed-loop", f"--trials {args.trials}",
                                         f"--sensor {args.sensor}", "--seeds " + " ".join(map(str, args.seeds))]
                                        + (["--require-lift-off"] if args.require_lift_off else [])
+                                       + ([f"--steady-tol {args.steady_tol}"] if args.steady_tol is not None else [])
                                        + (["--texture-travels"] if args.texture_travels else [])
                                        + [f"--out {args.out}"])
     md, js = table.save(args.out, force=args.force)
@@ -203,6 +215,9 @@ def add_cli(subparsers) -> None:
     c.add_argument("--sensor", choices=("ideal", "tac3d", "both"), default="both", help="sensor profile(s) (default both)")
     c.add_argument("--require-lift-off", action="store_true",
                    help="end the load phase on a steady force only once the object is off the ground")
+    c.add_argument("--steady-tol", default=None, metavar="N|recorded",
+                   help="the load phase's steadiness tolerance in N, or 'recorded': from the real sensor's "
+                        "in-contact F_MER,t noise (study.tac3d.recorded_steady_tolerance; needs tac3d --fetch)")
     c.add_argument("--texture-travels", action="store_true",
                    help="tac3d with the object's texture moving with it when it slides on the pad")
     _result_options(c, "closed_loop", _cmd_closed_loop)

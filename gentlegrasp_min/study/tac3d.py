@@ -372,4 +372,24 @@ def in_contact_mer_t_noise(recording: Recording, *, threshold: float | None = No
     f_mer_t[idx] = mer_forces((f * mask[..., None])[idx], recording.positions[idx])[1]
     return {"serial": recording.serial, "threshold": float(threshold), **signal_noise(f_mer_t, runs)}
 
-__all__ = list(_READER_ALL) + ['force_model_fit', 'FIT_THICKNESSES', 'fit_gel', 'contact_readings', 'LOAD_BINS', 'REGION_THRESHOLDS', 'contact_region_by_load', 'recording_contact_fields', 'simulated_contact_fields', 'describe', 'training_grid', 'through_pipeline', 'contact_runs', 'signal_noise', 'in_contact_mer_t_noise']
+#: the recordings of a held grasp (two sensors of one grasp), whose in-contact F_MER,t noise is steady-state noise
+GRASP_RECORDINGS = ("HDL1-GWH0021", "HDL1-GWH0022")
+
+
+def recorded_steady_tolerance(cache: str | os.PathLike | None = None, *, estimator: str = "second") -> dict[str, Any]:
+    """The load phase's steadiness tolerance (N) from the real sensor's noise: the 0.99 quantile of the
+    range of 7 frames (:func:`~gentlegrasp_min.sim.protocol.steady_tolerance`) for the in-contact F_MER,t
+    noise of :data:`GRASP_RECORDINGS` (:func:`in_contact_mer_t_noise`, ``estimator`` ``"first"`` or
+    ``"second"`` differences), pooled over the recordings by their frames.  Returns ``tolerance``,
+    ``sigma`` and the per-recording estimates; FileNotFoundError when the recordings are not fetched."""
+    from ..sim.protocol import steady_tolerance
+
+    if estimator not in ("first", "second"):
+        raise ValueError(f"estimator must be 'first' or 'second', got {estimator!r}")
+    root = fetch_examples(cache, download=False)
+    est = [in_contact_mer_t_noise(load_recording(root / EXAMPLES[s])) for s in GRASP_RECORDINGS]
+    frames = np.array([e["frames"] for e in est], dtype=float)
+    sigma = float(np.sqrt(np.sum(frames * np.array([e[estimator] for e in est]) ** 2) / frames.sum()))
+    return {"tolerance": steady_tolerance(sigma=sigma), "sigma": sigma, "estimator": estimator, "recordings": est}
+
+__all__ = list(_READER_ALL) + ['force_model_fit', 'FIT_THICKNESSES', 'fit_gel', 'contact_readings', 'LOAD_BINS', 'REGION_THRESHOLDS', 'contact_region_by_load', 'recording_contact_fields', 'simulated_contact_fields', 'describe', 'training_grid', 'through_pipeline', 'contact_runs', 'signal_noise', 'in_contact_mer_t_noise', 'GRASP_RECORDINGS', 'recorded_steady_tolerance']

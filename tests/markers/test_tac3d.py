@@ -474,3 +474,17 @@ def test_the_grasp_recordings_in_contact_f_mer_t_noise_is_below_the_simulated_ta
         est = in_contact_mer_t_noise(rec)
         assert 0 < est["frames"] <= int(rec.in_contact.sum())
         assert 0 < est["second"] < MER_T_NOISE["tac3d"] / 2 and est["first"] < MER_T_NOISE["tac3d"]
+
+
+def test_the_recorded_steadiness_tolerance_is_the_stated_rule_on_the_pooled_grasp_noise(examples):
+    from gentlegrasp_min.sim.protocol import range_quantile, steady_tolerance
+    from gentlegrasp_min.study.tac3d import recorded_steady_tolerance
+
+    for estimator in ("first", "second"):
+        r = recorded_steady_tolerance(examples.parent.parent, estimator=estimator)
+        each = [e[estimator] for e in r["recordings"]]
+        assert min(each) <= r["sigma"] <= max(each)
+        assert r["tolerance"] == pytest.approx(range_quantile(7, 0.99) * r["sigma"])
+        assert r["tolerance"] < steady_tolerance("tac3d")
+    with pytest.raises(ValueError, match="estimator"):
+        recorded_steady_tolerance(examples.parent.parent, estimator="mad")

@@ -58,3 +58,12 @@ def test_bad_input_is_named_before_any_trial():
         closed_loop_table(PICK, trials=0)
     with pytest.raises(KeyError):
         ClosedLoopTable([], {}).rates("x", "tac3d", "9")
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "inf"])
+def test_a_bad_steadiness_tolerance_is_one_error_line_before_any_trial(value, tmp_path, capsys):
+    from gentlegrasp_min.cli import main
+
+    assert main(["study", "closed-loop", "--steady-tol", value, "--out", str(tmp_path / "t")]) == 2
+    assert "--steady-tol must be" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
