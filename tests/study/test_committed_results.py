@@ -61,7 +61,8 @@ def test_one_shot_studies_record_their_command_and_time(stem, kind):
 @pytest.mark.parametrize("stem, profiles", [("closed_loop_default", ["ideal", "tac3d"]),
                                              ("closed_loop_lift_off", ["ideal", "tac3d"]),
                                              ("closed_loop_texture", ["tac3d"]),
-                                             ("closed_loop_lift_off_texture", ["tac3d"])])
+                                             ("closed_loop_lift_off_texture", ["tac3d"]),
+                                             ("closed_loop_lift_off_recorded_tol", ["ideal", "tac3d"])])
 def test_closed_loop_tables_are_their_json_with_every_controller_and_docs_quote_them(stem, profiles):
     from gentlegrasp_min.study.closed_loop import CONTROLLERS, ClosedLoopTable
 
