@@ -273,7 +273,7 @@ def test_training_is_deterministic_for_a_seed(data):
         res = train(net, data, epochs=1, batch_size=64, progress=False, seed=seed)
         return res, net.predict(data.coords[:8], data.forces[:8])
 
-    (r1, p1), (r2, p2), (r3, p3) = run(0), run(0), run(1)
+    (r1, p1), (r2, p2), (r3, _) = run(0), run(0), run(1)
     assert r1.history["train_mse"] == r2.history["train_mse"]
     np.testing.assert_array_equal(p1, p2)
     np.testing.assert_array_equal(r1.test_index, r2.test_index)

@@ -235,7 +235,6 @@ def test_a_pivoting_grasp_twists_the_marker_field():
     for name, prof in (("torsion", TAC3D), ("none", TAC3D.with_(torsion=False))):
         ep = run_episode(obj, ConstantForce(1.05 * obj.minimum_grasp_force), sensor=TactileSensor(profile=prof),
                          seed=2, stop_on_drop=False, sense_lift=True)
-        grid = ep.reference if ep.reference is not None else marker_grid()
         g = marker_grid()
         torques = np.array([_torque(f, g, (0.0, 0.0)) for f in ep.forces])
         out[name] = (torques, ep.object_pose[:, 2] - ep.object_pose[0, 2])
