@@ -1,18 +1,22 @@
 """Open the course: prepare what is missing, then serve JupyterLab on the student notebooks.
 
 The server runs from this Python environment on 127.0.0.1 with a random token (passed in the
-environment, printed in the URL); ``--allow-root`` is added as root; Ctrl-C or SIGTERM stops it,
-kernels included.  The command is ``python -m gentlegrasp_min lab`` (:mod:`gentlegrasp_min.cli.course`).
+environment, printed in the URL once it answers); ``--allow-root`` is added as root; Ctrl-C, SIGTERM
+or SIGHUP (the terminal closed) stops it, kernels included.  The command is ``python -m gentlegrasp_min lab`` (:mod:`gentlegrasp_min.cli.course`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import secrets
 import signal
 import socket
 import subprocess
 import sys
+import time
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 from .. import FAST_ENV, fem
@@ -23,9 +27,11 @@ DEFAULT_PORT = 8888
 
 
 def free_port(ip: str = "127.0.0.1", start: int = DEFAULT_PORT, tries: int = 50) -> int:
-    """The first port from ``start`` on which nothing listens at ``ip``."""
+    """The first port from ``start`` on which nothing listens at ``ip``.  The probe binds with address
+    reuse, as the server does, so a port whose last server has just stopped counts as free."""
     for port in range(start, start + tries):
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             try:
                 s.bind((ip if ip not in ("", "*") else "0.0.0.0", port))
             except OSError:
@@ -97,23 +103,57 @@ def run_lab(out: str | os.PathLike | None = None, *, fast: bool = False, ip: str
           f"; notebooks in {root}")
     host = "127.0.0.1" if ip in ("0.0.0.0", "", "*") else ip
     url = f"http://{host}:{port}/lab?token={token}"
-    print(f"JupyterLab: {url}" + ("" if browser else "  (open it in a browser)"), flush=True)
-    print("Ctrl-C stops the lab.", flush=True)
+    return serve(cmd, lab_environment(fast=fast, token=token), url, probe=f"http://{host}:{port}/api",
+                 note="" if browser else "  (open it in a browser)")
 
-    proc = subprocess.Popen(cmd, env=lab_environment(fast=fast, token=token), start_new_session=True)
 
-    def stop(signum, frame):  # SIGTERM: stop the server like Ctrl-C does
+#: the signals that stop the lab as Ctrl-C does (SIGHUP: the terminal was closed)
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+def wait_until_answering(probe: str, proc: subprocess.Popen, timeout: float = 300.0) -> bool:
+    """Poll ``probe`` (an HTTP address of the server) until it answers (any HTTP status) or ``proc``
+    exits; True when it answered."""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(probe, timeout=2):
+                return True
+        except urllib.error.HTTPError:
+            return True
+        except (urllib.error.URLError, OSError):
+            time.sleep(0.2)
+    return False
+
+
+def _say(text: str) -> None:
+    with contextlib.suppress(OSError, ValueError):  # the terminal may be gone (SIGHUP)
+        print(text, flush=True)
+
+
+def serve(cmd: list[str], env: dict[str, str], url: str, *, probe: str, note: str = "") -> int:
+    """Run the server ``cmd`` in a session of its own; print ``url`` once ``probe`` answers; stop it
+    (and its kernels) on Ctrl-C, SIGTERM or SIGHUP.  Returns its exit status (0 when stopped)."""
+
+    def stop(signum, frame):  # stop the server like Ctrl-C does
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, stop)
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
+    proc = None
     try:
+        _say("starting JupyterLab ...")
+        proc = subprocess.Popen(cmd, env=env, start_new_session=True)
+        if wait_until_answering(probe, proc):
+            _say(f"JupyterLab: {url}{note}")
+            _say("Ctrl-C stops the lab.")
         return proc.wait()
     except KeyboardInterrupt:
-        print("\nstopping JupyterLab ...", flush=True)
+        _say("\nstopping JupyterLab ...")
         return 0
     finally:
-        signal.signal(signal.SIGTERM, previous)
-        if proc.poll() is None:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if proc is not None and proc.poll() is None:
             proc.terminate()  # jupyter_server shuts its kernels down on SIGTERM
             try:
                 proc.wait(timeout=30)

@@ -57,12 +57,21 @@ def read(path: str | os.PathLike) -> nbformat.NotebookNode:
     return nbformat.read(os.fspath(path), as_version=NB_VERSION)
 
 
+def _new_file_mode() -> int:
+    """``0o666`` minus the umask: the mode of a file a program creates (``mkstemp`` alone gives 0600)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
+    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``; the
+    file's mode follows the umask."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, _new_file_mode())
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
         os.replace(tmp, path)
@@ -254,6 +263,7 @@ def _backup(path: Path) -> Path:
     target.parent.mkdir(parents=True, exist_ok=True)
     data = path.read_bytes()
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.fchmod(fd, _new_file_mode())
     with os.fdopen(fd, "wb") as fh:
         fh.write(data)
     os.link(tmp, target)  # fails rather than overwrite a file that appeared meanwhile
@@ -408,7 +418,7 @@ def from_percent(text: str) -> nbformat.NotebookNode:
     import nbformat
 
     nb = nbformat.v4.new_notebook()
-    nb.metadata = {"kernelspec": {"display_name": "Python 3", "language": "python", "name": "python3"},
+    nb.metadata = {"kernelspec": {"display_name": "Python 3 (ipykernel)", "language": "python", "name": "python3"},
                    "language_info": {"name": "python"}}
     for i, (kind, lines) in enumerate(cells):
         while lines and not lines[-1].strip():

@@ -52,6 +52,19 @@ def test_open_the_course_uses_lab_and_says_how_fast_mode_is_switched(monkeypatch
     assert nbt.backup_path(Path("notebooks/student/02_fem_force_map.ipynb")).parent.name == "backups"
 
 
+def test_open_the_course_says_where_the_cache_is_and_how_to_clear_it(monkeypatch, tmp_path):
+    from gentlegrasp_min import io
+
+    text = _section("Open the course")
+    m = re.search(r"set\s+`(\w+)` to a folder", text)
+    assert m and "MB" in text and "rm -rf ~/.cache/gentlegrasp_min" in text
+    monkeypatch.setenv(m.group(1), str(tmp_path))
+    assert io.cache_dir() == tmp_path
+    monkeypatch.delenv(m.group(1))
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    assert io.cache_dir() == Path.home() / ".cache" / "gentlegrasp_min"
+
+
 def test_the_notebook_table_gives_a_full_and_a_fast_time_for_every_notebook():
     text = _section("Open the course")
     header = next(l for l in text.splitlines() if l.startswith("| notebook |"))
