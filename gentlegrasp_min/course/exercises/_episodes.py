@@ -1,10 +1,15 @@
 """Hand-made :class:`~gentlegrasp_min.sim.episode.Episode` records for the exercise checks.
 
 :func:`toy_episode` builds a real ``Episode`` from the few arrays a check prescribes and fills every
-other field consistently, so a student who uses any documented attribute gets no ``AttributeError``.
+other field consistently, so a student who uses any documented attribute gets no ``AttributeError``;
+:func:`simulated_episode` gives realistic ones of both sensors.
 """
 
 from __future__ import annotations
+
+import copy
+import functools
+import math
 
 import numpy as np
 
@@ -48,3 +53,75 @@ def toy_episode(*, grasp_force, load_force, phase, mu: float = 0.5, f_min: float
         pad_positions=np.zeros((n, 2, 2)), coords=None, forces=None, success=bool(success),
         stop_reason=stop_reason or ("completed" if success else "dropped"), load_end_frame=load_end,
         load_end_reason="steady" if load_end is not None else None)
+
+
+@functools.lru_cache(maxsize=16)
+def _simulated(object_id: int, profile: str, force_ratio: float | None):
+    from ...controllers import ConstantForce, DemoController
+    from ...objects import get_object
+    from ...sim import run_episode
+
+    obj = get_object(object_id)
+    ctrl = DemoController() if force_ratio is None else ConstantForce(force_ratio * obj.minimum_grasp_force)
+    return run_episode(obj, ctrl, record_frames=False, sense_lift=True, profile=profile)
+
+
+def simulated_episode(object_id: int, profile: str, force_ratio: float | None = None):
+    """A simulated grasp of a catalog object on the sensor ``profile`` by the demonstration law (or a
+    constant force of ``force_ratio`` F_min); a fresh copy each time, so a student cannot change it."""
+    return copy.deepcopy(_simulated(int(object_id), str(profile), force_ratio))
+
+
+def with_arrays(episode, **arrays):
+    """A copy of ``episode`` with some per-frame arrays replaced by others of the record, by name
+    (``grasp_force="command"``): what an answer that reads the wrong array sees."""
+    out = copy.deepcopy(episode)
+    for target, source in arrays.items():
+        setattr(out, target, np.array(getattr(episode, source), dtype=float))
+    return out
+
+
+#: answers that read another array of the record than the one the text names, and what to say
+WRONG_ARRAYS = {
+    "grasp_force=command": (dict(grasp_force="command"),
+                            "episode.command is what the controller asked for; the gripper lags it: use "
+                            "the applied force episode.grasp_force"),
+    "grasp_force=measured": (dict(grasp_force="measured_grasp_force"),
+                             "episode.measured_grasp_force is the sensor's estimate of it: use the applied "
+                             "force episode.grasp_force"),
+    "load_force=measured": (dict(load_force="measured_load_force"),
+                            "episode.measured_load_force is the sensor's estimate; use the world's load "
+                            "force episode.load_force"),
+}
+
+
+def wrong_array_hint(reference, episode, got, what: str) -> str:
+    """The hint of the one :data:`WRONG_ARRAYS` swap that gives ``got`` through ``reference`` ('' when
+    none does, or several do: then the answer does not tell which)."""
+    found = []
+    for arrays, hint in WRONG_ARRAYS.values():
+        if math.isclose(got, reference(with_arrays(episode, **arrays)), rel_tol=1e-9, abs_tol=1e-12):
+            swap = ", ".join(f"episode.{v} in place of episode.{k}" for k, v in arrays.items())
+            found.append(f"{what}: got {got:.4g}, what {swap} gives: {hint}")
+    return found[0] if len(found) == 1 else ""
+
+
+def check_on_simulated(f, reference, episodes, what: str, *, atol: float = 1e-12) -> None:
+    """Compare ``f`` with ``reference`` on :func:`simulated_episode` ``(object_id, profile)`` for each
+    of ``episodes``; the first difference whose cause :func:`wrong_array_hint` names is reported, else
+    the first difference."""
+    from . import as_number, assert_close
+
+    failures = []
+    for object_id, profile in episodes:
+        ep = simulated_episode(object_id, profile)
+        where = f"object {object_id} on the {profile} sensor"
+        got = as_number(f(simulated_episode(object_id, profile)), f"{what}({where})")
+        want = reference(ep)
+        if not math.isclose(got, want, rel_tol=0.0, abs_tol=atol):
+            hint = wrong_array_hint(reference, ep, got, where)
+            if hint:
+                raise AssertionError(hint)
+            failures.append((got, want, where))
+    for got, want, where in failures[:1]:
+        assert_close(got, want, f"{what} of the demonstration grasp of {where}", atol=atol)

@@ -28,10 +28,17 @@ class _Counter:
 
 
 def _bisect(holds, lo, hi, rtol, *, stop="relative", answer="mid", swapped=False):
-    """Bisection as the text asks (``stop="relative"``, ``answer="mid"``) and its common mistakes."""
-    for _ in range(40):
+    """Bisection as the text asks (``stop="relative"``, ``answer="mid"``) and its common mistakes:
+    ``stop`` ``"absolute"`` (width <= rtol in N), ``"initial"`` (rtol times the first bracket's
+    midpoint) or an int (that many halvings whatever the width)."""
+    lo0, hi0 = lo, hi
+    for k in range(40):
         width = hi - lo
-        if width <= (rtol * 0.5 * (hi + lo) if stop == "relative" else rtol):
+        if isinstance(stop, int):
+            if k == stop:
+                break
+        elif width <= {"relative": rtol * 0.5 * (hi + lo), "absolute": rtol,
+                       "initial": rtol * 0.5 * (hi0 + lo0)}[stop]:
             break
         mid = 0.5 * (lo + hi)
         if holds(mid) != swapped:
@@ -49,25 +56,43 @@ _SLIP_MISTAKES = {  # (stop, answer, swapped) -> what was wrong
     ("absolute", "mid", False): "you stopped when hi - lo <= rtol (an absolute width in N): stop when the "
                                 "bracket is narrower than rtol times its midpoint, "
                                 "hi - lo <= rtol * (lo + hi) / 2",
+    ("initial", "mid", False): "you compared the width with rtol times the midpoint of the INITIAL "
+                               "bracket: use the current bracket, hi - lo <= rtol * (lo + hi) / 2 with the "
+                               "lo and hi of this step",
     ("relative", "mid", True): "the bracket is halved on the wrong side: holds(mid) True means the "
                                "threshold is at or below mid, so set hi = mid (else lo = mid)",
 }
+_SLIP_MISTAKES.update({
+    (n, "mid", False): f"you returned the midpoint after a fixed number of halvings ({n}): halve until the "
+                       "bracket is narrower than rtol times its midpoint, hi - lo <= rtol * (lo + hi) / 2, "
+                       "however many halvings that takes"
+    for n in range(1, 25)})
+_SLIP_MISTAKES[(40, "mid", False)] = ("your answers are the thresholds to many digits: the bracket was halved far "
+                                      "more often than rtol asks (each halving costs a grasp). Test the CURRENT "
+                                      "bracket at every step and stop once hi - lo <= rtol * (lo + hi) / 2")
+
+_SLIP_CASES = ((1.2345, 0.5, 3.0, 0.01), (0.3, 0.1, 0.9, 0.002), (4.0, 1.0, 10.0, 0.005),
+               (0.61, 0.05, 0.8, 0.001), (2.2, 2.0, 9.0, 0.05))
 
 
 @ex_slip.check("a known threshold (1.2345 N) is found as the midpoint of a bracket narrower than rtol x midpoint")
 def _(f):
-    for thr, lo, hi, rtol in ((1.2345, 0.5, 3.0, 0.01), (0.3, 0.1, 0.9, 0.002), (4.0, 1.0, 10.0, 0.005),
-                              (0.61, 0.05, 0.8, 0.001)):
-        holds = _Counter(thr)
-        got = as_number(f(holds, lo, hi, rtol=rtol), f"lowest_holding_force(holds, {lo}, {hi}, rtol={rtol})")
-        want = _bisect(holds, lo, hi, rtol)
-        if math.isclose(got, want, rel_tol=1e-9):
-            continue
-        for (stop, answer, swapped), hint in _SLIP_MISTAKES.items():
-            other = _bisect(holds, lo, hi, rtol, stop=stop, answer=answer, swapped=swapped)
-            if math.isclose(got, other, rel_tol=1e-9):
-                raise AssertionError(f"got {got:.6g} N for a threshold at {thr} N (bracket [{lo}, {hi}], "
-                                     f"rtol={rtol}): {hint}")
+    answers = []
+    for thr, lo, hi, rtol in _SLIP_CASES:
+        got = as_number(f(_Counter(thr), lo, hi, rtol=rtol), f"lowest_holding_force(holds, {lo}, {hi}, rtol={rtol})")
+        answers.append((got, _bisect(_Counter(thr), lo, hi, rtol)))
+    if all(math.isclose(got, want, rel_tol=1e-9) for got, want in answers):
+        return
+    # name the one mistake that gives every answer (a single wrong answer can match several)
+    for (stop, answer, swapped), hint in _SLIP_MISTAKES.items():
+        if all(math.isclose(got, _bisect(_Counter(thr), lo, hi, rtol, stop=stop, answer=answer,
+                                         swapped=swapped), rel_tol=1e-9)
+               for (got, _), (thr, lo, hi, rtol) in zip(answers, _SLIP_CASES)):
+            k = next(k for k, (got, want) in enumerate(answers) if not math.isclose(got, want, rel_tol=1e-9))
+            thr, lo, hi, rtol = _SLIP_CASES[k]
+            raise AssertionError(f"got {answers[k][0]:.6g} N for a threshold at {thr} N (bracket [{lo}, {hi}], "
+                                 f"rtol={rtol}): {hint}")
+    for (got, want), (thr, lo, hi, rtol) in zip(answers, _SLIP_CASES):
         if got < lo or got > hi:
             raise AssertionError(f"the answer {got:.4g} N lies outside the bracket [{lo}, {hi}]")
         assert_close(got, want, f"midpoint of the final bracket for a grasp that holds from {thr} N "
@@ -108,9 +133,9 @@ ex_viol = exercise("04.stability_violations",
 def _toy_episode():
     """A hand-made record: 7 load frames (4 at or below the boundary: one 0.5 % above it, i.e. within
     the 1 % tolerance, two with a negative F_t) and 3 lift frames that are all below (they must not
-    count)."""
+    count).  F_min = 0.7 N would flag 1 load frame, a value no other mistake gives."""
     return toy_episode(
-        mu=0.5, phase=np.array(["load"] * 7 + ["lift"] * 3),
+        mu=0.5, f_min=0.7, phase=np.array(["load"] * 7 + ["lift"] * 3),
         grasp_force=np.array([1.0, 1.005, 0.8, 1.0, 0.5, 2.0, 0.9, 0.1, 0.1, 0.1]),
         load_force=np.array([0.2, 0.5, 0.5, -0.55, 0.1, 0.3, -0.5, 0.5, 0.5, 0.5]),
     )
@@ -128,6 +153,9 @@ def _(f):
     if math.isclose(got, 2 / 7):
         raise AssertionError("got 2/7: a negative load force (the pad pushing the object down) needs "
                              "as much grip as a positive one; use |F_t|")
+    if math.isclose(got, 1 / 7):
+        raise AssertionError("got 1/7, the frames at or below F_min = 0.7 N: the boundary is the current "
+                             "load over mu, |F_t| / mu of each frame, not the constant F_min")
     if math.isclose(got, 3 / 7):
         raise AssertionError("got 3/7: a slipping pad sits ON the boundary (Coulomb caps F_t at mu F); "
                              "count grasp_force <= (1 + tol) |F_t| / mu")
@@ -154,3 +182,16 @@ def _(f):
         ep = run_episode(obj, ConstantForce(factor * obj.minimum_grasp_force), record_frames=False)
         got = as_number(f(ep), "stability_violations(episode)")
         assert_close(got, stability_violations(ep), f"violations of the {factor} F_min grasp", atol=1e-12)
+
+
+#: simulated grasps by the demonstration law where the applied force, the command and the sensor's
+#: readings give different fractions
+_VIOLATION_EPISODES = ((12, "ideal"), (14, "tac3d"))
+
+
+@ex_viol.check("grasps by the demonstration law on both sensors: the applied grasp force and the load")
+def _(f):
+    from ...sim.episode import stability_violations
+    from ._episodes import check_on_simulated
+
+    check_on_simulated(f, stability_violations, _VIOLATION_EPISODES, "stability_violations")

@@ -16,14 +16,17 @@ def _episode(*, success=True, f_min=1.0, final=1.3, n_load=12, n_lift=5, mu=0.5,
              load_force=None, command=None):
     """A real :class:`Episode` made by hand: ``n_load`` load rows then ``n_lift`` lift rows at 30 Hz;
     the commands ramp from 0.4 N to ``final`` and then hold it (or are given); the actual grasp force
-    lags the command by one frame.  Every documented attribute is there (``load_mask``,
+    lags the command by one frame (given grasp forces: the command is the next frame's force).  Every documented attribute is there (``load_mask``,
     ``final_force``, ``tangential_force``, ...)."""
     n = n_load + n_lift
-    if command is None:
+    if command is None and grasp_force is None:
         command = np.concatenate([np.linspace(0.4, final, n_load), np.full(n_lift, final)]) if n_load else \
             np.full(n, final)
-    command = np.asarray(command, dtype=float)
-    fg = np.concatenate([[0.4], command[:-1]]) if grasp_force is None else np.asarray(grasp_force, float)
+    if grasp_force is None:
+        command = np.asarray(command, dtype=float)
+        fg = np.concatenate([[0.4], command[:-1]])
+    else:  # the command defaults to the grasp force one frame ahead
+        fg = np.asarray(grasp_force, float)
     ft = np.linspace(0.0, 0.5 * 9.81 * 0.1, n) if load_force is None else np.asarray(load_force, float)
     phase = np.array(["load"] * n_load + ["lift"] * n_lift)
     return toy_episode(grasp_force=fg, load_force=ft, phase=phase, mu=mu, f_min=f_min, command=command,
@@ -79,17 +82,45 @@ def _(f):
     got = _verdict(f, ep, "grasp_verdict(episode)")
     if got == "too firm":
         raise AssertionError("got 'too firm' for commands that peak at 2.0 F_min and end at 1.3 F_min: the "
-                             "verdict uses the force held in the lift, episode.command[-1] "
-                             "(= episode.final_force), not max(episode.command)")
+                             "verdict uses the last load-phase command, held through the lift, "
+                             "episode.final_command (= episode.command[-1]), not max(episode.command)")
     if got != "gentle":
         raise AssertionError(f"commands ending at 1.3 F_min (peak 2.0 F_min): expected 'gentle', got {got!r}")
-    ep = _episode(n_load=n_load, n_lift=n_lift, command=np.r_[np.linspace(0.4, 1.2, 12), np.full(n_lift, 0.8)])
+    # the lift holds the last load-phase command, as in every simulated episode
+    command = np.r_[np.linspace(0.4, 1.2, 8), np.linspace(1.2, 0.8, 4), np.full(n_lift, 0.8)]
+    ep = _episode(n_load=n_load, n_lift=n_lift, command=command)
     got = _verdict(f, ep, "grasp_verdict(episode)")
     if got == "gentle":
         raise AssertionError("got 'gentle' for commands that peak at 1.2 F_min and end at 0.8 F_min: the "
-                             "verdict uses the last command, episode.command[-1], not the largest one")
+                             "verdict uses the last load-phase command, episode.final_command, not the "
+                             "largest one")
     if got != "below F_min":
         raise AssertionError(f"commands ending at 0.8 F_min: expected 'below F_min', got {got!r}")
+
+
+#: simulated grasps whose sensor reading of the final grasp force gives another verdict than the command
+_VERDICT_EPISODES = ((10, "ideal", None), (12, "tac3d", 1.02))
+
+
+@ex_verdict.check("simulated grasps on both sensors: the final command, not the sensor's reading")
+def _(f):
+    from ...evaluate.trials import grasp_verdict
+    from ._episodes import simulated_episode, with_arrays
+
+    for object_id, profile, ratio in _VERDICT_EPISODES:
+        ep = simulated_episode(object_id, profile, ratio)
+        want = grasp_verdict(ep)
+        how = "the demonstration law" if ratio is None else f"a constant {ratio:g} F_min"
+        what = f"a grasp of object {object_id} by {how} on the {profile} sensor"
+        got = _verdict(f, simulated_episode(object_id, profile, ratio), f"grasp_verdict({what})")
+        if got == want:
+            continue
+        final = ep.final_command / ep.f_min
+        if got == grasp_verdict(with_arrays(ep, command="measured_grasp_force")):
+            raise AssertionError(f"{what}: got {got!r}, expected {want!r} (final command {final:.4g} F_min): "
+                                 "episode.measured_grasp_force is the sensor's estimate of the grip; the "
+                                 "verdict uses the force commanded, episode.final_command")
+        raise AssertionError(f"{what}: got {got!r}, expected {want!r} (final command {final:.4g} F_min)")
 
 
 @ex_verdict.check("the factor argument moves the safety boundary")
@@ -164,11 +195,13 @@ def _band_episode():
     F_g:       0.4  0.7  1.005  1.2  1.6  1.61  2.0   0.9   0.8  0.3 | 1.2  1.2
     in band:   yes  yes     no  yes  yes    no   no    no    no   no
     (frame 2 is within the 1 % tolerance of the stability boundary; frame 4 sits on the safety
-    boundary, which counts; frames 7-8 have a negative load, whose magnitude counts)
+    boundary, which counts; frames 7-8 have a negative load, whose magnitude counts).  The commands,
+    which the grasp force lags, would put 7 frames in the band, a value no other mistake gives.
     """
     ft = 0.5 * np.array([0.2, 0.6, 1.0, 1.0, 1.0, 1.0, 1.0, -1.0, -1.0, 0.4, 1.2, 1.2])
     fg = np.array([0.4, 0.7, 1.005, 1.2, 1.6, 1.61, 2.0, 0.9, 0.8, 0.3, 1.2, 1.2])
-    return _episode(n_load=10, n_lift=2, f_min=1.0, mu=0.5, grasp_force=fg, load_force=ft)
+    command = np.array([0.7, 1.005, 1.2, 1.6, 1.61, 2.0, 1.3, 1.1, 0.9, 1.2, 1.2, 1.2])
+    return _episode(n_load=10, n_lift=2, f_min=1.0, mu=0.5, grasp_force=fg, load_force=ft, command=command)
 
 
 @ex_band.check("a hand-made load phase: 4 of 10 frames lie between the boundaries")
@@ -179,7 +212,9 @@ def _(f):
              5 / 10: "frame 2 is within 1 % of the stability boundary: count F_g > (1 + tol) |F_t| / mu",
              6 / 10: "a negative load force needs as much grip as a positive one: use |F_t| / mu",
              3 / 10: "the safety boundary itself is acceptable: F_g <= factor * F_min",
-             2 / 10: "the stability boundary follows the current load, |F_t| / mu, not the constant F_min"}
+             2 / 10: "the stability boundary follows the current load, |F_t| / mu, not the constant F_min",
+             7 / 10: "episode.command is what the controller asked for; the gripper lags it: use the "
+                     "applied force episode.grasp_force"}
     for value, hint in hints.items():
         if math.isclose(got, value, rel_tol=1e-9):
             raise AssertionError(f"got {got:g}: {hint}")
@@ -206,15 +241,17 @@ def _(f):
     assert_close(got, 0.75, "F_min = 2 N, frames at 0.5, 1.0, 2.5, 3.3 N", rtol=1e-12)
 
 
-@ex_band.check("a simulated grasp: the same fraction as the reference")
-def _(f):
-    from ...controllers import DemoController
-    from ...sim import run_episode
-    from ...evaluate.trials import band_fraction
+#: simulated grasps by the demonstration law where the applied force, the command and the sensor's
+#: readings give different fractions
+_BAND_EPISODES = ((9, "ideal"), (12, "ideal"), (14, "tac3d"))
 
-    ep = run_episode(9, DemoController(), record_frames=False, sense_lift=False)
-    got = as_number(f(ep), "band_fraction(episode)")
-    assert_close(got, band_fraction(ep), "band fraction of a demonstration grasp of object 9", atol=1e-12)
+
+@ex_band.check("grasps by the demonstration law on both sensors: the same fraction as the reference")
+def _(f):
+    from ...evaluate.trials import band_fraction
+    from ._episodes import check_on_simulated
+
+    check_on_simulated(f, band_fraction, _BAND_EPISODES, "band_fraction")
 
 
 # ----------------------------------------------------------------------------------------------------
