@@ -186,31 +186,66 @@ def record_check(exercise_id: str, answer: Callable[[], Any], nonce: str) -> Che
     return report
 
 
+#: how many units of its dtype's rounding a single-precision answer may be off (a few operations)
+LOW_PRECISION_ULPS = 64
+
+
+def as_floats(value):
+    """``value`` as a float array that keeps a single-precision dtype (float32, float16): the checks
+    compare such an answer at its own precision (:func:`precision`); anything else becomes float64."""
+    import numpy as np
+
+    out = np.asarray(value)
+    if out.dtype.kind == "f" and out.dtype.itemsize < 8:
+        return out
+    return np.asarray(value, dtype=float)
+
+
+def precision(*values) -> float:
+    """The relative precision the least precise of ``values`` allows: 0 for float64 (the checks' own
+    tolerances hold), :data:`LOW_PRECISION_ULPS` times the machine epsilon for a float32 or float16."""
+    import numpy as np
+
+    eps = [np.finfo(v.dtype).eps for v in map(np.asarray, values) if v.dtype.kind == "f" and v.dtype.itemsize < 8]
+    return LOW_PRECISION_ULPS * float(max(eps)) if eps else 0.0
+
+
 def as_number(value: Any, what: str) -> float:
-    """The student's answer as one float; ``AssertionError`` naming ``what`` for anything else."""
+    """The student's answer as one float; ``AssertionError`` naming ``what`` for anything else.  A
+    float32 answer stays a numpy float32 (compared at its precision by :func:`assert_close`)."""
     import numpy as np
 
     try:
-        out = np.asarray(value, dtype=float)
+        out = as_floats(value)
     except (TypeError, ValueError):
         raise AssertionError(f"{what} must be a number, got {type(value).__name__}") from None
     if out.ndim != 0:
         raise AssertionError(f"{what} must be a single number, got an array of shape {out.shape}")
-    return float(out)
+    return out[()] if out.dtype != np.float64 else float(out)
 
 
 def assert_close(actual: Any, expected: Any, what: str, *, rtol: float = 1e-7, atol: float = 0.0) -> None:
-    """``AssertionError`` with a readable message unless ``actual`` ≈ ``expected`` (numpy allclose)."""
+    """``AssertionError`` with a readable message unless ``actual`` ≈ ``expected`` (numpy allclose).
+    A single-precision ``actual`` is compared at its own precision (:func:`precision`)."""
     import numpy as np
 
+    try:
+        low = precision(actual)
+    except (TypeError, ValueError):
+        low = 0.0
     a = np.asarray(actual, dtype=float)
     e = np.asarray(expected, dtype=float)
     if a.shape != e.shape:
         raise AssertionError(f"{what}: expected shape {e.shape}, got {a.shape}")
+    if low:
+        rtol, atol = max(rtol, low), max(atol, low * float(np.max(np.abs(e), initial=0.0)))
     if not np.allclose(a, e, rtol=rtol, atol=atol):
         err = np.max(np.abs(a - e))
-        raise AssertionError(f"{what}: largest difference {err:.3g} (expected within rtol={rtol:g}, atol={atol:g})")
+        note = f", the precision of your {np.asarray(actual).dtype} answer" if low else ""
+        raise AssertionError(f"{what}: largest difference {err:.3g} (expected within rtol={rtol:g}, "
+                             f"atol={atol:g}{note})")
 
 
 __all__ = ["Exercise", "CheckReport", "CheckResult", "check", "exercise", "get_exercise",
-           "all_exercises", "run_checks", "record_check", "assert_close", "as_number", "GRADE_MIME"]
+           "all_exercises", "run_checks", "record_check", "assert_close", "as_number", "as_floats",
+           "precision", "GRADE_MIME"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import assert_close, exercise
+from . import as_floats, assert_close, exercise, precision
 
 
 def _rotation(axis, angle) -> np.ndarray:
@@ -18,7 +18,7 @@ def _rotation(axis, angle) -> np.ndarray:
 
 def _as_array(value, what: str) -> np.ndarray:
     try:
-        return np.asarray(value, dtype=float)
+        return as_floats(value)
     except (TypeError, ValueError):
         raise AssertionError(f"{what} must be an array of numbers, got {type(value).__name__}") from None
 
@@ -55,7 +55,7 @@ def _(f):
     for args in ((), (4, 6, 2e-3), (5, 3, 1e-3)):
         g = _as_array(f(*args), f"marker_grid{args}")
         centre = g.reshape(-1, 3).mean(axis=0)
-        if not np.allclose(centre, 0, atol=1e-12):
+        if not np.allclose(centre, 0, atol=max(1e-12, precision(g) * np.abs(g).max())):
             raise AssertionError(f"marker_grid{args}: the mean marker position is {centre} m, expected the "
                                  "origin; shift by (n - 1) / 2 pitches")
     g = _as_array(f(), "marker_grid()")
@@ -69,8 +69,8 @@ ex_kabsch = exercise("01.best_fit_rigid_motion", "Best-fit rigid motion of a mar
 
 def _fit(f, p, q):
     out = f(p, q)
-    if not isinstance(out, tuple) or len(out) != 2:
-        raise AssertionError("best_fit_rigid_motion must return a tuple (R, t)")
+    if not isinstance(out, (tuple, list)) or len(out) != 2:
+        raise AssertionError("best_fit_rigid_motion must return the pair (R, t), e.g. return R, t")
     rot, t = _as_array(out[0], "R"), _as_array(out[1], "t")
     if rot.shape != (3, 3) or t.shape != (3,):
         raise AssertionError(f"R must have shape (3, 3) and t shape (3,), got {rot.shape} and {t.shape}")
@@ -111,7 +111,7 @@ def _(f):
     mirror = np.diag([1.0, 1.0, -1.0])
     q = p @ (_rotation([1, -1, 0.5], 0.2) @ mirror).T
     rot, _t = _fit(f, p, q)
-    if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-9):
+    if not np.allclose(rot @ rot.T, np.eye(3), atol=max(1e-9, precision(rot))):
         raise AssertionError("R is not orthogonal (R R^T != I)")
     det = np.linalg.det(rot)
     if det < 0:

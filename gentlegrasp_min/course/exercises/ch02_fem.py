@@ -5,19 +5,47 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import assert_close, exercise
+from . import as_floats, assert_close, exercise, precision
 
 
 def _dense(K) -> np.ndarray:
     if hasattr(K, "toarray"):
         K = K.toarray()
-    return np.asarray(K, dtype=float)
+    return as_floats(K)
 
 
 _UNIT = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 _SKEW = np.array([[0.0, 0.0], [2.0, 0.3], [2.4, 1.6], [0.2, 1.1]]) * 1e-3
 
 # ---------------------------------------------------------------- 02.quad4_stiffness
+def _natural_derivatives_stiffness(coords, E, nu, *, det: bool) -> np.ndarray:
+    """K built with dN/dxi in place of dN/dx (no J^-1), with or without det J: a common mistake."""
+    from ...fem import plane_strain_matrix, quad4_B
+    from ...fem.plane import QUAD4_GAUSS, QUAD4_WEIGHTS, quad4_shape
+
+    _, dN = quad4_shape(QUAD4_GAUSS)
+    _, detJ = quad4_B(coords)
+    B = np.zeros((len(dN), 3, 8))
+    B[:, 0, 0::2], B[:, 1, 1::2] = dN[..., 0], dN[..., 1]
+    B[:, 2, 0::2], B[:, 2, 1::2] = dN[..., 1], dN[..., 0]
+    w = QUAD4_WEIGHTS * (detJ if det else 1.0)
+    return np.einsum("gai,ab,gbj,g->ij", B, plane_strain_matrix(E, nu), B, w)
+
+
+def _named_quad4_mistake(K, coords, E, nu) -> str:
+    """The hint for a K that is one of the named mistakes on this element (and wrong), or ''."""
+    from ...fem import quad4_stiffness
+
+    ref = quad4_stiffness(coords, E, nu)
+    if K.shape != ref.shape or np.allclose(K, ref, rtol=1e-6, atol=1e-9 * np.abs(ref).max()):
+        return ""
+    for det, also in ((True, ""), (False, " (and include det(J) w_g at each Gauss point)")):
+        if np.allclose(K, _natural_derivatives_stiffness(coords, E, nu, det=det), rtol=1e-6):
+            return ("B holds dN/dxi, the derivatives in the natural coordinates: map them to the element, "
+                    f"dN/dx = J^-1 dN/dxi at each Gauss point{also}")
+    return ""
+
+
 quad4 = exercise("02.quad4_stiffness", "Plane-strain quad4 element stiffness (2 x 2 Gauss points)",
                  "gentlegrasp_min.fem:quad4_stiffness")
 
@@ -27,7 +55,8 @@ def _q_shape(fn):
     K = _dense(fn(_UNIT, 1.0e6, 0.3))
     if K.shape != (8, 8):
         raise AssertionError(f"expected shape (8, 8) (4 nodes x 2 DOFs), got {K.shape}")
-    if not np.allclose(K, K.T, rtol=1e-10, atol=1e-12 * np.abs(K).max()):
+    tol = max(1e-10, precision(K))
+    if not np.allclose(K, K.T, rtol=tol, atol=tol * np.abs(K).max()):
         raise AssertionError("K is not symmetric: use K = sum_g B^T D B det(J) w_g (B^T on the left)")
 
 
@@ -45,6 +74,9 @@ def _q_unit(fn):
         if np.allclose(K, K_stress, rtol=1e-6):
             raise AssertionError("your K is the PLANE-STRESS stiffness; the gel strip is in plane STRAIN: "
                                  "D = E/((1+nu)(1-2nu)) [[1-nu, nu, 0], [nu, 1-nu, 0], [0, 0, (1-2nu)/2]]")
+        hint = _named_quad4_mistake(K, _UNIT, 1.0e6, 0.3)
+        if hint:
+            raise AssertionError(hint)
         if np.allclose(K * 4, ref, rtol=1e-6) or np.allclose(K / 4, ref, rtol=1e-6):
             raise AssertionError("K is off by a factor 4: include det(J) (= area/4 for a rectangle) and the "
                                  "Gauss weights (1 each for the 2 x 2 rule)")
@@ -57,8 +89,11 @@ def _q_modes(fn):
     from ...fem import rigid_body_modes
 
     K = _dense(fn(_SKEW, 1.0e6, 0.3))
-    w = np.linalg.eigvalsh(0.5 * (K + K.T))
-    tol = 1e-9 * np.abs(w).max()
+    hint = _named_quad4_mistake(K, _SKEW, 1.0e6, 0.3)
+    if hint:
+        raise AssertionError(f"a distorted element: {hint}")
+    w = np.linalg.eigvalsh(0.5 * (K + K.T).astype(float))
+    tol = max(1e-9, precision(K)) * np.abs(w).max()
     n_zero = int(np.sum(np.abs(w) < tol))
     if np.any(w < -tol):
         raise AssertionError(f"K has a negative eigenvalue {w.min():.3g}: an element must store energy >= 0")
@@ -67,7 +102,7 @@ def _q_modes(fn):
                              "'hourglass' modes (too few Gauss points: use 2 x 2); fewer means the rigid "
                              "motions cost energy (check the B matrix rows)")
     R = rigid_body_modes(_SKEW)
-    if np.abs(K @ R.T).max() > 1e-8 * np.abs(K).max() * np.abs(R).max():
+    if np.abs(K @ R.T).max() > max(1e-8, precision(K)) * np.abs(K).max() * np.abs(R).max():
         raise AssertionError("K u != 0 for a rigid translation or rotation: check B (eps_xy = du_x/dy + du_y/dx)")
 
 
@@ -76,6 +111,9 @@ def _q_skew(fn):
     from ...fem import quad4_stiffness
 
     K = _dense(fn(_SKEW, 2.0e5, 0.45))
+    hint = _named_quad4_mistake(K, _SKEW, 2.0e5, 0.45)
+    if hint:
+        raise AssertionError(f"a distorted element: {hint}")
     assert_close(K, quad4_stiffness(_SKEW, 2.0e5, 0.45),
                  "K for a distorted quadrilateral (use dN/dx = J^-1 dN/dxi and det(J) at each Gauss "
                  "point, not the values of a rectangle)", rtol=1e-8, atol=1e-9)
@@ -217,5 +255,8 @@ def _c_solve(fn):
     f[keep] = np.random.default_rng(0).normal(size=keep.size)
     u, _ = solve_linear(K, f, fixed)
     Kc = _dense(fn(K, keep, fixed))
-    assert_close(np.linalg.solve(Kc, f[keep]), u[keep], "top displacements from the condensed stiffness "
-                 "versus the full solve", rtol=1e-8, atol=1e-12)
+    # a single-precision Kc is judged at its precision, amplified by the solve (its condition number)
+    low = precision(Kc) * np.linalg.cond(np.asarray(Kc, dtype=float)) if precision(Kc) else 0.0
+    assert_close(np.linalg.solve(np.asarray(Kc, dtype=float), f[keep]), u[keep], "top displacements from "
+                 "the condensed stiffness versus the full solve", rtol=max(1e-8, low),
+                 atol=max(1e-12, low * np.abs(u[keep]).max()))

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from . import as_number, assert_close, exercise
+from . import as_floats, as_number, assert_close, exercise
 
 
 
@@ -146,7 +146,7 @@ def _(f):
 @ex_beta.check("an array of frames gives an array of the same shape")
 def _(f):
     t = np.array([[0.0, 20.0], [179.0, 180.0]])
-    got = np.asarray(f(t), dtype=float)
+    got = as_floats(f(t))
     if got.shape != t.shape:
         raise AssertionError(f"safety_margin(t) with t of shape {t.shape} returned shape {got.shape}; use "
                              "numpy operations (np.exp, np.where) instead of if/else on t")

@@ -128,6 +128,26 @@ def _(f):
     assert got.size == 80, f"resample_indices(100, 1.25) should keep 80 frames, got {got.size}"
 
 
+@ex_rs.check("load phases of realistic lengths and speed factors in [1, 1.5] (the generator's range)")
+def _(f):
+    from ...demos import resample_indices
+
+    for n, s in ((98, 1.135), (65, 1.322), (45, 1.05), (120, 1.5), (52, 1.2)):
+        got, want = _indices(f, n, s), resample_indices(n, s)
+        if np.array_equal(got, want):
+            continue
+        pos = np.arange(0.0, n, s)
+        late = pos[pos >= n - 0.5]
+        if late.size and np.array_equal(got, np.unique(np.minimum(np.floor(pos + 0.5), n - 1)).astype(int)):
+            raise AssertionError(f"resample_indices({n}, {s}): position {late[0]:.3f} is not below n - 1/2 = "
+                                 f"{n - 0.5:g}; it rounds to frame {n}, past the last one. Keep only the "
+                                 f"positions below n - 1/2 (clipping it to frame {n - 1} adds a frame)")
+        extra, missing = np.setdiff1d(got, want), np.setdiff1d(want, got)
+        raise AssertionError(f"resample_indices({n}, {s}): {got.size} frames, expected {want.size}"
+                             + (f"; frames {extra[:5].tolist()} should not be kept" if extra.size else "")
+                             + (f"; frames {missing[:5].tolist()} are missing" if missing.size else ""))
+
+
 @ex_rs.check("sorted, unique, inside the episode; an empty episode gives an empty array")
 def _(f):
     for n, s in ((1, 1.3), (10, 3.7), (57, 1.01), (10, 1.3), (12, 1.7)):

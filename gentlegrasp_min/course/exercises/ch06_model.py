@@ -155,10 +155,23 @@ def _(f):
                              "not the frames")
 
 
+def _test_counts(f, episode, frac, seeds=range(12)) -> list[int]:
+    """The number of test grasps for each seed; AssertionError naming a draw with replacement (the
+    number then changes with the seed)."""
+    counts = [len(set(episode[_split(f, episode, frac, seed)[1]])) for seed in seeds]
+    want = int(round(frac * np.unique(episode).size))
+    if len(set(counts)) > 1:
+        raise AssertionError(f"test_fraction={frac} of {np.unique(episode).size} grasps: the number of test "
+                             f"grasps changes with the seed ({min(counts)} to {max(counts)}, expected {want} "
+                             "for every seed): a grasp was drawn twice. Draw without replacement: "
+                             "rng.permutation(ids)[:k] or rng.choice(ids, k, replace=False)")
+    return counts
+
+
 @ex_split.check("test_fraction is the fraction of grasps; the same seed gives the same split")
 def _(f):
     tr, te = _split(f, _EPISODES, 0.2, 0)
-    n_test = len(set(_EPISODES[te]))
+    n_test = _test_counts(f, _EPISODES, 0.2)[0]
     if n_test != 4:
         raise AssertionError(f"{n_test} of the 20 grasps are in the test split, expected 0.2 x 20 = 4")
     tr2, te2 = _split(f, _EPISODES, 0.2, 0)
@@ -172,8 +185,7 @@ def _(f):
 @ex_split.check("round(test_fraction x grasps) grasps, drawn from the episode ids that occur")
 def _(f):
     for frac, want in ((0.33, 7), (0.27, 5), (0.5, 10)):   # 6.6 -> 7, 5.4 -> 5, 10
-        tr, te = _split(f, _EPISODES, frac, 1)
-        n_test = len(set(_EPISODES[te]))
+        n_test = _test_counts(f, _EPISODES, frac)[1]
         if n_test != want:
             raw = frac * 20
             how = (" (that is floor: use round)" if n_test == int(np.floor(raw)) else
@@ -182,6 +194,7 @@ def _(f):
                                  f"grasps, got {n_test}{how}")
     ids = 100 + 7 * np.arange(15)                       # real ids: not 0 .. G-1
     episode = np.repeat(ids, 4)
+    _test_counts(f, episode, 0.2)
     tr, te = _split(f, episode, 0.2, 3)
     n_test = len(set(episode[te]))
     if n_test != 3 or tr.size + te.size != episode.size:
