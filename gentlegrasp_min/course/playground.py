@@ -105,7 +105,17 @@ class ControllerReport:
     def ok(self) -> bool:
         return not self.problems
 
+    @property
+    def unfinished(self) -> bool:
+        """Every episode stopped because the controller raises NotImplementedError (an exercise not
+        attempted yet)."""
+        return bool(self.episodes) and all("raised NotImplementedError" in e["stop_reason"]
+                                           for e in self.episodes)
+
     def __str__(self) -> str:
+        if self.unfinished:
+            return (f"check_controller({self.controller}): not attempted yet, its __call__ still raises "
+                    "NotImplementedError (nothing was tested)")
         lines = [f"check_controller({self.controller}): "
                  + ("no problem found" if self.ok else f"{len(self.problems)} problem(s)")]
         for e in self.episodes:

@@ -109,7 +109,7 @@ def _law(fmn, fmt, fg, *, cf_target=0.4, gain=1.0, mu=0.5, max_rate=0.3, floor=0
 
 @ex_cf.check("each rule on one frame: the rate limit both ways, f_max, no contact, obs.mer(), clip order")
 def _(cls):
-    cases = [  # (what the frame tests, F_MER,n, F_MER,t, command, constructor keywords, mistakes to name)
+    cases = [  # (what the frame tests, F_MER,n, F_MER,t, command, keywords (mu: mu_prior), mistakes to name)
         ("a large cut (cf_hat = 1 at 4 N)", 4.2, 0.0, 4.0, {},
          [(dict(rate="up"), "limit the change to max_rate (self.max_rate, 0.3 N) per frame, down as well "
            "as up: F_g - max_rate <= F_new <= F_g + max_rate")]),
@@ -124,9 +124,18 @@ def _(cls):
         ("no contact (F_MER,n = 0)", 0.0, 0.0, 1.0, {},
          [(dict(no_contact_cf=1.0), "without contact take cf_hat = 0 (squeeze), not 1")]),
         ("a load read by the sensor (cf_hat = 0.45 at 2 N)", 2.0, 0.55, 2.0, {}, []),
+        ("a large raise with max_rate = 0.1 N", 4.2, 0.9 * 0.5 * 4.2, 4.0, dict(max_rate=0.1),
+         [(dict(max_rate=0.3), "limit the change to self.max_rate (here 0.1 N), not a fixed 0.3 N")]),
+        ("a large cut with max_rate = 0.8 N", 4.2, 0.0, 4.0, dict(max_rate=0.8),
+         [(dict(max_rate=0.3), "limit the change to self.max_rate (here 0.8 N), not a fixed 0.3 N")]),
+        ("cf_target = 0.2, gain = 0.5, mu_prior = 0.8", 2.0, 1.12, 2.0, dict(cf_target=0.2, gain=0.5, mu=0.8),
+         [(dict(cf_target=0.4), "use self.cf_target (here 0.2), not a fixed 0.4"),
+          (dict(gain=1.0), "use self.gain (here 0.5), not a fixed 1"),
+          (dict(mu=0.5), "use the belief self.mu_estimate(obs) (here mu_prior = 0.8), not a fixed 0.5")]),
     ]
     for what, fmn, fmt, fg, kw, mistakes in cases:
-        got = _step(cls, fmn, fmt, fg, **kw)
+        ctor = {("mu_prior" if k == "mu" else k): v for k, v in kw.items()}
+        got = _step(cls, fmn, fmt, fg, **ctor)
         want = _law(fmn, fmt, fg, **kw)
         if math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
             continue
@@ -154,7 +163,7 @@ def _(cls):
 def _(cls):
     from ..playground import check_controller
 
-    _make(cls)
+    _run_script(_make(cls))    # an unfinished controller raises NotImplementedError here: not attempted
     report = check_controller(cls, (8, 12), trials=1, seed=0, max_ratio=4.0, budget_ms=1e3)
     if not report.ok:
         raise AssertionError("; ".join(report.problems))
