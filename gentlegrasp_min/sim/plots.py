@@ -94,31 +94,51 @@ def draw(ep, k: int = -1, ax=None, *, scale: float = 1e3):
     _draw_world(ax, ep, k, scale)
     return ax
 
+#: JPEG quality of an animation's embedded frames (matplotlib's default, 75, makes a column-wide
+#: animation of 16 frames about 1 MB of HTML)
+JPEG_QUALITY = 60
+
+
+def _animation_class():
+    from matplotlib.animation import FuncAnimation
+
+    class CourseAnimation(FuncAnimation):
+        """A ``FuncAnimation`` that saves JPEG frames at :data:`JPEG_QUALITY`."""
+
+        def save(self, *args, savefig_kwargs=None, **kwargs):
+            import matplotlib as mpl
+
+            savefig_kwargs = dict(savefig_kwargs or {})
+            if str(mpl.rcParams["animation.frame_format"]).lower() in ("jpeg", "jpg"):
+                savefig_kwargs.setdefault("pil_kwargs", {"quality": JPEG_QUALITY})
+            return super().save(*args, savefig_kwargs=savefig_kwargs, **kwargs)
+
+    return CourseAnimation
+
+
 def animate(ep, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
-            figsize=(9.6, 4.4), with_forces: bool = True, dpi: float | None = None):
+            figsize=(plotstyle.COLUMN_IN, 4.4), with_forces: bool = True, dpi: float | None = None):
     """A matplotlib ``FuncAnimation`` of the world (object, pads, arm rise) next to the force curves.
 
-    ``step`` shows every ``step``-th row (default: about 16 frames in fast mode, 24 otherwise);
-    ``interval`` is ms per shown frame (default real time); ``dpi`` of the frames (default 72:
-    ``to_jshtml`` embeds every frame as an image, shown at its pixel size, so 9 pt text is 9 px
-    and, as JPEG (the course style), 24 frames stay under 1 MB of HTML).  The legend sits under the panels, off the
-    curves.  Show it in a notebook with ``HTML(anim.to_jshtml())``.  Returns the animation (its
-    figure is ``anim._fig``).
+    ``step`` shows every ``step``-th row (default: about 12 frames in fast mode, 16 otherwise);
+    ``interval`` is ms per shown frame (default real time); ``dpi`` of the frames (default the course
+    style's, so the animation is as wide as the other figures: ``to_jshtml`` embeds every frame as an
+    image shown at its pixel size).  The legend sits under the panels, off the curves.  Show it in a
+    notebook with ``HTML(anim.to_jshtml())``.  Returns the animation (its figure is ``anim._fig``).
     """
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation
 
     from .. import fast_mode
 
     n = len(ep)
     if step is None:
-        step = max(1, int(math.ceil(n / (16 if fast_mode() else 24))))
+        step = max(1, int(math.ceil(n / (12 if fast_mode() else 16))))
     step = _checks.integer("step", step, 1)
     rows = list(range(0, n, step))
     if rows[-1] != n - 1:
         rows.append(n - 1)
     interval = 1000.0 * step / FRAME_RATE if interval is None else _checks.positive("interval", interval)
-    dpi = 72.0 if dpi is None else _checks.positive("dpi", dpi)
+    dpi = float(plotstyle.DPI) if dpi is None else _checks.positive("dpi", dpi)
     if with_forces:
         fig, (ax, ax2) = plotstyle.subplots(1, 2, figsize=figsize, dpi=dpi,
                                             gridspec_kw=dict(width_ratios=[1, 1.8]))
@@ -137,7 +157,7 @@ def animate(ep, *, step: int | None = None, interval: float | None = None, scale
             cursor.set_xdata([ep.t[k], ep.t[k]])
         return list(artists.values()) + ([cursor] if cursor is not None else [])
 
-    anim = FuncAnimation(fig, update, frames=len(rows), interval=interval, blit=False)
+    anim = _animation_class()(fig, update, frames=len(rows), interval=interval, blit=False)
     plt.close(fig)
     return anim
 
@@ -162,10 +182,15 @@ def _draw_world(ax, ep, k: int, scale: float) -> dict:
     (left,) = ax.plot(arcs[0][:, 0], arcs[0][:, 1], color="tab:blue", lw=2.5)
     (right,) = ax.plot(arcs[1][:, 0], arcs[1][:, 1], color="tab:blue", lw=2.5)
     txt = ax.text(0.03, 0.97, "", transform=ax.transAxes, va="top", fontsize=9)
-    ax.set_aspect("equal")
+    # equal axes that keep the panel's width (the status text fits): the limits below are the data's,
+    # which the aspect widens along x or y, not fixed limits it would have to override
+    ax.set_aspect("equal", adjustable="datalim")
     span = 0.5 * ep.params["width"] + 0.012
-    ax.set_xlim(-span * scale, span * scale)
-    ax.set_ylim(-0.1 * w * scale, (ep.params["height"] + 0.02 + float(np.max(ep.height))) * scale)
+    top = ep.params["height"] + 0.02 + float(np.max(ep.height))
+    top += 0.15 * (top + 0.1 * w)                     # room for the status text above the object
+    ax.margins(0.0)
+    ax.update_datalim(np.array([[-span, -0.1 * w], [span, top]]) * scale)
+    ax.autoscale_view()
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     artists = dict(obj=obj_line, left=left, right=right, text=txt)

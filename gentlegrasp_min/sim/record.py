@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _checks
+from .. import _checks, plotstyle
 from ..markers import Frame
 from ..objects.grasp import SAFETY_FACTOR
 from . import plots
@@ -186,7 +186,7 @@ class Episode:
         return plots.draw(self, k, ax, scale=scale)
 
     def animate(self, *, step: int | None = None, interval: float | None = None, scale: float = 1e3,
-                figsize=(9.6, 4.4), with_forces: bool = True, dpi: float | None = None):
+                figsize=(plotstyle.COLUMN_IN, 4.4), with_forces: bool = True, dpi: float | None = None):
         """A matplotlib ``FuncAnimation`` of the grasp next to its force curves
         (:func:`gentlegrasp_min.sim.plots.animate`); show it with ``HTML(anim.to_jshtml())``."""
         return plots.animate(self, step=step, interval=interval, scale=scale, figsize=figsize,

@@ -130,3 +130,31 @@ def test_confusion_matrices_share_one_colour_bar_and_do_not_collide():
     with pytest.raises(TypeError, match="ConfusionMatrix"):
         plot_confusions([np.eye(3)])
     assert isinstance(cms[0], ConfusionMatrix)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("object_id, profile", [(12, "ideal"), (10, "tac3d"), (3, "ideal")])
+def test_the_grasp_animation_is_column_wide_legible_and_unclipped_in_every_frame(object_id, profile):
+    """Notebooks 04 and 07 animate a grasp (``Episode.animate``): it was 690 px wide beside 1,008 px
+    figures, with its status text running off the world panel."""
+    from gentlegrasp_min.controllers import DemoController
+    from gentlegrasp_min.sim import run_episode
+
+    ep = run_episode(object_id, DemoController(), record_frames=False, profile=profile)
+    anim = ep.animate()
+    fig = anim._fig
+    assert 0.95 * plotstyle.COLUMN_IN * plotstyle.DPI <= fig.bbox.width <= plotstyle.COLUMN_PX
+    world = fig.axes[0]
+    status = next(t for t in world.texts if t.get_text() == "" or "t =" in t.get_text())
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    for i in sorted({0, 1, anim._save_count // 2, anim._save_count - 1}):
+        anim._func(i)
+        assert plotstyle.audit(fig, tight=False) == [], i
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        inside, box = status.get_window_extent(renderer), world.get_window_extent(renderer)
+        assert box.x0 <= inside.x0 and inside.x1 <= box.x1 and inside.y1 <= box.y1, \
+            f"frame {i}: the status text runs off the world panel"
+    assert len(anim.to_jshtml()) <= plotstyle.ANIMATION_MAX_BYTES
