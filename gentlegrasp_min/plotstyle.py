@@ -249,13 +249,26 @@ def _tick_collisions(fig, renderer, gap_px: float = 1.0) -> list[str]:
 
 
 def _covered_by(leg_box, ax, renderer) -> str | None:
-    """Which data of ``ax`` (scatter points, bars, images) lie under the legend box, or None."""
+    """Which data of ``ax`` (scatter points, arrows, bars, images) lie under the legend box, or None."""
     from matplotlib.collections import PathCollection
+    from matplotlib.quiver import Quiver
     from matplotlib.transforms import Bbox
 
     inner = Bbox.from_extents(leg_box.x0 + 2, leg_box.y0 + 2, leg_box.x1 - 2, leg_box.y1 - 2)
     clip = ax.bbox
     for coll in ax.collections:
+        if isinstance(coll, Quiver) and coll.get_visible():   # arrows: a pure scaling about each offset
+            offs = coll.get_offset_transform().transform(np.asarray(coll.get_offsets(), dtype=float))
+            scaling = coll.get_transform()
+            covered = 0
+            for off, path in zip(offs, coll.get_paths()):   # a thin arrow: its box is the arrow
+                v = scaling.transform(path.vertices) + off
+                box = Bbox.intersection(Bbox.from_extents(*v.min(axis=0), *v.max(axis=0)), clip)
+                covered += box is not None and Bbox.intersection(box, inner) is not None
+            if covered:
+                label = coll.get_label()
+                return f"{covered} arrow(s) of " + (repr(label) if not label.startswith("_") else "a quiver")
+            continue
         if not (coll.get_visible() and isinstance(coll, PathCollection)):
             continue
         offs = np.asarray(coll.get_offsets(), dtype=float)

@@ -11,11 +11,12 @@ from .learned import DualCNNController, HistoryDualCNNController
 from .registry import BASELINES, make_controller
 from ..controllers import (CONSTANT_FORCE, OnlineFrictionController, SlipDetectionController,
                            ring_friction_estimate)
-from .result import (EvalResult, plot_comparison, plot_ranking, ranking, ranking_key, ranking_table,
-                     safety_distance)
+from .result import (EvalResult, plot_comparison, plot_ranking, plot_rates_by_profile, ranking, ranking_key,
+                     ranking_table, safety_distance)
 from .sweep import EVAL_TAG, compare, evaluate_controller, trial_seed
 
 __all__ = ["DualCNNController", "HistoryDualCNNController", "OnlineFrictionController", "SlipDetectionController",
            "ring_friction_estimate", "BASELINES", "make_controller", "CONSTANT_FORCE",
            "evaluate_controller", "EvalResult", "compare", "plot_comparison", "ranking",
-           "ranking_key", "ranking_table", "plot_ranking", "safety_distance", "trial_seed", "EVAL_TAG"]
+           "ranking_key", "ranking_table", "plot_ranking", "plot_rates_by_profile", "safety_distance", "trial_seed",
+           "EVAL_TAG"]

@@ -241,8 +241,8 @@ class EvalResult(Result):
 
     def plot_force_curves(self, ax=None, n: int = 4, *, seed: int = 0):
         """Fig. 7(c): force curves of ``n`` trials (drawn reproducibly from ``seed``, objects round
-        robin): F-tan (load force), F-target (the command), F-grasp (actual) and F-min against time,
-        the stability boundary ``F_t/mu`` dashed and the lift shaded.  ``ax``: None (a new figure
+        robin): load force, command, grasp force (actual) and F_min against time,
+        the stability boundary ``F_t/mu`` and the lift shaded.  ``ax``: None (a new figure
         of ``n`` panels), one Axes (one trial) or a sequence of Axes (one trial each).  Returns the
         array of axes."""
 
@@ -308,13 +308,14 @@ def _plot_curve(ax, tr: dict, rec: dict, *, title: str | None = None) -> None:
     lift = np.flatnonzero(tr["phase"] == "lift")
     if len(lift):
         ax.axvspan(t[lift[0]], t[-1], color="0.93", zorder=0)
-    ax.plot(t, np.abs(tr["load_force"]), color="tab:gray", lw=1.0, label="F-tan (load)")
-    ax.step(t, tr["command"], where="post", color="tab:green", lw=1.0, alpha=0.8, label="F-target (command)")
-    ax.plot(t, tr["grasp_force"], color="k", lw=1.4, label="F-grasp (actual)")
-    ax.axhline(tr["f_min"], color="tab:purple", lw=0.9, ls=":", label="F-min")
-    ax.plot(t, np.abs(tr["load_force"]) / tr["mu"], color="tab:blue", ls="--", lw=1.0,
-            label="stability boundary F_t/μ")
-    ax.axhline(SAFETY_FACTOR * tr["f_min"], color="tab:red", ls="--", lw=1.0, label="1.6 F_min")
+    # the names and colours of sim.plots.plot_forces: one name per quantity in every plot
+    ax.plot(t, np.abs(tr["load_force"]), color="tab:gray", lw=1.0, label="load force F_t (per pad)")
+    ax.step(t, tr["command"], where="post", color="tab:green", lw=1.0, alpha=0.8, label="command")
+    ax.plot(t, tr["grasp_force"], color="k", lw=1.4, label="grasp force (actual)")
+    ax.axhline(tr["f_min"], color="tab:blue", lw=0.9, ls="--", label="F_min = mg/(2μ)")
+    ax.plot(t, np.abs(tr["load_force"]) / tr["mu"], color="tab:blue", lw=1.2, label="stability boundary F_t/μ")
+    ax.axhline(SAFETY_FACTOR * tr["f_min"], color="tab:red", ls=":", lw=1.2,
+               label=f"safety boundary {SAFETY_FACTOR:g} F_min")
     ok = "ok" if rec["success"] else "FAIL"
     ax.set_title(title or f"object {tr['object_id']} trial {tr['trial']}: {ok}, "
                  f"F/F_min = {rec['final_ratio']:.2f}")
@@ -412,12 +413,13 @@ def ranking_table(rows: Sequence[dict]) -> str:
 def plot_ranking(results, ax=None, *, highlight: Sequence[str] = ()):
     """The ranking as a picture: one row per controller, best first (``evaluate.ranking``), every
     trial's final force / F_min as a dot (green: lifted, red cross: dropped), the median as a bar,
-    the gentle band [1, SAFETY_FACTOR] shaded; names in ``highlight`` in bold.  ``results``: ``{name:
-    EvalResult}`` (:func:`~gentlegrasp_min.evaluate.compare`).  Returns the axes."""
+    the gentle band [1, SAFETY_FACTOR] shaded; the rates at the right, the legend below; names in
+    ``highlight`` in bold.  ``results``: ``{name: EvalResult}`` (:func:`~gentlegrasp_min.evaluate.compare`).
+    Returns the axes."""
 
     rows = ranking(results)
     if ax is None:
-        _, ax = plotstyle.subplots(figsize=(7.5, 0.45 * len(rows) + 1.4))
+        _, ax = plotstyle.subplots(figsize=(plotstyle.COLUMN_IN, 0.42 * len(rows) + 1.9))
     ax.axvspan(1.0, SAFETY_FACTOR, color="tab:green", alpha=0.12, label=f"gentle band [1, {SAFETY_FACTOR:g}] F_min")
     ax.axvline(1.0, color="tab:blue", ls="--", lw=0.9)
     ax.axvline(SAFETY_FACTOR, color="tab:red", ls="--", lw=0.9)
@@ -432,16 +434,55 @@ def plot_ranking(results, ax=None, *, highlight: Sequence[str] = ()):
         ax.plot(x[~ok], y[~ok], "x", ms=6, color="tab:red", label="dropped" if i == 0 else None)
         med = r["final_force_ratio_median"]
         if med is not None and math.isfinite(med):
-            ax.plot([med, med], [i - 0.32, i + 0.32], color="k", lw=2)
-    ax.set_yticks(range(len(rows)), [f"#{r['rank']} {r['name']}  (gentle {r['gentle_rate']:.0%}, lifted "
-                                     f"{r['success_rate']:.0%})" for r in rows])
-    for lab, r in zip(ax.get_yticklabels(), rows):
-        if r["name"] in highlight:
-            lab.set_fontweight("bold")
-    ax.invert_yaxis()
+            ax.plot([med, med], [i - 0.32, i + 0.32], color="k", lw=2, label="median" if i == 0 else None)
+    ax.set_yticks(range(len(rows)), [f"#{r['rank']} {r['name']}" for r in rows])
+    ax.set_ylim(len(rows) - 0.5, -0.5)                 # best first, at the top
+    rates = ax.secondary_yaxis("right")               # the ranking's numbers beside each row
+    rates.set_yticks(range(len(rows)), [f"gentle {r['gentle_rate']:.0%}, lifted {r['success_rate']:.0%}"
+                                        for r in rows])
+    rates.tick_params(length=0)
+    for labels in (ax.get_yticklabels(), rates.get_yticklabels()):
+        for lab, r in zip(labels, rows):
+            if r["name"] in highlight:
+                lab.set_fontweight("bold")
     ax.set_xscale("log")
     plotstyle.log_ticks(ax, "x")     # plain 0.5, 1, 2, 5: no 2x10^0 labels running into each other
-    ax.set(xlabel="final grasp force / F_min (log; bar = median)",
+    ax.set(xlabel="final grasp force / F_min (log)",
            title="ranking: gentle rate, then success rate, then distance from the gentle band")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    plotstyle.legend_outside(ax, where="below", ncol=4)
+    return ax
+
+
+def plot_rates_by_profile(rates: Mapping[str, Mapping[str, Sequence[float]]], ax=None, *,
+                          objects: Sequence[int] = ()):
+    """Success and gentle rates of one controller under several sensor profiles, as grouped bars
+    (mean over seeds, error bar one standard deviation), each labelled with its value, 0 % included.
+    ``rates``: ``{profile: {"success_rate": per-seed values, "gentle_rate": per-seed values}}``;
+    ``objects`` names the objects for the axis label.  Returns the axes."""
+    keys = ("success_rate", "gentle_rate")
+    profiles = list(rates)
+    if ax is None:
+        _, ax = plotstyle.subplots(figsize=(6.4, 3.2))
+    width = 0.8 / max(1, len(profiles))
+    x = np.arange(len(keys))
+    top = 0.0
+    for j, prof in enumerate(profiles):
+        vals = [np.asarray(rates[prof][k], dtype=float) for k in keys]
+        means = np.array([v.mean() for v in vals])
+        errs = np.array([v.std(ddof=1) if v.size > 1 else 0.0 for v in vals])
+        pos = x + (j - (len(profiles) - 1) / 2) * width
+        ax.bar(pos, means, width * 0.95, yerr=errs, capsize=4, label=f"sensor {prof}")
+        for px, m, e in zip(pos, means, errs):
+            ax.annotate(f"{m:.0%} ± {e:.0%}" if e else f"{m:.0%}", (px, m + e), xytext=(0, 3),
+                        textcoords="offset points", ha="center", va="bottom", fontsize=9)
+        top = max(top, float(np.max(means + errs)))
+    ax.set_xticks(x, ["success (lifted)", f"gentle (in [1, {SAFETY_FACTOR:g}] F_min)"])
+    ylim = min(1.2, max(0.2, 1.25 * top + 0.08))      # room for the labels, no empty half
+    ax.set_ylim(0.0, ylim)
+    step = 0.2 if ylim > 0.6 else 0.1
+    ax.set_yticks(np.arange(0.0, min(ylim, 1.0) + 1e-9, step))   # no tick above 100 %
+    ax.yaxis.set_major_formatter(lambda v, _pos: f"{v:.0%}")
+    what = f", objects {', '.join(map(str, objects))}" if len(objects) else ""
+    ax.set_ylabel(f"trials{what}")
+    plotstyle.legend_outside(ax, where="right")
     return ax

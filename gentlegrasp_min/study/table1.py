@@ -125,8 +125,8 @@ class Table1(PairedResult):
 
         cms = [ConfusionMatrix(np.asarray(self.confusion[split][v]), np.asarray(self.edges[split]))
                for v in ("dual_3x3", "coord_cnn")]
-        titles = [f"{TABLE1_LABELS[v].split(' (')[0]}: acc {cm.accuracy:.2f}"
-                  for v, cm in zip(("dual_3x3", "coord_cnn"), cms)]
+        names = {"dual_3x3": "Dual-CNN", "coord_cnn": "CoordCNN"}   # the classes' names, as in every plot
+        titles = [f"{names[v]}: acc {cm.accuracy:.2f}" for v, cm in zip(("dual_3x3", "coord_cnn"), cms)]
         return plot_confusions(cms, titles, axes=axes)   # one shared colour bar at the right
 
 

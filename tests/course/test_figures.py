@@ -158,3 +158,125 @@ def test_the_grasp_animation_is_column_wide_legible_and_unclipped_in_every_frame
         assert box.x0 <= inside.x0 and inside.x1 <= box.x1 and inside.y1 <= box.y1, \
             f"frame {i}: the status text runs off the world panel"
     assert len(anim.to_jshtml()) <= plotstyle.ANIMATION_MAX_BYTES
+
+
+def _notebook_cell(notebook: str, marker: str) -> str:
+    """The source of the code cell of a course notebook that contains ``marker``."""
+    import json
+
+    from gentlegrasp_min.course import notebooks as nbt
+
+    nb = json.loads((nbt.notebook_dir() / notebook).read_text())
+    return next("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code" and marker in "".join(c["source"]))
+
+
+def _run_figure_code(source: str, namespace: dict, monkeypatch):
+    """Run a notebook cell's figure code; returns the figures it showed."""
+    shown = []
+    monkeypatch.setattr(plt, "show", lambda *a, **k: shown.append(plt.gcf()))
+    exec(compile(source, "<cell>", "exec"), {"np": np, "plt": plt, "plotstyle": plotstyle, **namespace})
+    return shown
+
+
+def test_the_audit_sees_a_legend_over_arrows():
+    fig, ax = plotstyle.subplots(figsize=(6, 2.5))
+    x = np.linspace(-5, 5, 11)
+    ax.quiver(x, np.zeros_like(x), np.zeros_like(x), np.ones_like(x), angles="xy", scale=3, label="normals")
+    ax.set(xlim=(-6, 6), ylim=(-0.5, 1.0))
+    ax.legend(loc="upper left")
+    assert any("arrow(s) of 'normals'" in p for p in plotstyle.audit(fig))
+
+
+def test_notebook_03_first_legend_is_off_the_arrows(monkeypatch):
+    from gentlegrasp_min import contact
+
+    source = _notebook_cell("03_contact_factor.ipynb", "A cross-section of the indented gel")
+    (fig,) = _run_figure_code(source, {"grid": GRID.copy(), "contact": contact, "MM": 1e3}, monkeypatch)
+    assert plotstyle.audit(fig) == []
+
+
+def _colour_bar_gaps(fig) -> list[float]:
+    """Horizontal gaps (px) from each colour bar's label and tick labels to the texts of the axes on
+    its right."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    r = canvas.get_renderer()
+    out = []
+    for cb in (ax for ax in fig.axes if hasattr(ax, "_colorbar")):
+        right = max(t.get_window_extent(r).x1 for t in [cb.yaxis.label, *cb.get_yticklabels()] if t.get_text())
+        for ax in fig.axes:
+            if not hasattr(ax, "_colorbar") and ax.bbox.x0 > cb.bbox.x1:
+                lefts = [t.get_window_extent(r).x0 for t in [ax.yaxis.label, *ax.get_yticklabels()] if t.get_text()]
+                out += [min(lefts) - right] if lefts else []
+    return out
+
+
+def test_notebook_02_colour_bar_label_keeps_clear_of_the_next_panel(monkeypatch):
+    """The stiffness block's colour-bar label "N/m" ran into the force map's "y (mm)"."""
+    from types import SimpleNamespace
+
+    from gentlegrasp_min import fem
+
+    source = _notebook_cell("02_fem_force_map.ipynb", "top-left 60 x 60 block of K")
+    source = source[source.index("fig, axes ="):]
+    g = np.random.default_rng(0)
+    f = np.zeros((20, 20, 3))
+    f[8:12, 8:12, 2] = -0.01
+    stand_in = {"fm": SimpleNamespace(stiffness=g.normal(0, 100, (1200, 1200))), "f_indenter": f,
+                "pad": GelPad(), "fem": fem}
+    (fig,) = _run_figure_code(source, stand_in, monkeypatch)
+    assert plotstyle.audit(fig) == []
+    gaps = _colour_bar_gaps(fig)
+    assert gaps and min(gaps) >= 15.0, gaps
+
+
+@pytest.mark.slow
+def test_the_ranking_gives_the_data_most_of_the_width():
+    """Notebook 08's ranking: the row labels took half the width, the data about 150 px."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from gentlegrasp_min import evaluate as ev
+    from gentlegrasp_min.course import playground as pg
+
+    res = ev.compare({"yours (mu prior 0.5)": pg.ContactFactorController, "constant": "constant",
+                      "online_friction": "online_friction"}, [8], 1, progress=False)
+    ax = pg.plot_ranking(res, highlight=["yours (mu prior 0.5)"])
+    fig = ax.figure
+    assert plotstyle.audit(fig) == []
+    FigureCanvasAgg(fig).draw()
+    assert fig.get_figwidth() == plotstyle.COLUMN_IN and ax.bbox.width >= 0.55 * fig.bbox.width
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert all(lab.startswith("#") and "gentle" not in lab for lab in labels)
+
+
+def test_the_two_sensor_bars_are_all_labelled_and_fill_the_axes():
+    """Notebook 07's "two sensors" bars: half of the axes empty, no label where a rate is 0."""
+    from gentlegrasp_min import evaluate as ev
+
+    rates = {"ideal": {"success_rate": [1.0, 0.8, 1.0], "gentle_rate": [0.0, 0.0, 0.0]},
+             "tac3d": {"success_rate": [0.2, 0.3, 0.1], "gentle_rate": [0.0, 0.1, 0.0]}}
+    ax = ev.plot_rates_by_profile(rates, objects=(8, 10, 12))
+    assert plotstyle.audit(ax.figure) == []
+    labels = [t.get_text() for t in ax.texts]
+    assert len(labels) == 4 and labels.count("0%") == 1 and "93% ± 12%" in labels
+    assert ax.get_ylim()[1] <= 1.2 and max(ax.get_yticks()) <= 1.0
+    low = ev.plot_rates_by_profile({"tac3d": {"success_rate": [0.1, 0.2], "gentle_rate": [0.0, 0.0]}})
+    assert low.get_ylim()[1] <= 0.5                      # low rates are not squeezed into the bottom
+
+
+def test_one_name_per_quantity_in_the_force_curves():
+    """The evaluation's force curves name the quantities as the simulator's plot does."""
+    from gentlegrasp_min.controllers import ConstantForce
+    from gentlegrasp_min.evaluate import result
+    from gentlegrasp_min.sim import run_episode
+
+    ep = run_episode(8, ConstantForce(1.0), record_frames=False, sense_lift=False)
+    sim_labels = {t.get_text() for t in ep.plot_forces().get_legend().get_texts()}
+    _, ax = plotstyle.subplots()
+    tr = {"t": ep.t, "phase": ep.phase, "load_force": ep.load_force, "command": ep.command,
+          "grasp_force": ep.grasp_force, "f_min": ep.f_min, "mu": ep.mu, "object_id": 8, "trial": 0}
+    result._plot_curve(ax, tr, {"success": True, "final_ratio": 1.0})
+    eval_labels = {line.get_label() for line in ax.get_lines()}
+    assert eval_labels <= sim_labels, eval_labels - sim_labels
