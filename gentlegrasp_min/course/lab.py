@@ -143,8 +143,9 @@ def serve(cmd: list[str], env: dict[str, str], url: str, *, probe: str, note: st
     try:
         _say("starting JupyterLab ...")
         proc = subprocess.Popen(cmd, env=env, start_new_session=True)
-        if wait_until_answering(probe, proc):
-            _say(f"JupyterLab: {url}{note}")
+        answered = wait_until_answering(probe, proc)
+        if answered or proc.poll() is None:   # answering, or still starting after the wait
+            _say(f"JupyterLab: {url}{note}" + ("" if answered else "  (not answering yet)"))
             _say("Ctrl-C stops the lab.")
         return proc.wait()
     except KeyboardInterrupt:
