@@ -94,8 +94,8 @@ def draw(ep, k: int = -1, ax=None, *, scale: float = 1e3):
     _draw_world(ax, ep, k, scale)
     return ax
 
-#: JPEG quality of an animation's embedded frames (matplotlib's default, 75, makes a column-wide
-#: animation of 16 frames about 1 MB of HTML)
+#: JPEG quality of an animation's embedded frames: at matplotlib's 75 a column-wide frame takes about
+#: 70 kB of HTML, at 60 about 55 kB, so the default 14 frames stay under the course's 1 MB budget
 JPEG_QUALITY = 60
 
 
@@ -120,7 +120,7 @@ def animate(ep, *, step: int | None = None, interval: float | None = None, scale
             figsize=(plotstyle.COLUMN_IN, 4.4), with_forces: bool = True, dpi: float | None = None):
     """A matplotlib ``FuncAnimation`` of the world (object, pads, arm rise) next to the force curves.
 
-    ``step`` shows every ``step``-th row (default: about 12 frames in fast mode, 16 otherwise);
+    ``step`` shows every ``step``-th row (default: about 12 frames in fast mode, 14 otherwise);
     ``interval`` is ms per shown frame (default real time); ``dpi`` of the frames (default the course
     style's, so the animation is as wide as the other figures: ``to_jshtml`` embeds every frame as an
     image shown at its pixel size).  The legend sits under the panels, off the curves.  Show it in a
@@ -132,7 +132,7 @@ def animate(ep, *, step: int | None = None, interval: float | None = None, scale
 
     n = len(ep)
     if step is None:
-        step = max(1, int(math.ceil(n / (12 if fast_mode() else 16))))
+        step = max(1, int(math.ceil(n / (12 if fast_mode() else 14))))
     step = _checks.integer("step", step, 1)
     rows = list(range(0, n, step))
     if rows[-1] != n - 1:
