@@ -51,7 +51,8 @@ def test_quad4_without_the_inverse_jacobian_is_told_so(det):
 def _bisection(**mistake):
     from gentlegrasp_min.course.exercises.ch04_simulator import _bisect
 
-    return lambda holds, lo, hi, *, rtol=0.01, max_iter=40: _bisect(holds, lo, hi, rtol, **mistake)
+    return lambda holds, lo, hi, *, rtol=0.01, max_iter=40: _bisect(holds, lo, hi, rtol, max_iter=max_iter,
+                                                                    **mistake)
 
 
 @pytest.mark.slow
@@ -64,6 +65,17 @@ def test_slip_threshold_after_a_fixed_number_of_halvings_is_not_told_it_returned
 @pytest.mark.slow
 def test_slip_threshold_stopping_on_the_initial_bracket_is_named():
     _fails("04.slip_threshold", _bisection(stop="initial"), "INITIAL", not_hints=("you returned",))
+
+
+@pytest.mark.slow
+def test_slip_threshold_ignoring_max_iter_is_named():
+    _fails("04.slip_threshold", lambda holds, lo, hi, *, rtol=0.01, max_iter=40:
+           _bisection()(holds, lo, hi, rtol=rtol), "stop after max_iter halvings", not_hints=("you returned",))
+
+
+@pytest.mark.slow
+def test_stability_violations_with_a_fixed_tolerance_is_named():
+    _fails("04.stability_violations", lambda ep, tol=0.01: _violations(ep, 0.01), "use the tol you are given")
 
 
 def _violations(ep, tol=0.01, *, arrays=None):

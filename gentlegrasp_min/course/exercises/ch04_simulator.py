@@ -27,12 +27,12 @@ class _Counter:
         return float(force) >= self.threshold
 
 
-def _bisect(holds, lo, hi, rtol, *, stop="relative", answer="mid", swapped=False):
+def _bisect(holds, lo, hi, rtol, *, stop="relative", answer="mid", swapped=False, max_iter=40):
     """Bisection as the text asks (``stop="relative"``, ``answer="mid"``) and its common mistakes:
     ``stop`` ``"absolute"`` (width <= rtol in N), ``"initial"`` (rtol times the first bracket's
     midpoint) or an int (that many halvings whatever the width)."""
     lo0, hi0 = lo, hi
-    for k in range(40):
+    for k in range(max_iter):
         width = hi - lo
         if isinstance(stop, int):
             if k == stop:
@@ -109,6 +109,19 @@ def _(f):
                              "grasps are enough)")
 
 
+@ex_slip.check("max_iter caps the number of halvings")
+def _(f):
+    thr, lo, hi, rtol = _SLIP_CASES[0]
+    got = as_number(f(_Counter(thr), lo, hi, rtol=rtol, max_iter=3),
+                    f"lowest_holding_force(holds, {lo}, {hi}, rtol={rtol}, max_iter=3)")
+    want = _bisect(_Counter(thr), lo, hi, rtol, max_iter=3)
+    if math.isclose(got, _bisect(_Counter(thr), lo, hi, rtol), rel_tol=1e-9):
+        raise AssertionError(f"with max_iter=3 the answer is {got:.6g} N, that of the full bisection: "
+                             "stop after max_iter halvings even when the bracket is still wider than rtol "
+                             "asks (the loop is for _ in range(max_iter))")
+    assert_close(got, want, f"midpoint after 3 halvings of [{lo}, {hi}] (expected {want:.6g} N)", rtol=1e-9)
+
+
 @ex_slip.check("on the simulator: the rubber ball's threshold is F_min = m g / (2 mu) within 3 %")
 def _(f):
     from ...objects import get_object
@@ -160,6 +173,16 @@ def _(f):
         raise AssertionError("got 3/7: a slipping pad sits ON the boundary (Coulomb caps F_t at mu F); "
                              "count grasp_force <= (1 + tol) |F_t| / mu")
     assert_close(got, 4 / 7, "fraction of load frames at or below the boundary", rtol=1e-12)
+
+
+@ex_viol.check("the tol argument moves the tolerance")
+def _(f):
+    for tol, want in ((0.0, 3 / 7), (1.5, 6 / 7)):   # tol = 0 drops the frame 0.5 % above the boundary
+        got = as_number(f(_toy_episode(), tol=tol), f"stability_violations(episode, tol={tol})")
+        if math.isclose(got, 4 / 7) and not math.isclose(want, 4 / 7):
+            raise AssertionError(f"stability_violations(episode, tol={tol}) gave 4/7, the value for tol = 0.01: "
+                                 "use the tol you are given, grasp_force <= (1 + tol) |F_t| / mu")
+        assert_close(got, want, f"fraction of the 7 load frames with tol = {tol}", rtol=1e-12)
 
 
 @ex_viol.check("the boundary is the current load over mu, not the constant F_min")
