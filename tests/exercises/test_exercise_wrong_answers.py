@@ -34,6 +34,38 @@ def _passes(exercise_id, answer):
     assert report.passed, str(report)
 
 
+# -------------------------------------------------------------------------------------------- 00
+def test_minimum_grasp_force_with_a_fixed_g_is_named():
+    _fails("00.minimum_grasp_force", lambda m, mu, g=9.81: m * 9.81 / (2 * mu) if mu > 0 else 1 / 0,
+           "not a fixed 9.81")
+
+
+def test_every_parameter_a_student_signature_names_is_varied_by_a_check():
+    """An answer that ignores a keyword parameter of the reference (uses its default) fails; only the
+    reference's extras that the notebooks' exercise cells do not name may stay unvaried."""
+    not_in_the_exercises = {("01.best_fit_rigid_motion", "weights"), ("02.condense", "block"),
+                            ("02.quad4_stiffness", "thickness"), ("03.contact_factor", "empty"),
+                            ("03.safety_margin", "variant"), ("06.confusion_matrix", "max_value")}
+    unvaried = []
+    for eid, ex in exm.all_exercises().items():
+        ref = ex.reference_object()
+        if inspect.isclass(ref) or eid.startswith(("04.", "07.")):   # 04 and 07: tests above (slow)
+            continue
+        sig = inspect.signature(ref)
+        for name, p in sig.parameters.items():
+            if p.default is inspect.Parameter.empty or (eid, name) in not_in_the_exercises:
+                continue
+
+            def ignoring(*a, _n=name, _d=p.default, _r=ref, _s=sig, **kw):
+                bound = _s.bind(*a, **kw)
+                bound.arguments[_n] = _d
+                return _r(*bound.args, **bound.kwargs)
+
+            if run_checks(ex, ignoring).passed:
+                unvaried.append((eid, name))
+    assert unvaried == []
+
+
 # -------------------------------------------------------------------------------------------- 02
 def _natural(det):
     from gentlegrasp_min.course.exercises.ch02_fem import _natural_derivatives_stiffness

@@ -30,6 +30,15 @@ def _(f):
     assert_close(f(0.6, 0.4), base * 2, "F_min with the mass doubled", rtol=1e-6)
 
 
+@ex_fmin.check("the g argument is used (the same grasp on the Moon, g = 1.62 m/s^2)")
+def _(f):
+    value = f(0.2, 0.5, g=1.62)
+    if np.isclose(value, 0.2 * 9.81 / (2 * 0.5), rtol=1e-6):
+        raise AssertionError("minimum_grasp_force(0.2, 0.5, g=1.62) gave the value for g = 9.81: use the g "
+                             "you are given, not a fixed 9.81")
+    assert_close(value, 0.2 * 1.62 / (2 * 0.5), "minimum_grasp_force(0.2, 0.5, g=1.62)", rtol=1e-6)
+
+
 @ex_fmin.check("bad input (mu <= 0) raises ValueError")
 def _(f):
     for bad in (0.0, -0.5):
