@@ -33,7 +33,47 @@ def _result_json_ours(path: Path) -> bool:
         isinstance(d["meta"], dict) and "package_version" in d["meta"]
 
 
+def _rerun_controller(args, meta: dict):
+    """The controller of ``evaluate --rerun``: the one the result keeps (None), else the registry's of
+    its name (with ``--model`` for a network)."""
+    if (meta.get("controller_spec") or {}).get("pickle"):
+        return None
+    name = meta.get("controller")
+    if name not in BASELINES:
+        raise ValueError(f"--rerun: the result keeps no controller and {name!r} is no registry name "
+                         f"({sorted(BASELINES)}); re-run it from Python with evaluate.rerun(path, controller=...)")
+    return make_controller(name, **({"model": load_model(args.model)} if args.model else {}))
+
+
+def _cmd_rerun(args) -> int:
+    from ..evaluate import rerun
+
+    meta = read_json(Path(args.rerun), "result")
+    meta = meta.get("meta") if isinstance(meta, dict) else None
+    if not isinstance(meta, dict):
+        raise ValueError(f"--rerun {args.rerun}: not a result of evaluate --out (no 'meta')")
+    if args.out is not None:
+        refuse_overwrite(args.out, force=args.force, ours=_result_json_ours)
+    workers = resolve_workers(args.workers)
+    res = rerun(args.rerun, _rerun_controller(args, meta), workers=workers, progress=not args.no_progress)
+    print(res.to_markdown())
+    print(f"\nre-ran {args.rerun}: {len(res)} trials in {res.meta['wall_time_s']:.1f} s with {workers} worker(s)")
+    _write_out(args, res)
+    return 0
+
+
+def _write_out(args, res) -> None:
+    if args.out:
+        out = Path(args.out)
+        refuse_overwrite(out, force=args.force, ours=_result_json_ours)
+        text = json.dumps(res.to_dict(), indent=1) + "\n"
+        atomic_write_bytes(out, lambda fh: fh.write(text.encode()))
+        print(f"wrote {out}")
+
+
 def _cmd_evaluate(args) -> int:
+    if args.rerun is not None:
+        return _cmd_rerun(args)
     if args.controller not in BASELINES:
         return clean_error(f"--controller must be one of {sorted(BASELINES)}")
     if args.model is not None and args.controller not in ("dual_cnn", "dual_history"):
@@ -66,12 +106,7 @@ def _cmd_evaluate(args) -> int:
         return INTERRUPTED
     print(res.to_markdown())
     print(f"\n{len(res)} trials in {res.meta['wall_time_s']:.1f} s with {workers} worker(s)")
-    if args.out:
-        out = Path(args.out)
-        refuse_overwrite(out, force=args.force, ours=_result_json_ours)
-        text = json.dumps(res.to_dict(), indent=1) + "\n"
-        atomic_write_bytes(out, lambda fh: fh.write(text.encode()))
-        print(f"wrote {out}")
+    _write_out(args, res)
     return 0
 
 
@@ -103,6 +138,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite --out even if evaluate did not write it")
     p.add_argument("--time-limit", type=float, default=None,
                    help="seconds per trial; a trial over it fails with reason 'time limit' (default: none)")
+    p.add_argument("--rerun", default=None, metavar="RESULT.json",
+                   help="run a result written by --out again from its file (its objects, sensor profile, "
+                        "trials and seed; --model for a network's controller, --workers, --out apply)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_evaluate, clean_errors=True)
 

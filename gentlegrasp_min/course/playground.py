@@ -173,7 +173,7 @@ def check_controller(controller, objects: Sequence[int] = (8, 12), *, trials: in
             elif ep.final_ratio > max_ratio:
                 problems.append(f"squeezes {where}: final force {ep.final_ratio:.2f} F_min > {max_ratio:g} F_min")
             if ep.saturated:
-                problems.append(f"saturates on {where}: commands {ep.final_command:.2f} N, above the gripper's "
+                problems.append(f"saturates on {where}: commands {ep.final_command:.2f} N, at or above the gripper's "
                                 f"max_force {e['max_force']:g} N, which is all it applies")
             over = sum(t * 1e3 > budget_ms for t in timed.times)
             if over > 0.05 * len(timed.times):   # not one jittery frame of a loaded machine

@@ -47,7 +47,8 @@ RATIOS_OVER = "successful trials"
 #: the note under every results table
 TABLE_NOTE = ("gentle: lifted with the final applied grip in [1, 1.6] F_min, over all trials. "
               "* over the successful trials only. Forces are the applied ones (after the gripper's lag, "
-              "capped at its max_force); saturated: trials whose command exceeded max_force.")
+              "capped at its max_force); saturated: trials whose final grip is at max_force (the gripper "
+              "or the controller clipped it).")
 
 
 def _summary(records: list[dict]) -> dict:
@@ -90,7 +91,8 @@ class EvalResult(Result):
     ``seed``, ``grasp_offset``/``grasp_height`` (m), ``success`` (lifted and held), ``stop_reason``
     (``run_episode``'s), ``failure`` ("" for a success), ``final_command`` (N, the last load-phase
     command), ``final_grasp_force`` (= ``final_force``, N, applied: after the gripper's lag, capped at
-    ``max_force``), ``saturated``, ``max_force``, ``f_min`` (``m g / (2 mu)``), ``mu``, ``final_ratio``
+    ``max_force``), ``saturated`` (the final grip at ``max_force``, whoever clipped it), ``max_force``,
+    ``f_min`` (``m g / (2 mu)``), ``mu``, ``final_ratio``
     (``final_grasp_force / f_min``), ``below_stability_fraction`` (load frames at or below ``|F_t| / mu``),
     ``load_time_s``, ``peak_force`` (N, largest applied in the load phase), ``peak_overshoot`` (peak /
     final), ``peak_ratio`` (peak / F_min), ``slip_frames``, ``frames``, ``load_end_reason``,
@@ -391,7 +393,7 @@ def ranking_table(rows: Sequence[dict]) -> str:
     """A markdown table of ranking rows (``gentlegrasp_min.evaluate.ranking``'s output): rank, name,
     gentle rate (lifted with the final applied grip in [1, SAFETY_FACTOR] F_min, over all trials), success rate,
     and over the successful trials the median final and peak force / F_min and the share in the
-    gentle band; the trials whose command exceeded ``max_force``, the mean share of load frames at
+    gentle band; the trials whose final grip is at ``max_force``, the mean share of load frames at
     the stability boundary, the median load time; a note says what each is computed over."""
     def num(x, fmt):
         return "–" if x is None or not math.isfinite(float(x)) else format(float(x), fmt)

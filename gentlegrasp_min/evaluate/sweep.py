@@ -24,6 +24,7 @@ from ..sim.runner import (InProcess, RunInterrupted, check_episode_kwargs, compl
                           make_executor, resolve_objects, sigterm_interrupts, stop_executor, submit,
                           task_item, thread_sensor)
 from .result import EvalResult
+from .spec import controller_spec, describe, describe_or_repr, describe_sensor, describe_workers
 
 #: Extra entropy word of the evaluation trials' seeds (keeps them apart from the demonstrations').
 EVAL_TAG = 2 ** 31 - 3
@@ -321,6 +322,7 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
         if not is_controller(probe):
             raise not_a_controller(probe, what="controller: the factory returned a non-controller")
     label = name if name is not None else str(getattr(probe, "name", type(probe).__name__))
+    described = controller_spec(controller)   # before any trial: the controller as it was passed
     _check_episode_kwargs(episode_kwargs)
     episode_kwargs.setdefault("record_frames", False)
     episode_kwargs.setdefault("sense_lift", False)
@@ -416,11 +418,12 @@ def evaluate_controller(controller, objects, trials: int, *, seed: int = 0, work
         if threads is not None and torch is not None and torch.get_num_threads() != threads:
             torch.set_num_threads(threads)
     out.sort(key=lambda r: r["key"])
-    meta = {"controller": label, "controller_repr": repr(controller), "seed": seed, "trials": trials,
-            "objects": [o.id for o in objs], "workers": repr(workers) if multi else 1,
-            "offset_range": offset_range, "height_range": height_range,
-            "episode_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
-                               for k, v in episode_kwargs.items()},
+    meta = {"controller": label, "controller_repr": repr(controller), "controller_spec": described,
+            "seed": seed, "trials": trials, "object_ids": [o.id for o in objs],
+            "objects": [describe(o) for o in objs], "workers": describe_workers(workers),
+            "offset_range": offset_range, "height_range": height_range, "time_limit": time_limit,
+            "keep_traces": bool(keep_traces), "sensor_profile": describe_sensor(episode_kwargs),
+            "episode_kwargs": {k: describe_or_repr(v) for k, v in episode_kwargs.items()},
             "package_version": __version__, "wall_time_s": _time.perf_counter() - t0}
     if interrupted is not None:
         meta["interrupted"] = f"{str(interrupted) or 'Ctrl-C'}: {len(out)} of {len(jobs)} trials finished"

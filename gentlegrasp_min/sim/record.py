@@ -134,8 +134,11 @@ class Episode:
 
     @property
     def saturated(self) -> bool:
-        """The final command exceeded the gripper's ``max_force`` (the applied force was capped)."""
-        return bool(self.final_command > self.params.get("max_force", math.inf))
+        """The final grip is at the gripper's ``max_force``, whoever clipped it: the command reached
+        or exceeded it (the gripper capped it, or the controller clipped itself there), or the applied
+        force is there (within a relative 1e-6)."""
+        cap = self.params.get("max_force", math.inf)
+        return bool(self.final_command >= cap or self.final_grasp_force >= cap * (1.0 - 1e-6))
 
     @property
     def stability_boundary(self) -> np.ndarray:
