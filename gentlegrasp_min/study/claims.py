@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["FIG8_METHODS", "claims", "claims_table"]
+__all__ = ["FIG8_METHODS", "VERDICTS", "NUMERIC_RULE", "MOST_RULE", "BELOW_RULE", "claims", "claims_table"]
 
 #: the methods of the paper's Fig. 8, compared in ``claims``
 FIG8_METHODS = ("dual_cnn", "online_friction", "slip_detection")
@@ -60,22 +60,64 @@ def _vs_paper(s: dict, paper: float, pct: bool = False) -> str:
     return f"{dtext} from the paper's, " + ("within" if inside else "outside") + " 2 std of the seeds"
 
 
+#: the verdicts a claim can get, per profile
+VERDICTS = ("agrees", "disagrees", "undecided", "not measured")
+
+#: the rule of a numeric claim (the paper states its numbers without a tolerance)
+NUMERIC_RULE = ("the paper states no tolerance, so the seeds' spread is the tolerance: agrees when the "
+                "paper's value lies within our mean ± 2 std over seeds, disagrees otherwise; with one seed "
+                "(no spread), undecided")
+#: the rule of a claim the paper makes in words, "most tests" gentle
+MOST_RULE = ("the paper's 'most tests' read as more than half of the trials gentle: agrees when our mean "
+             "minus 2 std over seeds is above 50 %, disagrees when the mean plus 2 std is below 50 %, "
+             "otherwise undecided (with one seed the mean alone decides)")
+#: the rule of a baseline's Fig. 8 claim, where the paper shows its curves leaving the band
+BELOW_RULE = ("the paper shows this method's curves leaving the band where the Dual-CNN's stay, read as "
+              "a gentle rate below the Dual-CNN's: on the Dual-CNN's minus this method's, paired by seed, "
+              "agrees when the mean minus 2 std is above 0, disagrees when the mean plus 2 std is below 0, "
+              "otherwise undecided (with one seed the difference alone decides)")
+
+
+def _numeric_verdict(s: dict, paper: float) -> str:
+    """:data:`NUMERIC_RULE` on one profile's :func:`_spread`."""
+    if s["mean"] is None:
+        return "not measured"
+    if s["std"] is None:
+        return "undecided"
+    return "agrees" if abs(s["mean"] - paper) <= 2 * s["std"] else "disagrees"
+
+
+def _above_verdict(s: dict, level: float) -> str:
+    """Whether the seeds' values lie above ``level`` (mean ± 2 std; the mean alone for one seed)."""
+    if s["mean"] is None:
+        return "not measured"
+    half = 0.0 if s["std"] is None else 2 * s["std"]
+    if s["mean"] - half > level:
+        return "agrees"
+    return "disagrees" if s["mean"] + half < level else "undecided"
+
+
 def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
     """``report["claims"]``: per claim of the paper ``{id, claim, paper, paper_says, ours: {profile:
-    {mean, std, n, values}}, spread, note}``, computed from ``report["by_profile"]`` (the per-seed
-    fields ``table1_ratio_seeds``, ``online_seeds``, ``comparison_seeds``).  ``paper`` is the paper's
-    number, or None where it states the result in words only (``paper_says`` quotes it); ``note`` is
-    what the difference means, from the numbers."""
+    {mean, std, n, values}}, verdict: {rule, profiles: {profile: one of VERDICTS}}, spread, note}``,
+    computed from ``report["by_profile"]`` (the per-seed fields ``table1_ratio_seeds``, ``online_seeds``,
+    ``comparison_seeds``).  ``paper`` is the paper's number, or None where it states the result in
+    words only (``paper_says`` quotes it); ``verdict`` is the rule's outcome (:data:`NUMERIC_RULE`,
+    :data:`MOST_RULE`, :data:`BELOW_RULE`); ``spread`` says what the std is over, ``note`` what the
+    numbers show (neither repeats the other)."""
     from ..model import TABLE1_PAPER
 
     profiles = list(by_profile)
     claims_out = []
 
-    def add(cid, claim, paper, paper_says, per_seed, spread, note_fn, pct=False):
+    def add(cid, claim, paper, paper_says, per_seed, spread, note_fn, pct=False, verdict=None):
         ours = {p: _spread(per_seed(by_profile[p])) for p in profiles}
+        rule, judge = verdict if verdict is not None else \
+            (NUMERIC_RULE, lambda p, s: _numeric_verdict(s, paper))
         claims_out.append({"id": cid, "claim": claim, "paper": paper, "paper_says": paper_says, "ours": ours,
-                           "unit": "fraction" if pct else "ratio", "spread": spread,
-                           "note": spread + " " + note_fn(ours)})
+                           "unit": "fraction" if pct else "ratio",
+                           "verdict": {"rule": rule, "profiles": {p: judge(p, ours[p]) for p in profiles}},
+                           "spread": spread, "note": note_fn(ours)})
 
     seeds_of = {p: by_profile[p]["online_seeds"] for p in profiles}
     n_eval = min(len(v) for v in seeds_of.values())
@@ -137,7 +179,8 @@ def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
     add("online_gentle", "Online gentle rate (lifted with the final force in [F_min, 1.6 F_min]), objects 8-12",
         None, "'Most tests meet the requirements for gentle and stable grasping or slightly exceed the "
               "safety margin' (Fig. 7(d); no rate given)",
-        lambda b: [s["gentle_rate"] for s in b["online_seeds"]], eval_spread, gentle_note, pct=True)
+        lambda b: [s["gentle_rate"] for s in b["online_seeds"]], eval_spread, gentle_note, pct=True,
+        verdict=(MOST_RULE, lambda p, s: _above_verdict(s, 0.5)))
 
     # Fig. 8 --------------------------------------------------------------------------------------------
     n_cmp = min(len(by_profile[p]["comparison_seeds"]) for p in profiles)
@@ -154,9 +197,15 @@ def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
                                                   f"{_METHOD_LABELS[o]}" for o in others) for p in profiles)
             return gentle_note(ours, m) + f" Paired by seed, its gentle rate is {diff}."
 
+        if m == "dual_cnn":
+            verdict = (MOST_RULE, lambda p, s: _above_verdict(s, 0.5))
+        else:   # below the Dual-CNN's, paired by seed
+            verdict = (BELOW_RULE, lambda p, s, m=m: _above_verdict(
+                _spread([x["dual_cnn"]["gentle_rate"] - x[m]["gentle_rate"]
+                         for x in by_profile[p]["comparison_seeds"]]), 0.0))
         add(f"fig8_gentle_{m}", f"Fig. 8: gentle rate of {_METHOD_LABELS[m]} on objects 13-14", None,
             _FIG8_PAPER[m], lambda b, m=m: [s[m]["gentle_rate"] for s in b["comparison_seeds"]], cmp_spread,
-            note, pct=True)
+            note, pct=True, verdict=verdict)
 
     def time_note(ours):
         parts = []
@@ -182,14 +231,18 @@ def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
 
 def claims_table(claims_list: list[dict], profiles) -> str:
     """The markdown table of ``report["claims"]`` (one column per profile), then each claim's note."""
-    head = "| claim | paper | " + " | ".join(f"ours, {p}" for p in profiles) + " |"
+    head = "| claim | paper | " + " | ".join(f"ours, {p} (verdict)" for p in profiles) + " |"
     lines = [head, "|" + " --- |" * (2 + len(profiles))]
     for c in claims_list:
         pct = c["unit"] == "fraction"
         paper = "in words" if c["paper"] is None else (f"{100 * c['paper']:.1f}%" if pct else f"{c['paper']:.2f}")
-        lines.append(f"| {c['claim']} | {paper} | " + " | ".join(_pm(c["ours"][p], pct) for p in profiles) + " |")
-    lines += ["", "Mean ± standard deviation over seeds (ddof 1). What each number means:", ""]
-    lines += [f"- **{c['claim']}** (paper: {c['paper_says']}). {c['note']}" for c in claims_list]
+        verdicts = c.get("verdict", {}).get("profiles", {})
+        lines.append(f"| {c['claim']} | {paper} | " + " | ".join(
+            _pm(c["ours"][p], pct) + (f" ({verdicts[p]})" if p in verdicts else "") for p in profiles) + " |")
+    lines += ["", "Mean ± standard deviation over seeds (ddof 1). What each number means, and the rule of its "
+              "verdict:", ""]
+    lines += [f"- **{c['claim']}** (paper: {c['paper_says']}). {c['note']} {c['spread']}"
+              + (f" Verdict rule: {c['verdict']['rule']}." if "verdict" in c else "") for c in claims_list]
     return "\n".join(lines)
 
 

@@ -79,8 +79,10 @@ def _profile_report(run: dict, out: Path, files: list) -> dict:
 
 
 def _failures(result) -> list:
-    """The failed trials with their reasons (a failed trial never aborts the sweep)."""
-    return [{"object_id": int(r["object_id"]), "trial": int(r["trial"]), "reason": r["failure"]}
+    """The failed trials with their evaluation seed and reasons (a failed trial never aborts the
+    sweep): each trial once, as ``{seed, object_id, trial, reason}``."""
+    return [{"seed": r.get("eval_seed", result.meta.get("seed")), "object_id": int(r["object_id"]),
+             "trial": int(r["trial"]), "reason": r["failure"]}
             for r in result.records if not r["success"]]
 
 
@@ -245,7 +247,8 @@ def _profile_section(report: dict, b: dict, tables: Mapping[str, str]) -> list[s
            ""] if tables.get("envelope") else []),
         f"### Failed trials, `{p}`",
         "",
-        *([f"- {name}: " + "; ".join(f"object {f['object_id']} trial {f['trial']}: {f['reason']}" for f in fl)
+        *([f"- {name}: " + "; ".join(f"seed {f.get('seed')} object {f['object_id']} trial {f['trial']}: {f['reason']}"
+                                     for f in fl)
            for name, fl in b["failures"].items() if fl] or ["none"]),
         "",
     ]

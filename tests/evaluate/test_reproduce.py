@@ -118,9 +118,10 @@ def test_claims_schema_and_spread(run):
     assert {"table1_ratio", "online_success", "online_gentle", "fig8_gentle_dual_cnn",
             "fig8_gentle_online_friction", "fig8_gentle_slip_detection", "fig8_load_time"} <= ids
     for c in report["claims"]:
-        assert {"claim", "paper", "paper_says", "ours", "note", "spread"} <= set(c)
+        assert {"claim", "paper", "paper_says", "ours", "note", "spread", "verdict"} <= set(c)
+        assert c["verdict"]["rule"] and set(c["verdict"]["profiles"]) == set(PROFILES)
         assert c["paper"] is None or (isinstance(c["paper"], float) and math.isfinite(c["paper"]))
-        assert c["paper_says"] and c["note"].startswith(c["spread"]) and len(c["note"]) > len(c["spread"])
+        assert c["paper_says"] and c["note"] and c["spread"] not in c["note"]
         assert set(c["ours"]) == set(PROFILES)
         for p, s in c["ours"].items():
             assert {"mean", "std"} <= set(s)
