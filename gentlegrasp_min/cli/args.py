@@ -11,7 +11,7 @@ from pathlib import Path
 from ..objects import SPLITS
 from ..sim.runner import WorkerDied
 
-__all__ = ["objects_arg", "workers_arg", "resolve_workers", "out_file_arg", "clean_error", "run_command"]
+__all__ = ["objects_arg", "WORKERS_HELP", "workers_arg", "resolve_workers", "out_file_arg", "clean_error", "run_command"]
 
 
 def objects_arg(text: str):
@@ -24,6 +24,10 @@ def objects_arg(text: str):
     except ValueError:
         raise argparse.ArgumentTypeError(f"--objects must be a group ({', '.join(SPLITS)}) or comma-separated "
                                          f"ids, got {text!r}") from None
+
+
+#: the help of every command's ``--workers``: one rule, one default
+WORKERS_HELP = "processes (default 0: one per core; 1 runs in this process)"
 
 
 def workers_arg(text: str) -> int:

@@ -6,15 +6,13 @@ import dataclasses
 from pathlib import Path
 
 from ..study.reproduce import DEFAULT_SENSOR, FAST, FULL, SENSORS, reproduce
+from .args import WORKERS_HELP, resolve_workers, workers_arg
 
 __all__ = ["add_cli"]
 
 
 def _cmd_reproduce(args) -> int:
-    scale = "fast" if args.fast else "full"
-    if args.workers is not None:
-        base = FAST if args.fast else FULL
-        scale = dataclasses.replace(base, workers=args.workers)
+    scale = dataclasses.replace(FAST if args.fast else FULL, workers=resolve_workers(args.workers))
     reproduce(args.out, scale=scale, seed=args.seed, data=args.data, progress=not args.no_progress,
               force=args.force, sensor=args.sensor)
     return 0
@@ -38,7 +36,7 @@ def add_cli(subparsers) -> None:
                         "(MANIFEST.json) are replaced, any other file of the same name is refused without --force")
     p.add_argument("--force", action="store_true", help="overwrite files in --out that reproduce did not write")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=None, help="simulation processes (default 2)")
+    p.add_argument("--workers", type=workers_arg, default=0, help=WORKERS_HELP)
     p.add_argument("--data", type=Path, default=None,
                    help="reuse a dataset written by 'generate' (of the --sensor profile; not with --sensor both)")
     p.add_argument("--no-progress", action="store_true")

@@ -52,5 +52,6 @@ def add_tac3d(sub) -> None:
     p = sub.add_parser("tac3d", help="measure the sensor on the Tac3D SDK's real example recordings "
                                      "(pitch, dome, noise, timing, forces against our FEM)")
     p.add_argument("--fetch", action="store_true", help="first download the recordings (the pytac3d wheel, "
-                                                        "about 14 MB, with pip) into the cache")
+                                                        "about 14 MB, with pip) into the cache "
+                                                        "($GENTLEGRASP_TAC3D_CACHE when set)")
     p.set_defaults(func=_cmd_tac3d)

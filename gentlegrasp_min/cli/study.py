@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import sys
 import time
 from pathlib import Path
 
 from ..io import atomic_write_bytes, refuse_overwrite, result_written_by
-from ..study.virtual import DEFAULT_PATH as VIRTUAL_PATH, STUDY_KIND as VIRTUAL_KIND, run_virtual_study
+from ..study.virtual import STUDY_KIND as VIRTUAL_KIND, run_virtual_study
 
-from .args import resolve_workers, workers_arg
+from .args import INTERRUPTED, WORKERS_HELP, resolve_workers, workers_arg
+
+#: ``study virtual --out``'s defaults: files in the working directory, never the committed result
+VIRTUAL_OUT, VIRTUAL_FAST_OUT = "virtual_study.json", "virtual_study_fast.json"
 
 __all__ = ["add_cli", "add_load_phase", "add_virtual"]
 
@@ -153,7 +157,7 @@ def add_cli(subparsers) -> None:
                               description="Measured studies of the paper's claims.")
     sub = p.add_subparsers(dest="study", required=True, metavar="STUDY")
     t = sub.add_parser("table1", help="Table I as a study: learning curves, three splits, both profiles, 3 seeds",
-                       description="Train the CoordCNN and the Dual-CNN on 1, 3, 10, 30 and 100 %% of the "
+                       description="Train the CoordCNN and the Dual-CNN on 1, 3, 10, 30 and 100 % of the "
                        "paper-scale demonstrations (whole grasps) for the random, unseen-grasp and "
                        "leave-one-object-out splits under the ideal and tac3d sensor profiles, 3 seeds each "
                        "(and the other Table I rows at full data); write <out>.json and <out>.md. "
@@ -235,8 +239,8 @@ def add_virtual(subparsers) -> None:
                                               "closed loop on objects 8-14 and 15-16")
     p.add_argument("--ns", type=int, nargs="+", default=None, help="numbers of sampled objects (default 7 30 100)")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default 0 1 2)")
-    p.add_argument("--sensor", dest="profiles", choices=("ideal", "tac3d"), nargs="+", default=["tac3d"],
-                   help="sensor profiles (default tac3d; 'ideal tac3d' for both, twice the time)")
+    p.add_argument("--sensor", dest="profiles", choices=("ideal", "tac3d", "both"), nargs="+", default=["both"],
+                   help="sensor profiles (default both, as study table1's; 'tac3d' alone takes half the time)")
     hold = p.add_mutually_exclusive_group()
     hold.add_argument("--total-grasps", type=int, default=None, help="demonstration grasps in total (default 700)")
     hold.add_argument("--grasps-per-object", type=int, default=None, help="hold the grasps per object fixed instead")
@@ -244,15 +248,17 @@ def add_virtual(subparsers) -> None:
     p.add_argument("--trials", type=int, default=None, help="closed-loop trials per evaluation object (default 30)")
     p.add_argument("--no-baseline", dest="baseline", action="store_false",
                    help="skip the catalog objects 1-7 (the 7-object model)")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=workers_arg, default=0, help=WORKERS_HELP)
     p.add_argument("--fast", action="store_true", help="tiny sizes (a couple of minutes)")
-    p.add_argument("--out", default=str(VIRTUAL_PATH),
-                   help="result JSON (resumable; default data/virtual_study.json; the table goes beside it as .md)")
+    p.add_argument("--out", default=None,
+                   help=f"result JSON (resumable; default {VIRTUAL_OUT} in the working directory, {VIRTUAL_FAST_OUT} "
+                        f"with --fast; the table goes beside it as .md)")
     p.add_argument("--force", action="store_true",
                    help="replace a .md beside --out that this command did not write")
     p.add_argument("--restart", action="store_true",
                    help="start the study in --out over instead of resuming it (needed when its points were "
                         "made by another simulator)")
+    p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_cmd_virtual, clean_errors=True)
 
 
@@ -266,23 +272,41 @@ def _virtual_command(args) -> str:
             parts.append(f"{opt} " + (" ".join(map(str, value)) if isinstance(value, list) else str(value)))
     parts += ["--no-baseline"] if not args.baseline else []
     parts += ["--fast"] if args.fast else []
-    parts.append(f"--workers {args.workers}")
-    if Path(args.out).resolve() != VIRTUAL_PATH:
-        parts.append(f"--out {args.out}")
+    parts += [f"--workers {args.workers}", f"--out {args.out}"]
     return " ".join(parts)
 
 
+def _virtual_profiles(names) -> list[str]:
+    """``--sensor`` of ``study virtual`` as profile names (``both``: ideal and tac3d)."""
+    out = []
+    for name in names:
+        for p in (("ideal", "tac3d") if name == "both" else (name,)):
+            if p not in out:
+                out.append(p)
+    return out
+
+
 def _cmd_virtual(args) -> int:
+    if args.out is None:   # never the committed data/virtual_study.json: a file in the working directory
+        args.out = VIRTUAL_FAST_OUT if args.fast else VIRTUAL_OUT
     md = Path(args.out).with_suffix(".md")
     if md == Path(args.out):
         raise ValueError(f"--out {args.out!r} must be a .json file name (the table goes beside it as .md)")
     # the table beside the result is ours only if the JSON beside it is a study of this kind (a user's
     # notes.md beside a new notes.json is not): refused before any work, not after it
     refuse_overwrite(md, force=args.force, ours=result_written_by(VIRTUAL_KIND))
-    study = run_virtual_study(args.ns, args.seeds, profiles=args.profiles, total_grasps=args.total_grasps,
-                              grasps_per_object=args.grasps_per_object, epochs=args.epochs,
-                              trials=args.trials, baseline=args.baseline, workers=args.workers,
-                              out=args.out, fast=args.fast, command=_virtual_command(args), restart=args.restart)
+    command = _virtual_command(args)
+    try:
+        study = run_virtual_study(args.ns, args.seeds, profiles=_virtual_profiles(args.profiles),
+                                  total_grasps=args.total_grasps, grasps_per_object=args.grasps_per_object,
+                                  epochs=args.epochs, trials=args.trials, baseline=args.baseline,
+                                  workers=resolve_workers(args.workers), out=args.out, fast=args.fast,
+                                  progress=not args.no_progress, command=command, restart=args.restart)
+    except KeyboardInterrupt as exc:   # RunInterrupted (several points at once) or Ctrl-C in a point
+        partial = getattr(exc, "partial", None)
+        kept = f"{len(partial.points)} finished points are" if partial is not None else "the finished points are"
+        print(f"\ninterrupted: {kept} kept in {args.out}; the same command resumes: {command}", file=sys.stderr)
+        return INTERRUPTED
     table = study.to_markdown()
     atomic_write_bytes(md, lambda fh: fh.write(table.encode("utf-8")))
     print(table)

@@ -158,6 +158,28 @@ def _friction_task(obj: GraspObject, seed: int, hold_time: float, rtol: float, p
     return measure_friction(obj, seed=seed, hold_time=hold_time, rtol=rtol, profile=profile)
 
 
+def _profile_parameters(kwargs: dict) -> dict:
+    """Every parameter of the sensor profile the grasps ran under, by value (a dict)."""
+    import dataclasses
+
+    from ..sim.episode import requested_profile
+
+    sensor = kwargs.get("sensor")
+    prof = sensor.profile if sensor is not None else requested_profile(kwargs.get("profile"))
+    return dataclasses.asdict(prof)
+
+
+def _metadata_kwargs(kwargs: dict) -> dict:
+    """``episode_kwargs`` for the metadata (JSON): a SensorProfile or a TactileSensor by its profile's
+    name (the parameters are in ``metadata["sensor_profile"]``)."""
+    out = dict(kwargs)
+    if out.get("profile") is not None and not isinstance(out["profile"], str):
+        out["profile"] = out["profile"].name
+    if out.get("sensor") is not None:
+        out["profile"] = out.pop("sensor").profile.name
+    return out
+
+
 def _concatenate(results: list[dict], metadata: dict) -> DemoDataset:
     parts = [r["arrays"] for r in results]
     names = DemoDataset.array_names()
@@ -395,7 +417,9 @@ def generate_demos(objects, grasps_per_object: int, *, seed: int = 0, workers=1,
         "grasps_per_object": grasps, "mu_measured": {str(k): v for k, v in mu_used.items()},
         "mu_true": {str(o.id): o.mu for o in objs},
         "mu_source": {str(o.id): ("given" if o.id in mu else "measured") for o in objs},
-        "parameters": {**params, "friction_hold_time": friction_hold_time, "friction_rtol": friction_rtol,
+        "sensor_profile": _profile_parameters(params["episode_kwargs"]),
+        "parameters": {**params, "episode_kwargs": _metadata_kwargs(params["episode_kwargs"]),
+                       "friction_hold_time": friction_hold_time, "friction_rtol": friction_rtol,
                        "controller": repr(controller), "frames": "load phase only",
                        "target": "command issued after the frame (next frame's grasp force)"},
         "episodes": [r["info"] for r in ok], "skipped": skipped,

@@ -242,10 +242,17 @@ def recording_from_frames(frames: list[Frame], serial: str = "SIM-GENTLEGRASP") 
 # the SDK's example recordings
 # ----------------------------------------------------------------------------------------------------
 
+#: the environment variable of the recordings' cache folder (``cache=None``), as the tests read it
+CACHE_ENV = "GENTLEGRASP_TAC3D_CACHE"
+
+
 def examples_dir(cache: str | os.PathLike | None = None) -> Path:
-    """Where :func:`fetch_examples` puts the example recordings: ``<cache>/tac3d-<version>/example_data``."""
+    """Where :func:`fetch_examples` puts the example recordings: ``<cache>/tac3d-<version>/example_data``
+    (``cache=None``: ``$GENTLEGRASP_TAC3D_CACHE`` when set, else the package's cache folder)."""
     from .. import io
 
+    if cache is None:
+        cache = os.environ.get(CACHE_ENV) or None
     base = Path(cache) if cache is not None else io.cache_dir()
     return base / f"tac3d-{SDK_VERSION}" / "example_data"
 
@@ -487,4 +494,4 @@ def resultant_mismatch(recording: Recording) -> dict[str, float]:
             "frames": int(c.sum())}
 
 
-__all__ = ['SDK_PACKAGE', 'SDK_VERSION', 'SDK_WHEEL_SHA256', 'EXAMPLES', 'SDK_CONTACT_THRESHOLD', 'PRELOAD_RANGE', 'SDK_MODEL_SERIES', 'sdk_contact_threshold', 'Recording', 'load_recording', 'save_recording', 'recording_from_frames', 'examples_dir', 'extract_examples', 'fetch_examples', 'example_recording', 'idle_segments', 'NoiseStatistics', 'neighbour_correlation', 'noise_statistics', 'lag_structure', 'grid_geometry', 'frame_timing', 'resultant_mismatch']
+__all__ = ['CACHE_ENV', 'SDK_PACKAGE', 'SDK_VERSION', 'SDK_WHEEL_SHA256', 'EXAMPLES', 'SDK_CONTACT_THRESHOLD', 'PRELOAD_RANGE', 'SDK_MODEL_SERIES', 'sdk_contact_threshold', 'Recording', 'load_recording', 'save_recording', 'recording_from_frames', 'examples_dir', 'extract_examples', 'fetch_examples', 'example_recording', 'idle_segments', 'NoiseStatistics', 'neighbour_correlation', 'noise_statistics', 'lag_structure', 'grid_geometry', 'frame_timing', 'resultant_mismatch']

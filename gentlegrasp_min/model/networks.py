@@ -168,7 +168,9 @@ def variant(name: str) -> ArchConfig:
     ``dual_fewer``, ``dual_more``, and ``dual_history``, the Dual-CNN with the frame index and history
     inputs, which the paper does not have)."""
     if name not in VARIANTS:
-        raise ValueError(f"unknown variant {name!r}; known: {', '.join(VARIANTS)}")
+        hint = ("; the paper's Dual-CNN (the shipped model's) is 'dual_3x3'"
+                if isinstance(name, str) and name.lower().startswith("dual") else "")
+        raise ValueError(f"name: unknown variant {name!r}{hint}; known: {', '.join(VARIANTS)}")
     return VARIANTS[name]
 
 

@@ -28,7 +28,9 @@ SIZE_LENGTHS = {"block": 3, "cylinder": 2, "sphere": 1}
 
 @dataclass(frozen=True)
 class GraspObject:
-    """One object, SI units; the catalog's come from :func:`catalog` / :func:`get_object`.
+    """One object, SI units.  The paper's come from :func:`catalog` / :func:`get_object`; your own you
+    build yourself, ``GraspObject(...)`` with every field or a catalog one's :meth:`replace`, and pass
+    it anywhere an object goes, run as given (:func:`register` only adds it to lookups by id or split).
 
     ``id`` (Fig. 6: 1-14; 15-16 out of distribution); ``shape`` one of :data:`SHAPES` (a cylinder
     stands upright, grasped on its side); ``mass`` kg; ``mu`` pad-object Coulomb friction; ``size`` m:

@@ -77,7 +77,10 @@ def _checked_scalars(preload, grasp_offset, sensor, noise_sigma, success_height,
     elif sensor is None:
         sensor = _default_sensor(noise_sigma, profile)
     elif not isinstance(sensor, TactileSensor):
-        raise TypeError(f"sensor must be a TactileSensor, got {type(sensor).__name__}")
+        hint = (f"; for a sensor profile pass profile={sensor!r}" if isinstance(sensor, str) else
+                "; for a sensor profile pass profile=" if type(sensor).__name__ == "SensorProfile" else "")
+        raise TypeError(f"sensor must be a TactileSensor, got {type(sensor).__name__}{hint} "
+                        f"(profile= takes 'ideal', 'tac3d' or a SensorProfile)")
     elif noise_sigma is not None:
         raise ValueError("noise_sigma: give the noise to the TactileSensor, not both sensor and noise_sigma")
     elif profile is not None:

@@ -220,12 +220,14 @@ def _open_store(out: Path | None, sizes: VirtualSizes, restart: bool = False) ->
     held = VirtualStudy.load(out)   # a file of another kind is refused here, restart or not
     if restart:
         return fresh
+    # the way out of a mismatch: restart it, unless it is the committed result (then another out=)
+    way = ("pass another out= (--out): this is the committed result" if out.resolve() == DEFAULT_PATH.resolve()
+           else "pass another out= (--out), or restart=True (--restart) to start this one over")
     if held.sizes != fresh.sizes:
         diff = sorted(k for k in set(held.sizes) | set(fresh.sizes) if held.sizes.get(k) != fresh.sizes.get(k))
         raise ValueError(f"{out} holds a study of other sizes (differing: "
                          + ", ".join(f"{k} {held.sizes.get(k)!r} there, {fresh.sizes.get(k)!r} here" for k in diff)
-                         + "); pass the same sizes to resume it, another out= to start a new one, or "
-                           "restart=True (--restart) to start this one over")
+                         + f"); pass the same sizes to resume it, or {way}")
     here = simulator_fingerprint()
     other = sorted({str(p.get("simulator")) for p in held.points if p.get("simulator") != here})
     if other:
@@ -233,7 +235,7 @@ def _open_store(out: Path | None, sizes: VirtualSizes, restart: bool = False) ->
         made = ", ".join("code that did not record it" if f == "None" else f"simulator {f}" for f in other)
         raise ValueError(f"{out} holds {stale} of its {len(held.points)} points made by {made}, not by this "
                          f"code's simulator {here}: resumed, the study would mix two sensor models' "
-                         f"demonstrations. Pass restart=True (--restart) to start it over, or another out=")
+                         f"demonstrations: {way}")
     return held
 
 

@@ -32,6 +32,7 @@ def _save(res, path):
     return path
 
 
+@pytest.mark.slow
 def test_a_result_holds_every_object_and_profile_parameter_by_value(tmp_path):
     obj = get_object(12).replace(mass=0.6, mu=0.35)
     prof = _noisier()
@@ -45,6 +46,7 @@ def test_a_result_holds_every_object_and_profile_parameter_by_value(tmp_path):
     assert meta["workers"] == 1 and "object at 0x" not in json.dumps(meta["workers"])
 
 
+@pytest.mark.slow
 def test_a_default_run_records_its_profile_and_noise():
     res = evaluate_controller(ConstantForce(3.0), [8], 1, progress=False, keep_traces=False, **SHORT)
     sp = res.meta["sensor_profile"]
@@ -58,6 +60,7 @@ def test_workers_are_a_number_or_a_described_executor():
     assert d == {"executor": "concurrent.futures.thread.ThreadPoolExecutor", "max_workers": 2}
 
 
+@pytest.mark.slow
 def test_a_modified_object_on_a_custom_profile_reruns_from_its_file(tmp_path):
     obj = get_object(12).replace(mass=0.6, mu=0.35)
     res = evaluate_controller(DemoController(), [obj, 9], 2, seed=3, progress=False, keep_traces=False,
@@ -67,6 +70,7 @@ def test_a_modified_object_on_a_custom_profile_reruns_from_its_file(tmp_path):
     assert rerun(res) == res                                         # from the result itself too
 
 
+@pytest.mark.slow
 def test_rerun_needs_a_controller_it_cannot_keep(tmp_path):
     res = evaluate_controller(lambda: ConstantForce(4.0), [8], 1, progress=False, keep_traces=False, **SHORT)
     path = _save(res, tmp_path / "r.json")
@@ -98,6 +102,7 @@ class _ClipsItself(ConstantForce):
         return min(50.0, 20.0)
 
 
+@pytest.mark.slow
 def test_saturated_counts_a_grip_the_controller_clipped_at_max_force():
     res = evaluate_controller(_ClipsItself(1.0), [11], 1, progress=False, keep_traces=False, **SHORT)
     rec = res.records[0]

@@ -260,7 +260,7 @@ def test_cli_runs_a_tiny_study_and_writes_json_and_table(tmp_path, capsys):
 
     out = tmp_path / "v.json"
     args = _parser().parse_args(["virtual", "--fast", "--ns", "2", "--seeds", "0", "--no-baseline",
-                                 "--total-grasps", "2", "--epochs", "1", "--trials", "1", "--workers", "1",
+                                 "--total-grasps", "2", "--epochs", "1", "--trials", "1", "--workers", "1", "--sensor", "tac3d",
                                  "--out", str(out)])
     assert run_command(args.func, args) == 0
     study = VirtualStudy.load(out)
@@ -274,7 +274,7 @@ def test_cli_runs_a_tiny_study_and_writes_json_and_table(tmp_path, capsys):
     moved = tmp_path / "moved.json"
     moved.write_text(out.read_text())
     args = _parser().parse_args(["virtual", "--fast", "--ns", "2", "--seeds", "0", "--no-baseline",
-                                 "--total-grasps", "2", "--epochs", "1", "--trials", "1", "--workers", "1",
+                                 "--total-grasps", "2", "--epochs", "1", "--trials", "1", "--workers", "1", "--sensor", "tac3d",
                                  "--out", str(moved)])
     assert run_command(args.func, args) == 0
     again = VirtualStudy.load(moved)
@@ -289,7 +289,7 @@ def test_cli_never_overwrites_a_table_it_did_not_write(tmp_path, capsys):
     mine = out.with_suffix(".md")
     mine.write_text("# my notes\n")
     argv = ["virtual", "--fast", "--ns", "2", "--seeds", "0", "--no-baseline", "--total-grasps", "2",
-            "--epochs", "1", "--trials", "1", "--workers", "1", "--out", str(out)]
+            "--epochs", "1", "--trials", "1", "--workers", "1", "--sensor", "tac3d", "--out", str(out)]
     args = _parser().parse_args(argv)
     assert run_command(args.func, args) == 2                      # refused before any work
     assert "notes.md exists and was not written by gentlegrasp_min" in capsys.readouterr().err
