@@ -54,6 +54,16 @@ class TrackingNoise:
         object.__setattr__(self, "outlier_rate", _checks.in_range("outlier_rate", self.outlier_rate, 0.0, 0.1))
         object.__setattr__(self, "outlier_scale", _checks.non_negative("outlier_scale", self.outlier_scale))
 
+    def scaled(self, factor: float) -> "TrackingNoise":
+        """A copy with every std (``white_std``, ``common_std``, ``drift_step``) times ``factor`` (>= 0);
+        correlation and outliers as they are, e.g. ``TAC3D.with_(name="noisy", noise=TAC3D.noise.scaled(2))``."""
+        from dataclasses import replace
+
+        f = _checks.non_negative("factor", factor)
+        return replace(self, **{k: tuple(f * v for v in getattr(self, k))
+                                for k in ("white_std", "common_std", "drift_step")},
+                       source=f"{self.source}, every std x {f:g}")
+
     @property
     def stationary(self) -> bool:
         """True when the drift is stationary (``drift_corr < 1`` on every axis that drifts)."""

@@ -15,16 +15,20 @@ from gentlegrasp_min.evaluate import evaluate_controller, rerun
 from gentlegrasp_min.evaluate.spec import describe, describe_workers, rebuild
 from gentlegrasp_min.objects import get_object
 from gentlegrasp_min.sim.profiles import TAC3D, SensorProfile
-from gentlegrasp_min.sim.tracking import TrackingNoise
 
 SHORT = dict(max_load_time=1.5, lift_time=0.6)
 
 
 def _noisier() -> SensorProfile:
-    n = TAC3D.noise
-    return TAC3D.with_(name="tac3d-noisier", noise=TrackingNoise(
-        white_std=n.white_std, common_std=tuple(3 * v for v in n.common_std), drift_step=n.drift_step,
-        drift_corr=n.drift_corr, outlier_rate=n.outlier_rate, outlier_scale=n.outlier_scale))
+    return TAC3D.with_(name="tac3d-noisier", noise=TAC3D.noise.scaled(3.0))
+
+
+def test_a_noise_scaled_by_a_factor():
+    n = TAC3D.noise.scaled(3.0)
+    assert n.common_std == tuple(3 * v for v in TAC3D.noise.common_std) and n.drift_corr == TAC3D.noise.drift_corr
+    assert n.drift_step == tuple(3 * v for v in TAC3D.noise.drift_step) and n.outlier_rate == TAC3D.noise.outlier_rate
+    with pytest.raises(ValueError, match="factor"):
+        TAC3D.noise.scaled(-1.0)
 
 
 def _save(res, path):
