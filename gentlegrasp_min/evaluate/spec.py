@@ -88,7 +88,8 @@ def describe_workers(workers) -> Any:
     n = getattr(workers, "_max_workers", None)
     if isinstance(n, numbers.Integral):
         out["max_workers"] = int(n)
-    scheduler = getattr(getattr(workers, "scheduler", None), "address", None)
+    client = getattr(workers, "_client", workers)   # a dask Client, or the executor of one
+    scheduler = getattr(getattr(client, "scheduler", None), "address", None)
     if isinstance(scheduler, str):
         out["scheduler"] = scheduler
     return out

@@ -1,7 +1,8 @@
 """Stage 4, the objects: the catalog of the paper's objects (Fig. 6) as :class:`GraspObject` s (SI
-units), the user's own objects (:func:`register`), the training envelope, sampled virtual training
-objects and, in :mod:`.grasp`, ``F_min = m g / (2 mu)`` and the gentle-grasp boundaries; it takes the
-catalog file ``data/objects.json`` and gives objects to the controllers, the simulator and the demos."""
+units), the user's own objects (built directly and run as given; :func:`register` adds them to the
+lookups by id or split), the training envelope, sampled virtual training objects and, in :mod:`.grasp`,
+``F_min = m g / (2 mu)`` and the gentle-grasp boundaries; it takes the catalog file ``data/objects.json``
+and gives objects to the controllers, the simulator and the demos."""
 
 from __future__ import annotations
 

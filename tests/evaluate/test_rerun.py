@@ -65,6 +65,16 @@ def test_workers_are_a_number_or_a_described_executor():
 
 
 @pytest.mark.slow
+def test_a_dask_client_is_described_by_its_scheduler():
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as c, \
+            distributed.Client(c) as client:
+        for w in (client, client.get_executor()):
+            d = describe_workers(w)
+            assert d["scheduler"] == c.scheduler_address and "0x" not in str(d)
+
+
+@pytest.mark.slow
 def test_a_modified_object_on_a_custom_profile_reruns_from_its_file(tmp_path):
     obj = get_object(12).replace(mass=0.6, mu=0.35)
     res = evaluate_controller(DemoController(), [obj, 9], 2, seed=3, progress=False, keep_traces=False,
@@ -127,3 +137,13 @@ def test_cli_evaluate_reruns_its_own_result(tmp_path):
     assert again.returncode == 0, again.stderr
     a, b = (json.loads(p.read_text()) for p in (out, tmp_path / "again.json"))
     assert a["records"] == b["records"] and "re-ran" in again.stdout
+
+
+@pytest.mark.slow
+def test_a_result_of_a_sensor_instance_and_traces_reruns():
+    from gentlegrasp_min.sim.sensor import TactileSensor
+
+    sensor = TactileSensor(profile=TAC3D.with_(name="spread", modulus_spread=0.2), sensor_seed=3)
+    res = evaluate_controller(DemoController(), [9], 2, progress=False, sensor=sensor, **SHORT)
+    assert res.meta["episode_kwargs"]["sensor"]["fields"]["sensor_seed"] == 3
+    assert rerun(json.loads(json.dumps(res.to_dict()))) == res            # traces too (keep_traces)
