@@ -11,7 +11,7 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["FIG8_METHODS", "VERDICTS", "NUMERIC_RULE", "MOST_RULE", "BELOW_RULE", "claims", "claims_table"]
+__all__ = ["FIG8_METHODS", "VERDICTS", "NUMERIC_RULE", "RATE_RULE", "MOST_RULE", "BELOW_RULE", "claims", "claims_table"]
 
 #: the methods of the paper's Fig. 8, compared in ``claims``
 FIG8_METHODS = ("dual_cnn", "online_friction", "slip_detection")
@@ -67,6 +67,10 @@ VERDICTS = ("agrees", "disagrees", "undecided", "not measured")
 NUMERIC_RULE = ("the paper states no tolerance, so the seeds' spread is the tolerance: agrees when the "
                 "paper's value lies within our mean ± 2 std over seeds, disagrees otherwise; with one seed "
                 "(no spread), undecided")
+#: the rule of a claimed rate (a fraction of trials): the seeds' spread, but never finer than counting allows
+RATE_RULE = (NUMERIC_RULE.replace("; with one seed (no spread), undecided", "")
+             + "; the tolerance is at least 2 binomial standard errors of the paper's rate p over our trials "
+               "per seed n, 2 sqrt(p (1 - p) / n), which also decides with one seed")
 #: the rule of a claim the paper makes in words, "most tests" gentle
 MOST_RULE = ("the paper's 'most tests' read as more than half of the trials gentle: agrees when our mean "
              "minus 2 std over seeds is above 50 %, disagrees when the mean plus 2 std is below 50 %, "
@@ -78,13 +82,17 @@ BELOW_RULE = ("the paper shows this method's curves leaving the band where the D
               "otherwise undecided (with one seed the difference alone decides)")
 
 
-def _numeric_verdict(s: dict, paper: float) -> str:
-    """:data:`NUMERIC_RULE` on one profile's :func:`_spread`."""
+def _numeric_verdict(s: dict, paper: float, trials: float | None = None) -> str:
+    """:data:`NUMERIC_RULE` on one profile's :func:`_spread`; with ``trials`` (per seed) the
+    :data:`RATE_RULE` of a rate."""
     if s["mean"] is None:
         return "not measured"
-    if s["std"] is None:
+    tol = None if s["std"] is None else 2 * s["std"]
+    if trials:
+        tol = max(tol or 0.0, 2 * math.sqrt(paper * (1 - paper) / trials))
+    if tol is None:
         return "undecided"
-    return "agrees" if abs(s["mean"] - paper) <= 2 * s["std"] else "disagrees"
+    return "agrees" if abs(s["mean"] - paper) <= tol else "disagrees"
 
 
 def _above_verdict(s: dict, level: float) -> str:
@@ -103,7 +111,7 @@ def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
     computed from ``report["by_profile"]`` (the per-seed fields ``table1_ratio_seeds``, ``online_seeds``,
     ``comparison_seeds``).  ``paper`` is the paper's number, or None where it states the result in
     words only (``paper_says`` quotes it); ``verdict`` is the rule's outcome (:data:`NUMERIC_RULE`,
-    :data:`MOST_RULE`, :data:`BELOW_RULE`); ``spread`` says what the std is over, ``note`` what the
+    :data:`RATE_RULE`, :data:`MOST_RULE`, :data:`BELOW_RULE`); ``spread`` says what the std is over, ``note`` what the
     numbers show (neither repeats the other)."""
     from ..model import TABLE1_PAPER
 
@@ -164,7 +172,9 @@ def claims(by_profile: Mapping[str, dict], scale=None) -> list[dict]:
 
     add("online_success", "Online success rate, Dual-CNN on the unseen objects 8-12 (Fig. 7)", 149 / 150,
         "30 trials on each of objects 8-12; 'only object 9 experienced a single drop case' (149 / 150)",
-        lambda b: [s["success_rate"] for s in b["online_seeds"]], eval_spread, success_note, pct=True)
+        lambda b: [s["success_rate"] for s in b["online_seeds"]], eval_spread, success_note, pct=True,
+        verdict=(RATE_RULE, lambda p, s: _numeric_verdict(
+            s, 149 / 150, float(np.mean([x["trials"] for x in by_profile[p]["online_seeds"]])))))
 
     def ends(b, key, method=None):
         rows = b["online_seeds"] if method is None else [s[method] for s in b["comparison_seeds"]]

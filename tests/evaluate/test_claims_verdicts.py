@@ -4,14 +4,15 @@ things; the failed-trials list names seed, object and trial once each."""
 from __future__ import annotations
 
 from gentlegrasp_min.evaluate import EvalResult
-from gentlegrasp_min.study.claims import BELOW_RULE, MOST_RULE, NUMERIC_RULE, VERDICTS, claims, claims_table
+from gentlegrasp_min.study.claims import (BELOW_RULE, MOST_RULE, NUMERIC_RULE, RATE_RULE, VERDICTS, claims,
+                                           claims_table)
 from gentlegrasp_min.study.report import _failures
 
 METHODS = ("dual_cnn", "online_friction", "slip_detection")
 
 
 def _seed(gentle, success=1.0, load=2.0):
-    return {"gentle_rate": gentle, "success_rate": success, "drop_rate": 1 - success, "above_rate": 0.0,
+    return {"trials": 150, "gentle_rate": gentle, "success_rate": success, "drop_rate": 1 - success, "above_rate": 0.0,
             "below_rate": max(0.0, success - gentle), "load_time_median_s": load}
 
 
@@ -50,7 +51,16 @@ def test_every_claim_has_a_verdict_with_its_rule_and_no_repeated_spread():
     assert _by("fig8_gentle_slip_detection", out)["verdict"]["profiles"]["ideal"] == "undecided"
     assert _by("fig8_load_time", out)["verdict"]["profiles"] == {"ideal": "agrees", "tac3d": "agrees"}
     md = claims_table(out, ["ideal", "tac3d"])
-    assert "(agrees)" in md and "(disagrees)" in md and MOST_RULE in md and md.count(NUMERIC_RULE) == 3
+    assert "(agrees)" in md and "(disagrees)" in md and MOST_RULE in md and md.count(NUMERIC_RULE) == 2
+    # every seed lifted everything: 100 % against the paper's 149 / 150 is within counting's resolution
+    success = _by("online_success", out)["verdict"]
+    assert success["rule"] == RATE_RULE and success["profiles"] == {"ideal": "agrees", "tac3d": "agrees"}
+
+
+def test_a_rate_far_from_the_papers_disagrees_even_with_one_seed():
+    by = {"tac3d": _profile([6.4], [0.8], {"dual_cnn": [0.9], "online_friction": [0.2], "slip_detection": [0.9]})}
+    by["tac3d"]["online_seeds"][0]["success_rate"] = 0.9
+    assert _by("online_success", claims(by))["verdict"]["profiles"] == {"tac3d": "disagrees"}
 
 
 def test_one_seed_decides_a_numeric_claim_never_and_a_worded_one_by_its_mean():
