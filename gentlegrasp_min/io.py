@@ -130,6 +130,21 @@ def atomic_write_bytes(target: Path, write) -> None:
     _fsync_dir(target.parent)
 
 
+
+def atomic_create(target: Path, write) -> None:
+    """Write a new file atomically, never over an existing one: to a temporary name beside it, then a
+    hard link (FileExistsError when ``target`` exists, even one that appeared meanwhile)."""
+    target = Path(target)
+    _check_target(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = _pending(target, _token())
+    _write_new(tmp, write)
+    try:
+        os.link(tmp, target)
+    finally:
+        _unlink(tmp)
+    _fsync_dir(target.parent)
+
 def _writer_alive(name: str) -> bool:
     """Whether the process that wrote the pending file ``name`` (``.<x>.<pid>-<hex>.tmp``) still runs."""
     try:

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from .. import _checks
 from ..io import refuse_overwrite, result_written_by, write_pair
 from ..study.virtual import STUDY_KIND as VIRTUAL_KIND, run_virtual_study
 
@@ -134,11 +135,10 @@ def _cmd_closed_loop(args) -> int:
         kw["steady_tol"] = recorded_steady_tolerance()["tolerance"]
     elif args.steady_tol is not None:
         try:
-            kw["steady_tol"] = float(args.steady_tol)
+            value = float(args.steady_tol)
         except ValueError:
             raise ValueError(f"--steady-tol must be a number of N (>= 0) or 'recorded', got {args.steady_tol!r}") from None
-        if not kw["steady_tol"] >= 0 or kw["steady_tol"] == float("inf"):
-            raise ValueError(f"--steady-tol must be a finite number of N >= 0 or 'recorded', got {args.steady_tol!r}")
+        kw["steady_tol"] = _checks.non_negative("--steady-tol", value)
     table = closed_loop_table(profiles=profiles, seeds=tuple(args.seeds), trials=args.trials,
                               workers=resolve_workers(args.workers), progress=not args.no_progress,
                               texture_travels=args.texture_travels, **kw)

@@ -12,7 +12,6 @@ import hashlib
 import json
 import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Iterator
@@ -21,7 +20,7 @@ if TYPE_CHECKING:   # imported where used: nbformat (with jsonschema) is slow to
     import nbformat
 
 from .. import FAST_ENV, REPO_DIR
-from ..io import atomic_write_bytes
+from ..io import atomic_create, atomic_write_bytes
 
 BEGIN = "### BEGIN SOLUTION"
 END = "### END SOLUTION"
@@ -58,18 +57,10 @@ def read(path: str | os.PathLike) -> nbformat.NotebookNode:
     return nbformat.read(os.fspath(path), as_version=NB_VERSION)
 
 
-def _new_file_mode() -> int:
-    """``0o666`` minus the umask: the mode of a file a program creates (``mkstemp`` alone gives 0600)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
 def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``
     (:func:`gentlegrasp_min.io.atomic_write_bytes`: the user's umask, a killed write's leftovers removed)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, lambda fh: fh.write(text.encode("utf-8")))
     return path
 
@@ -252,14 +243,8 @@ def backup_path(path: Path, when: float | None = None) -> Path:
 
 def _backup(path: Path) -> Path:
     target = backup_path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
     data = path.read_bytes()
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.fchmod(fd, _new_file_mode())
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-    os.link(tmp, target)  # fails rather than overwrite a file that appeared meanwhile
-    os.unlink(tmp)
+    atomic_create(target, lambda fh: fh.write(data))   # fails rather than overwrite a file that appeared meanwhile
     return target
 
 

@@ -344,17 +344,25 @@ def idle_segments(recording: Recording, *, settle: int = 3, min_length: int = 8)
     trimmed by ``settle`` frames after a contact and at least ``min_length`` long."""
     settle = _checks.integer("settle", settle, minimum=0)
     min_length = _checks.integer("min_length", min_length, minimum=2)
-    idle = ~recording.in_contact
-    # a run breaks at a contact frame and at a gap in the SDK's frame numbers
-    breaks = np.flatnonzero(~idle[1:] | ~idle[:-1] | (np.diff(recording.index) != 1)) + 1
     runs = []
-    for lo, hi in zip(np.r_[0, breaks], np.r_[breaks, len(recording)]):
-        if not idle[lo]:
-            continue
+    for lo, hi in frame_runs(~recording.in_contact, recording.index):
         lo = lo + settle if lo > 0 else lo
         if hi - lo >= min_length:
-            runs.append((int(lo), int(hi)))
+            runs.append((lo, hi))
     return runs
+
+
+def frame_runs(flags: Any, index: Any) -> list[tuple[int, int]]:
+    """Runs ``[start, stop)`` of consecutive frames whose ``flags`` are true and whose SDK ``index``
+    has no gap (a dropped frame breaks a run)."""
+    flags = np.asarray(flags, dtype=bool)
+    index = np.asarray(index)
+    if flags.ndim != 1 or index.shape != flags.shape:
+        raise ValueError(f"flags and index must be 1-D of the same length, got {flags.shape} and {index.shape}")
+    if len(flags) == 0:
+        return []
+    breaks = np.flatnonzero(~flags[1:] | ~flags[:-1] | (np.diff(index) != 1)) + 1
+    return [(int(lo), int(hi)) for lo, hi in zip(np.r_[0, breaks], np.r_[breaks, len(flags)]) if flags[lo]]
 
 
 @dataclass(frozen=True)
@@ -494,4 +502,4 @@ def resultant_mismatch(recording: Recording) -> dict[str, float]:
             "frames": int(c.sum())}
 
 
-__all__ = ['CACHE_ENV', 'SDK_PACKAGE', 'SDK_VERSION', 'SDK_WHEEL_SHA256', 'EXAMPLES', 'SDK_CONTACT_THRESHOLD', 'PRELOAD_RANGE', 'SDK_MODEL_SERIES', 'sdk_contact_threshold', 'Recording', 'load_recording', 'save_recording', 'recording_from_frames', 'examples_dir', 'extract_examples', 'fetch_examples', 'example_recording', 'idle_segments', 'NoiseStatistics', 'neighbour_correlation', 'noise_statistics', 'lag_structure', 'grid_geometry', 'frame_timing', 'resultant_mismatch']
+__all__ = ['CACHE_ENV', 'SDK_PACKAGE', 'SDK_VERSION', 'SDK_WHEEL_SHA256', 'EXAMPLES', 'SDK_CONTACT_THRESHOLD', 'PRELOAD_RANGE', 'SDK_MODEL_SERIES', 'sdk_contact_threshold', 'Recording', 'load_recording', 'save_recording', 'recording_from_frames', 'examples_dir', 'extract_examples', 'fetch_examples', 'example_recording', 'idle_segments', 'frame_runs', 'NoiseStatistics', 'neighbour_correlation', 'noise_statistics', 'lag_structure', 'grid_geometry', 'frame_timing', 'resultant_mismatch']

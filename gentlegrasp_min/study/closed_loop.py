@@ -18,7 +18,7 @@ from ..evaluate.result import is_gentle
 from ..model import PRETRAINED_PATH, trained_profile
 from ..objects import get_object
 from ..results import PairedResult
-from ..sim.profiles import TAC3D
+from ..sim.profiles import PROFILES, TAC3D
 
 __all__ = ["CONTROLLERS", "GROUPS", "CLOSED_LOOP_KIND", "ClosedLoopTable", "closed_loop_table"]
 
@@ -136,8 +136,8 @@ def closed_loop_table(controllers=None, *, groups=None, profiles=("ideal", "tac3
     groups = dict(GROUPS if groups is None else groups)
     profiles = tuple(profiles)
     for pr in profiles:
-        if pr not in ("ideal", "tac3d"):
-            raise ValueError(f"profiles must be 'ideal' or 'tac3d', got {pr!r}")
+        if pr not in PROFILES:
+            raise ValueError(f"profiles must be names of {PROFILES}, got {pr!r}")
     seeds = tuple(_checks.integer("seed", s, 0) for s in seeds)
     trials = _checks.integer("trials", trials, 1)
     rows = []

@@ -17,7 +17,7 @@ from .. import _checks
 from ..markers import COLS, ROWS, grid_to_sdk, sdk_to_grid  # noqa: F401  (the reader's names, as before)
 from ..markers.tac3d import *  # noqa: F403
 from ..markers.tac3d import (EXAMPLES, PRELOAD_RANGE, SDK_CONTACT_THRESHOLD, Recording, fetch_examples,
-                             frame_timing, grid_geometry, idle_segments, load_recording, noise_statistics,
+                             frame_runs, frame_timing, grid_geometry, idle_segments, load_recording, noise_statistics,
                              resultant_mismatch, sdk_contact_threshold)
 from ..markers.tac3d import __all__ as _READER_ALL
 
@@ -323,18 +323,10 @@ def through_pipeline(recording: Recording, *, model: Any = None, forces: str = "
 
 
 def contact_runs(valid: Any, index: Any, *, min_length: int = 8) -> list[tuple[int, int]]:
-    """Runs ``[start, stop)`` of frames that are ``valid`` with consecutive SDK ``index`` (no dropped
-    frame inside), at least ``min_length`` long."""
-    valid = np.asarray(valid, dtype=bool)
-    index = np.asarray(index)
-    if valid.ndim != 1 or index.shape != valid.shape:
-        raise ValueError(f"valid and index must be 1-D of the same length, got {valid.shape} and {index.shape}")
+    """The :func:`~gentlegrasp_min.markers.tac3d.frame_runs` of frames that are ``valid``, at least
+    ``min_length`` long."""
     min_length = _checks.integer("min_length", min_length, minimum=3)
-    if len(valid) == 0:
-        return []
-    breaks = np.flatnonzero(~valid[1:] | ~valid[:-1] | (np.diff(index) != 1)) + 1
-    return [(int(lo), int(hi)) for lo, hi in zip(np.r_[0, breaks], np.r_[breaks, len(valid)])
-            if valid[lo] and hi - lo >= min_length]
+    return [(lo, hi) for lo, hi in frame_runs(valid, index) if hi - lo >= min_length]
 
 
 def signal_noise(x: Any, runs: list[tuple[int, int]]) -> dict[str, float]:

@@ -359,6 +359,7 @@ def test_command_without_data_names_the_fetch(tmp_path, monkeypatch, capsys):
     from gentlegrasp_min import cli
 
     monkeypatch.setenv("GENTLEGRASP_CACHE", str(tmp_path))
+    monkeypatch.delenv("GENTLEGRASP_TAC3D_CACHE", raising=False)   # the recordings' own cache, when a user has one
     assert cli.main(["tac3d"]) == 1
     assert "tac3d --fetch" in capsys.readouterr().err
 
