@@ -1,4 +1,4 @@
-"""Timing of the paper-scale demonstration set (prints figures; the budget is in README's budgets).
+"""Timing of the paper-scale demonstration set (prints figures; the budget is in benchmarks/README.md).
 
     python benchmarks/bench_demos.py                 # objects 1-7 x 100 grasps, 2 workers
     python benchmarks/bench_demos.py --grasps 10     # a tenth of it

@@ -1,4 +1,4 @@
-"""Timings of one closed-loop grasp with the tactile sensor (prints figures; budgets in README).
+"""Timings of one closed-loop grasp with the tactile sensor (prints figures; budgets in benchmarks/README.md).
 
     python benchmarks/bench_episode.py              # all catalog objects 1-7, best of 3
     python benchmarks/bench_episode.py --repeat 5 --objects 2 3

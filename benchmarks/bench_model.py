@@ -1,4 +1,4 @@
-"""Benchmark of the Dual-CNN (budgets in README; printed, never asserted).
+"""Benchmark of the Dual-CNN (budgets in benchmarks/README.md; printed, never asserted).
 
     python benchmarks/bench_model.py                     # inference and training throughput
     python benchmarks/bench_model.py --data demos.npz    # + a full training run on a dataset (<= 5 min)

@@ -1,4 +1,4 @@
-"""Timings of the mechanical grasp world (prints figures; the budget is in README's budgets, not asserted).
+"""Timings of the mechanical grasp world (prints figures; the budget is in benchmarks/README.md, not asserted).
 
     python benchmarks/bench_world.py            # timings
     python benchmarks/bench_world.py --episodes 1000   # plus the 1,000 randomised episodes check
