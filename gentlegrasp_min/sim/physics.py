@@ -48,7 +48,8 @@ def texture_strength(roughness: float, E_star: float, mean_pressure: float) -> f
     return float(min(TEXTURE_MAX, E_star * slope / (2.0 * mean_pressure)))
 
 
-#: rows of the periodic texture strip that travels with a sliding object (:func:`texture_at`)
+#: rows of the periodic texture strip that travels with a sliding object (:func:`texture_at`); an
+#: assumption: 64 mm at the 1 mm pitch, more than an object slides in one grasp before it drops
 TEXTURE_PERIOD = 64
 
 
